@@ -1,0 +1,78 @@
+#pragma once
+/// @file csv.hpp
+/// A streaming reader for the comma-separated files that maghead reads (sensor logs, batch positions):
+/// constant memory, columns found by header name, line numbers for every message.
+///
+/// Accepted: a header line; a UTF-8 byte-order mark before it; LF or CRLF line ends; blank lines (skipped);
+/// fields in double quotes ("a,b", "" for a quote). Rejected: an empty file, duplicated header names, a quoted
+/// field that does not close on its line.
+#include <cstddef>
+#include <istream>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace maghead {
+
+/// Outcome of reading a number from a field.
+enum class NumberStatus {
+  ok,          ///< a finite number, the whole field (surrounding spaces allowed)
+  empty,       ///< the field is empty
+  not_finite,  ///< nan, inf, or a literal that overflows a double
+  invalid,     ///< anything else
+};
+
+/// Parses a decimal number (as strtod, without locale) from the whole of `text`.
+NumberStatus parse_number(std::string_view text, double& out) noexcept;
+/// Human-readable reason for a status ("not a number", ...).
+const char* describe(NumberStatus s) noexcept;
+
+class CsvReader {
+ public:
+  /// Reads the header line. Throws InputError naming `source` for an empty file or a bad header.
+  CsvReader(std::istream& in, std::string source);
+
+  const std::vector<std::string>& header() const { return header_; }
+  const std::string& source() const { return source_; }
+  /// Index of a column by exact name (after trimming spaces), or nullopt.
+  std::optional<std::size_t> find(std::string_view name) const;
+  /// Index of a required column; throws InputError "source: missing required column 'name' (has: ...)".
+  std::size_t require(std::string_view name) const;
+
+  /// Advances to the next non-blank line. Returns false at the end of the input.
+  /// A row whose quoting is broken still counts as a row; row_error() then says why.
+  bool next();
+  /// 1-based line number of the current row in the file.
+  std::size_t line_number() const { return line_no_; }
+  /// The current row's fields (views into an internal buffer, valid until the next call of next()).
+  const std::vector<std::string_view>& fields() const { return fields_; }
+  std::size_t size() const { return fields_.size(); }
+  std::string_view field(std::size_t i) const { return fields_[i]; }
+  /// The raw text of the current line, without its line end.
+  std::string_view line() const { return line_; }
+  /// Non-empty when the current row cannot be split (unterminated quote).
+  const std::string& row_error() const { return row_error_; }
+
+  /// "source:line: " prefix for messages about the current row.
+  std::string where() const;
+
+ private:
+  bool read_line();
+  void split();
+
+  std::istream& in_;
+  std::string source_;
+  std::vector<std::string> header_;
+  std::string line_;
+  std::string unquoted_;  // storage for fields that needed unquoting
+  std::vector<std::string_view> fields_;
+  std::string row_error_;
+  std::size_t line_no_ = 0;
+};
+
+/// Splits one CSV line into fields (quotes as above); `storage` keeps unquoted text alive. Returns false on an
+/// unterminated quote.
+bool split_csv_line(std::string_view line, std::vector<std::string_view>& fields, std::string& storage);
+
+}  // namespace maghead

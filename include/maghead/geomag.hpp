@@ -1,0 +1,68 @@
+#pragma once
+/// @file geomag.hpp
+/// Geomagnetic models (WMM2025, WMMHR2025, IGRF-14 built in; NOAA .COF and IAGA coefficient files read at run time):
+/// the Earth's field, its annual rates and its uncertainty at a WGS84 position and a date.
+///
+/// Output frame: geodetic NED at the point (X north, Y east, Z down), in nanotesla; angles in degrees
+/// (this header is an "edge": its inputs and outputs are in the units of the model reports).
+///
+/// This header is the stable entry point used by the rest of maghead (heading pipeline, calibration, budget,
+/// scenario). The engine, model and reader layers have their own headers under maghead/geomag/.
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace maghead::geomag {
+
+/// 1-sigma uncertainty of each element from the model's published error model (WMM/WMMHR); for models without
+/// one (IGRF, user files) `available` is false and the values are 0.
+struct Uncertainty {
+  bool available = false;
+  double X_nT = 0, Y_nT = 0, Z_nT = 0, H_nT = 0, F_nT = 0, I_deg = 0, D_deg = 0;
+};
+
+/// Caution / blackout zones of the WMM: blackout where H <= 2000 nT, caution where 2000 < H <= 6000 nT.
+enum class Zone { ok, caution, blackout };
+const char* zone_name(Zone z) noexcept;  ///< "ok", "caution", "blackout"
+
+/// The magnetic elements and their annual rates at one point.
+struct FieldPoint {
+  double X_nT = 0, Y_nT = 0, Z_nT = 0, H_nT = 0, F_nT = 0;
+  double I_deg = 0;   ///< inclination (dip), positive down
+  double D_deg = 0;   ///< declination, positive east
+  std::optional<double> GV_deg;  ///< grid variation, defined for |lat| >= 55 deg only
+  double Xdot_nT_per_yr = 0, Ydot_nT_per_yr = 0, Zdot_nT_per_yr = 0, Hdot_nT_per_yr = 0, Fdot_nT_per_yr = 0;
+  double Idot_deg_per_yr = 0, Ddot_deg_per_yr = 0;
+  Uncertainty uncertainty;
+  Zone zone = Zone::ok;
+};
+
+class Model;  // defined in maghead/geomag/model.hpp
+
+/// A built-in model by name ("wmm2025", "wmmhr2025", "igrf14"), or a model read from a coefficient file when
+/// `name_or_path` is not a built-in name. Throws InputError (unknown name, unreadable or malformed file).
+/// Built-in models are created once and shared.
+std::shared_ptr<const Model> resolve_model(const std::string& name_or_path);
+
+/// The default model name: "wmm2025".
+inline constexpr std::string_view kDefaultModel = "wmm2025";
+
+/// Decimal year from "2025.5" or an ISO date "YYYY-MM-DD" (year + (day_of_year - 1) / days_in_year, as NOAA).
+/// Throws InputError prefixed with `where` for anything else.
+double parse_date(std::string_view text, const std::string& where);
+
+/// Validity of a query: latitude in [-90, 90], finite longitude, height in [-10, 1000] km, and the date inside the
+/// model's validity unless `extrapolate`. Throws InputError prefixed with `where`, giving the valid range.
+void check_query(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year,
+                 bool extrapolate, const std::string& where);
+
+/// Evaluates the model (no checks: call check_query first for user input).
+FieldPoint evaluate(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year);
+
+/// The model's name and validity (for messages and JSON output).
+std::string model_name(const Model& m);
+double valid_from(const Model& m);
+double valid_to(const Model& m);
+
+}  // namespace maghead::geomag

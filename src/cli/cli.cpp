@@ -1,0 +1,50 @@
+#include "cli.hpp"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <ostream>
+
+#include "commands.hpp"
+#include "maghead/error.hpp"
+
+namespace maghead::cli {
+
+int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  Context ctx{out, err};
+  try {
+    CLI::App app{"maghead: magnetometer and accelerometer readings to true heading, with the error to expect", "maghead"};
+    app.set_version_flag("--version", std::string("maghead ") + MAGHEAD_VERSION);
+    app.require_subcommand(1);
+    app.fallthrough(false);
+    register_scenario_commands(app, ctx);
+
+    std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments in reverse order
+    try {
+      app.parse(reversed);
+    } catch (const CLI::CallForHelp&) {
+      out << app.help();
+      return kExitOk;
+    } catch (const CLI::CallForAllHelp&) {
+      out << app.help("", CLI::AppFormatMode::All);
+      return kExitOk;
+    } catch (const CLI::CallForVersion&) {
+      out << app.version() << '\n';
+      return kExitOk;
+    } catch (const CLI::ParseError& e) {
+      // A subcommand's own help prints the subcommand's usage.
+      std::string msg = e.what();
+      std::replace(msg.begin(), msg.end(), '\n', ' ');
+      err << "maghead: usage error: " << msg << " (see 'maghead --help')\n";
+      return kExitBadInput;
+    }
+    return ctx.exit_code;
+  } catch (const InputError& e) {
+    err << "maghead: error: " << e.what() << '\n';
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    err << "maghead: internal error: " << e.what() << '\n';
+    return kExitInternal;
+  }
+}
+
+}  // namespace maghead::cli

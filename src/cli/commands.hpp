@@ -1,0 +1,19 @@
+#pragma once
+// Internal: how subcommands plug into the CLI. Each cmd_*.cpp defines one register_* function.
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <iosfwd>
+
+namespace maghead::cli {
+
+/// Streams and result shared by the subcommands of one run.
+struct Context {
+  std::ostream& out;
+  std::ostream& err;
+  int exit_code = 0;
+};
+
+/// Registers `example` and `scenario`.
+void register_scenario_commands(CLI::App& app, Context& ctx);
+
+}  // namespace maghead::cli

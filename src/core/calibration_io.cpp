@@ -1,0 +1,69 @@
+#include "maghead/calibration_io.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+#include "maghead/error.hpp"
+#include "maghead/json_input.hpp"
+
+namespace maghead {
+
+namespace {
+nlohmann::json mat_rows(const Mat3& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2)});
+  return rows;
+}
+// W is rejected when it is this close to singular (reciprocal condition number): the correction would amplify
+// noise by more than 1e12.
+constexpr double kMinReciprocalCondition = 1e-12;
+// Agreement required between soft_iron and correction when a file gives both (dimensionless).
+constexpr double kInverseAgreementTol = 1e-6;
+}  // namespace
+
+MagCalibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
+  JsonObject o(j, source);
+  MagCalibration cal;
+  cal.hard_iron_b = o.vec3("hard_iron");
+  const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
+  if (!has_w && !has_c) o.fail("soft_iron", "required key is missing (give soft_iron, W = I + M_m, or correction, W^-1)");
+  Mat3 W = Mat3::Identity();
+  if (has_w) W = o.mat3("soft_iron");
+  if (has_c) {
+    const Mat3 C = o.mat3("correction");
+    const Eigen::JacobiSVD<Mat3> svd(C);
+    const auto s = svd.singularValues();
+    if (!(s(2) > kMinReciprocalCondition * s(0))) o.fail("correction", "matrix is singular");
+    if (has_w) {
+      if ((W * C - Mat3::Identity()).cwiseAbs().maxCoeff() > kInverseAgreementTol)
+        o.fail("correction", "is not the inverse of soft_iron");
+    } else {
+      W = C.inverse();
+    }
+  }
+  const Eigen::JacobiSVD<Mat3> svd(W);
+  const auto s = svd.singularValues();
+  if (!(s(2) > kMinReciprocalCondition * s(0))) o.fail("soft_iron", "matrix is singular and cannot be inverted");
+  cal.W = W;
+  // Informative keys: checked for type so a corrupted file is noticed, values not used.
+  for (const char* k : {"field_magnitude", "residual_rms", "fit_error_percent", "coverage", "condition_number",
+                        "samples_used", "heading_error_deg"})
+    if (o.has(k)) (void)o.number(k);
+  for (const char* k : {"method", "status", "model", "unit"})
+    if (o.has(k)) (void)o.string(k);
+  if (o.has("notes")) (void)o.raw("notes");
+  o.finish();
+  return cal;
+}
+
+MagCalibration load_calibration_file(const std::string& path) { return calibration_from_json(load_json_file(path), path); }
+
+nlohmann::json calibration_core_json(const MagCalibration& cal) {
+  nlohmann::json j;
+  j["hard_iron"] = {cal.hard_iron_b.x(), cal.hard_iron_b.y(), cal.hard_iron_b.z()};
+  j["soft_iron"] = mat_rows(cal.W);
+  j["correction"] = mat_rows(cal.correction());
+  return j;
+}
+
+}  // namespace maghead

@@ -1,0 +1,58 @@
+// The calibration file: required keys, W/correction agreement, rejection of singular and unknown input.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include "maghead/calibration_io.hpp"
+#include "maghead/error.hpp"
+#include "maghead/json_input.hpp"
+
+namespace maghead {
+namespace {
+
+std::string error_of(const std::string& text) {
+  try {
+    calibration_from_json(parse_json_text(text, "cal.json"), "cal.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CalibrationIo, RoundTripThroughJson) {
+  MagCalibration cal;
+  cal.hard_iron_b = Vec3(1.5, -2.25, 0.125);
+  cal.W << 1.02, 0.01, -0.003, 0.01, 0.97, 0.002, -0.003, 0.002, 1.01;
+  const auto j = calibration_core_json(cal);
+  const MagCalibration back = calibration_from_json(parse_json_text(j.dump(), "x"), "x");
+  EXPECT_EQ(back.hard_iron_b, cal.hard_iron_b);
+  EXPECT_LT((back.W - cal.W).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+TEST(CalibrationIo, CorrectionAloneIsInverted) {
+  const auto cal = calibration_from_json(
+      parse_json_text(R"({"hard_iron":[0,0,0],"correction":[[2,0,0],[0,4,0],[0,0,0.5]]})", "x"), "x");
+  EXPECT_NEAR(cal.W(0, 0), 0.5, 1e-15);
+  EXPECT_NEAR(cal.W(1, 1), 0.25, 1e-15);
+  EXPECT_NEAR(cal.W(2, 2), 2.0, 1e-15);
+}
+
+TEST(CalibrationIo, Rejections) {
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0]})").find("key 'soft_iron': required"), std::string::npos);
+  EXPECT_NE(error_of(R"({"soft_iron":[[1,0,0],[0,1,0],[0,0,1]]})").find("key 'hard_iron'"), std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,0]]})").find("singular"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]],)"
+                     R"("correction":[[2,0,0],[0,1,0],[0,0,1]]})")
+                .find("not the inverse"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]],"hardiron":1})")
+                .find("key 'hardiron': unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,1]],"residual_rms":"x"})")
+                .find("key 'residual_rms'"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace maghead
