@@ -2,6 +2,7 @@
 add_library(maghead_cli STATIC
   cli.cpp
   output.cpp
+  columns.cpp
   cmd_scenario.cpp
 )
 target_include_directories(maghead_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
