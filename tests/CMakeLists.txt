@@ -25,5 +25,6 @@ maghead_add_test(core_tests
   core/example_6_1_test.cpp
   core/json_input_test.cpp
   core/calibration_io_test.cpp
+  core/csv_test.cpp
   core/cli_scenario_test.cpp
 )

@@ -19,6 +19,12 @@ nlohmann::json mat_rows(const Mat3& m) {
 constexpr double kMinReciprocalCondition = 1e-12;
 // Agreement required between soft_iron and correction when a file gives both (dimensionless).
 constexpr double kInverseAgreementTol = 1e-6;
+
+bool is_singular(const Mat3& m) {
+  const Eigen::JacobiSVD<Mat3> svd(m);
+  const Vec3& s = svd.singularValues();
+  return !(s(2) > kMinReciprocalCondition * s(0));
+}
 }  // namespace
 
 MagCalibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
@@ -31,9 +37,7 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
   if (has_w) W = o.mat3("soft_iron");
   if (has_c) {
     const Mat3 C = o.mat3("correction");
-    const Eigen::JacobiSVD<Mat3> svd(C);
-    const auto s = svd.singularValues();
-    if (!(s(2) > kMinReciprocalCondition * s(0))) o.fail("correction", "matrix is singular");
+    if (is_singular(C)) o.fail("correction", "matrix is singular");
     if (has_w) {
       if ((W * C - Mat3::Identity()).cwiseAbs().maxCoeff() > kInverseAgreementTol)
         o.fail("correction", "is not the inverse of soft_iron");
@@ -41,9 +45,7 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
       W = C.inverse();
     }
   }
-  const Eigen::JacobiSVD<Mat3> svd(W);
-  const auto s = svd.singularValues();
-  if (!(s(2) > kMinReciprocalCondition * s(0))) o.fail("soft_iron", "matrix is singular and cannot be inverted");
+  if (is_singular(W)) o.fail("soft_iron", "matrix is singular and cannot be inverted");
   cal.W = W;
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
   for (const char* k : {"field_magnitude", "residual_rms", "fit_error_percent", "coverage", "condition_number",

@@ -1,0 +1,100 @@
+// The streaming CSV reader: header handling, quoting, line ends, numbers, and its messages.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "maghead/csv.hpp"
+#include "maghead/error.hpp"
+
+namespace maghead {
+namespace {
+
+std::string error_of(const std::string& text) {
+  try {
+    std::istringstream in(text);
+    CsvReader r(in, "log.csv");
+    while (r.next()) {
+    }
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Csv, HeaderBomCrlfBlankLinesAndQuotes) {
+  std::istringstream in("\xEF\xBB\xBFt_s, \"Magnetometer X (uT)\",note\r\n\r\n1.5,2,\"a, \"\"b\"\"\"\r\n  \n3,4,c\n");
+  CsvReader r(in, "log.csv");
+  ASSERT_EQ(r.header().size(), 3u);
+  EXPECT_EQ(r.header()[0], "t_s");
+  EXPECT_EQ(r.header()[1], "Magnetometer X (uT)");
+  EXPECT_EQ(r.find("note"), 2u);
+  ASSERT_TRUE(r.next());
+  EXPECT_EQ(r.line_number(), 3u);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_EQ(r.field(2), "a, \"b\"");
+  ASSERT_TRUE(r.next());
+  EXPECT_EQ(r.line_number(), 5u);
+  EXPECT_EQ(r.field(2), "c");
+  EXPECT_FALSE(r.next());
+}
+
+TEST(Csv, BadHeaders) {
+  EXPECT_NE(error_of("").find("log.csv: empty file"), std::string::npos);
+  EXPECT_NE(error_of("\n\n").find("empty file"), std::string::npos);
+  EXPECT_NE(error_of("a,b,a\n1,2,3\n").find("log.csv:1: duplicated column 'a'"), std::string::npos);
+  EXPECT_NE(error_of("a,,b\n").find("empty column name"), std::string::npos);
+  EXPECT_NE(error_of("\"a,b\n").find("unterminated quote"), std::string::npos);
+}
+
+TEST(Csv, RequireNamesTheMissingColumnAndTheHeader) {
+  std::istringstream in("mx,my\n1,2\n");
+  CsvReader r(in, "log.csv");
+  try {
+    r.require("mz");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "log.csv: missing required column 'mz' (the header has: mx, my)");
+  }
+}
+
+TEST(Csv, RowWithBrokenQuoteIsReportedNotFatal) {
+  std::istringstream in("a,b\n1,\"2\n3,4\n");
+  CsvReader r(in, "log.csv");
+  ASSERT_TRUE(r.next());
+  EXPECT_EQ(r.row_error(), "unterminated quote");
+  ASSERT_TRUE(r.next());
+  EXPECT_TRUE(r.row_error().empty());
+  EXPECT_EQ(r.field(1), "4");
+}
+
+TEST(Csv, Numbers) {
+  double x = 0;
+  EXPECT_EQ(parse_number("1.25", x), NumberStatus::ok);
+  EXPECT_EQ(x, 1.25);
+  EXPECT_EQ(parse_number(" -3e-2 ", x), NumberStatus::ok);
+  EXPECT_EQ(x, -0.03);
+  EXPECT_EQ(parse_number("+7", x), NumberStatus::ok);
+  EXPECT_EQ(x, 7.0);
+  EXPECT_EQ(parse_number("1e-400", x), NumberStatus::ok);  // underflows to 0: a valid tiny number
+  EXPECT_EQ(parse_number("", x), NumberStatus::empty);
+  EXPECT_EQ(parse_number("  ", x), NumberStatus::empty);
+  EXPECT_EQ(parse_number("nan", x), NumberStatus::not_finite);
+  EXPECT_EQ(parse_number("-inf", x), NumberStatus::not_finite);
+  EXPECT_EQ(parse_number("1e999", x), NumberStatus::not_finite);
+  EXPECT_EQ(parse_number("1.2.3", x), NumberStatus::invalid);
+  EXPECT_EQ(parse_number("12abc", x), NumberStatus::invalid);
+  EXPECT_EQ(parse_number("+", x), NumberStatus::invalid);
+  EXPECT_EQ(parse_number("0x10", x), NumberStatus::invalid);
+}
+
+TEST(Csv, VeryLongLine) {
+  std::string line(1 << 20, '9');
+  std::istringstream in("a\n" + line + "\n");
+  CsvReader r(in, "log.csv");
+  ASSERT_TRUE(r.next());
+  double x = 0;
+  EXPECT_EQ(parse_number(r.field(0), x), NumberStatus::not_finite);
+}
+
+}  // namespace
+}  // namespace maghead
