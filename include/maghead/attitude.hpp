@@ -17,9 +17,9 @@ Mat3 dcm_body_from_nav(const Euler& e) noexcept;
 
 /// Result of euler_from_dcm.
 struct EulerFromDcm {
-  Euler euler;          ///< roll (-pi, pi], pitch [-pi/2, pi/2], yaw [0, 2 pi)
-  bool gimbal_lock;     ///< true when |pitch| is within kGimbalLockTol_rad of pi/2: roll and yaw are not separable;
-                        ///< roll is then set to 0 and yaw carries yaw - roll (pitch +90 deg) or yaw + roll (-90 deg)
+  Euler euler;       ///< roll (-pi, pi], pitch [-pi/2, pi/2], yaw [0, 2 pi)
+  bool gimbal_lock;  ///< true when |pitch| is within kGimbalLockTol_rad of pi/2: roll and yaw are not separable;
+                     ///< roll is then set to 0 and yaw carries yaw - roll (pitch +90 deg) or yaw + roll (-90 deg)
 };
 
 /// Pitch within this angle of +/-90 deg counts as gimbal lock (about 0.0002 deg).

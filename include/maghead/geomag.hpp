@@ -29,8 +29,8 @@ const char* zone_name(Zone z) noexcept;  ///< "ok", "caution", "blackout"
 /// The magnetic elements and their annual rates at one point.
 struct FieldPoint {
   double X_nT = 0, Y_nT = 0, Z_nT = 0, H_nT = 0, F_nT = 0;
-  double I_deg = 0;   ///< inclination (dip), positive down
-  double D_deg = 0;   ///< declination, positive east
+  double I_deg = 0;              ///< inclination (dip), positive down
+  double D_deg = 0;              ///< declination, positive east
   std::optional<double> GV_deg;  ///< grid variation, defined for |lat| >= 55 deg only
   double Xdot_nT_per_yr = 0, Ydot_nT_per_yr = 0, Zdot_nT_per_yr = 0, Hdot_nT_per_yr = 0, Fdot_nT_per_yr = 0;
   double Idot_deg_per_yr = 0, Ddot_deg_per_yr = 0;

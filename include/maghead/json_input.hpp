@@ -26,15 +26,15 @@ class JsonObject {
   bool has(const std::string& key) const;
   const nlohmann::json& raw(const std::string& key);  ///< marks the key as read; throws if missing
 
-  double number(const std::string& key);                          ///< required finite number
-  double number_or(const std::string& key, double fallback);      ///< optional finite number
-  std::string string(const std::string& key);                     ///< required string
+  double number(const std::string& key);                      ///< required finite number
+  double number_or(const std::string& key, double fallback);  ///< optional finite number
+  std::string string(const std::string& key);                 ///< required string
   std::optional<std::string> optional_string(const std::string& key);
-  Vec3 vec3(const std::string& key);                              ///< required array of 3 finite numbers
+  Vec3 vec3(const std::string& key);  ///< required array of 3 finite numbers
   Vec3 vec3_or(const std::string& key, const Vec3& fallback);
-  Mat3 mat3(const std::string& key);                              ///< required 3x3 array of rows
+  Mat3 mat3(const std::string& key);  ///< required 3x3 array of rows
   Mat3 mat3_or(const std::string& key, const Mat3& fallback);
-  JsonObject object(const std::string& key);                      ///< required nested object
+  JsonObject object(const std::string& key);  ///< required nested object
   std::optional<JsonObject> optional_object(const std::string& key);
 
   /// Throws InputError naming the first key that was present but never read.

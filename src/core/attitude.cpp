@@ -12,7 +12,7 @@ Mat3 dcm_body_from_nav(const Euler& e) noexcept {
   const double sth = std::sin(e.pitch_rad), cth = std::cos(e.pitch_rad);
   const double spsi = std::sin(e.yaw_rad), cpsi = std::cos(e.yaw_rad);
   Mat3 C;
-  C << cth * cpsi, cth * spsi, -sth,                                               //
+  C << cth * cpsi, cth * spsi, -sth,                                                  //
       -cphi * spsi + sphi * sth * cpsi, cphi * cpsi + sphi * sth * spsi, sphi * cth,  //
       sphi * spsi + cphi * sth * cpsi, -sphi * cpsi + cphi * sth * spsi, cphi * cth;
   return C;

@@ -32,7 +32,8 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
   MagCalibration cal;
   cal.hard_iron_b = o.vec3("hard_iron");
   const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
-  if (!has_w && !has_c) o.fail("soft_iron", "required key is missing (give soft_iron, W = I + M_m, or correction, W^-1)");
+  if (!has_w && !has_c)
+    o.fail("soft_iron", "required key is missing (give soft_iron, W = I + M_m, or correction, W^-1)");
   Mat3 W = Mat3::Identity();
   if (has_w) W = o.mat3("soft_iron");
   if (has_c) {
@@ -58,7 +59,9 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
   return cal;
 }
 
-MagCalibration load_calibration_file(const std::string& path) { return calibration_from_json(load_json_file(path), path); }
+MagCalibration load_calibration_file(const std::string& path) {
+  return calibration_from_json(load_json_file(path), path);
+}
 
 nlohmann::json calibration_core_json(const MagCalibration& cal) {
   nlohmann::json j;

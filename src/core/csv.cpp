@@ -39,10 +39,14 @@ NumberStatus parse_number(std::string_view text, double& out) noexcept {
 
 const char* describe(NumberStatus s) noexcept {
   switch (s) {
-    case NumberStatus::ok: return "ok";
-    case NumberStatus::empty: return "empty field";
-    case NumberStatus::not_finite: return "not a finite number";
-    case NumberStatus::invalid: return "not a number";
+    case NumberStatus::ok:
+      return "ok";
+    case NumberStatus::empty:
+      return "empty field";
+    case NumberStatus::not_finite:
+      return "not a finite number";
+    case NumberStatus::invalid:
+      return "not a number";
   }
   return "not a number";
 }
@@ -102,8 +106,7 @@ CsvReader::CsvReader(std::istream& in, std::string source) : in_(in), source_(st
       static_cast<unsigned char>(line_[1]) == 0xBB && static_cast<unsigned char>(line_[2]) == 0xBF) {
     line_.erase(0, 3);
   }
-  if (!split_csv_line(line_, fields_, unquoted_))
-    throw InputError(where() + "unterminated quote in the header");
+  if (!split_csv_line(line_, fields_, unquoted_)) throw InputError(where() + "unterminated quote in the header");
   std::set<std::string> seen;
   for (const auto f : fields_) {
     std::string name(trim(f));

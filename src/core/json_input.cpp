@@ -32,8 +32,8 @@ nlohmann::json parse_json_text(std::string_view text, const std::string& source)
     }
     std::string what = e.what();
     const auto p = what.find("syntax error");
-    throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) + ": invalid JSON: " +
-                     (p == std::string::npos ? what : what.substr(p)));
+    throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                     ": invalid JSON: " + (p == std::string::npos ? what : what.substr(p)));
   } catch (const nlohmann::json::exception& e) {
     // out_of_range.406: a number literal too large for a double.
     std::string what = e.what();
@@ -85,9 +85,7 @@ double JsonObject::to_number(const nlohmann::json& v, const std::string& key) co
 
 double JsonObject::number(const std::string& key) { return to_number(raw(key), key); }
 
-double JsonObject::number_or(const std::string& key, double fallback) {
-  return has(key) ? number(key) : fallback;
-}
+double JsonObject::number_or(const std::string& key, double fallback) { return has(key) ? number(key) : fallback; }
 
 std::string JsonObject::string(const std::string& key) {
   const auto& v = raw(key);

@@ -11,7 +11,7 @@
 namespace maghead {
 namespace {
 
-constexpr double kOrthoTol = 1e-14;     // |C C^T - I| for products of 3 rotations in double precision
+constexpr double kOrthoTol = 1e-14;         // |C C^T - I| for products of 3 rotations in double precision
 constexpr double kRoundTripTol_rad = 1e-9;  // asin near |pitch| = 80 deg loses ~1/cos(pitch) of 1e-16 relative
 
 TEST(Attitude, OrthonormalDetPlusOneOverRandomAttitudes) {

@@ -18,10 +18,10 @@ const char* kExampleScenario = R"({"attitude_deg": {"roll": 4, "pitch": -6, "yaw
  "hard_iron_body_uT": [-1, -0.5, 1],
  "soft_iron_body": [[0.012, -0.014, 0.006], [-0.008, 0.007, 0.017], [0.003, -0.019, -0.011]]})";
 
-const char* kKeys[] = {"dcm_nav_to_body", "earth_field_ned_uT", "total_field_ned_uT", "total_field_body_uT",
-                       "soft_iron_factor", "magnetometer_body_uT", "roll_measured_rad", "pitch_measured_rad",
-                       "heading_y_uT", "heading_x_uT", "magnetic_heading_deg", "magnetic_heading_rad",
-                       "declination_used_deg", "true_heading_deg", "true_heading_rad", "heading_error_deg",
+const char* kKeys[] = {"dcm_nav_to_body",      "earth_field_ned_uT",   "total_field_ned_uT",   "total_field_body_uT",
+                       "soft_iron_factor",     "magnetometer_body_uT", "roll_measured_rad",    "pitch_measured_rad",
+                       "heading_y_uT",         "heading_x_uT",         "magnetic_heading_deg", "magnetic_heading_rad",
+                       "declination_used_deg", "true_heading_deg",     "true_heading_rad",     "heading_error_deg",
                        "heading_error_rad"};
 
 TEST(CliExample, JsonHasEveryKeyAndTheSeedNumbers) {
@@ -39,7 +39,7 @@ TEST(CliExample, JsonHasEveryKeyAndTheSeedNumbers) {
 TEST(CliExample, TableShowsTheSeedDigitsInOrder) {
   const auto r = run_cli({"example"});
   ASSERT_EQ(r.code, 0) << r.err;
-  const char* in_order[] = {"0.861281226", "33.94829280", "35.94829280", "36.38024145", "1.012000000",
+  const char* in_order[] = {"0.861281226", "33.94829280", "35.94829280",  "36.38024145", "1.012000000",
                             "36.16484265", "0.071558499", "-0.107337749", "14.85128",    "32.82364",
                             "24.344700",   "0.424895188", "10.300000000", "34.644700",   "4.644700992"};
   std::size_t pos = 0;
@@ -82,19 +82,25 @@ TEST(CliScenario, BadInputExitsTwoNamingFileAndKey) {
        "key 'attitude_deg': required key is missing"},
       {"missing field key", R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "dip_deg": 40}})",
        "key 'earth_field.declination_deg'"},
-      {"wrong type", R"({"attitude_deg": {"yaw": "30"}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
+      {"wrong type",
+       R"({"attitude_deg": {"yaw": "30"}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
        "key 'attitude_deg.yaw': expected a number"},
-      {"2x3 matrix", R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40},
+      {"2x3 matrix",
+       R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40},
         "soft_iron_body": [[0,0,0],[0,0,0]]})",
        "key 'soft_iron_body': expected a 3x3 matrix"},
-      {"non-finite", R"({"attitude_deg": {"yaw": 1e400}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
+      {"non-finite",
+       R"({"attitude_deg": {"yaw": 1e400}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
        "number overflow"},
-      {"unknown key", R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40},
+      {"unknown key",
+       R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40},
         "hard_iron_uT": [1,2,3]})",
        "key 'hard_iron_uT': unknown key"},
-      {"unknown nested", R"({"attitude_deg": {"yaw": 1, "rol": 2}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
+      {"unknown nested",
+       R"({"attitude_deg": {"yaw": 1, "rol": 2}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})",
        "key 'attitude_deg.rol': unknown key"},
-      {"dip range", R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 95}})",
+      {"dip range",
+       R"({"attitude_deg": {"yaw": 1}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 95}})",
        "key 'earth_field.dip_deg'"},
       {"not an object", "[1, 2]", "expected a JSON object"},
   };
@@ -114,14 +120,16 @@ TEST(CliScenario, BadInputExitsTwoNamingFileAndKey) {
 
 TEST(CliScenario, UndefinedHeadingExitsThree) {
   // Field straight down and level sensor: no horizontal component.
-  TempFile vertical(R"({"attitude_deg": {"yaw": 10}, "earth_field": {"magnitude_uT": 50, "declination_deg": 0, "dip_deg": 90}})",
-                    "v.json");
+  TempFile vertical(
+      R"({"attitude_deg": {"yaw": 10}, "earth_field": {"magnitude_uT": 50, "declination_deg": 0, "dip_deg": 90}})",
+      "v.json");
   const auto r = run_cli({"scenario", vertical.path(), "--json"});
   EXPECT_EQ(r.code, 3);
   EXPECT_TRUE(r.out.empty());
   EXPECT_NE(r.err.find("horizontal field"), std::string::npos) << r.err;
-  TempFile nose_up(R"({"attitude_deg": {"pitch": 90}, "earth_field": {"magnitude_uT": 50, "declination_deg": 0, "dip_deg": 60}})",
-                   "p.json");
+  TempFile nose_up(
+      R"({"attitude_deg": {"pitch": 90}, "earth_field": {"magnitude_uT": 50, "declination_deg": 0, "dip_deg": 60}})",
+      "p.json");
   const auto p = run_cli({"scenario", nose_up.path()});
   EXPECT_EQ(p.code, 3);
   EXPECT_NE(p.err.find("pitch"), std::string::npos) << p.err;

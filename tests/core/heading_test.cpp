@@ -87,10 +87,12 @@ TEST(SensorModel, NoiseHasRequestedSigma) {
   std::mt19937_64 rng(1);
   const int n = 200000;
   double s2 = 0.0, mean = 0.0;
-  const Vec3 clean = magnetometer_measurement(Mat3::Identity(), Vec3(10, 0, 0), Vec3::Zero(), Vec3::Zero(), Mat3::Zero());
+  const Vec3 clean =
+      magnetometer_measurement(Mat3::Identity(), Vec3(10, 0, 0), Vec3::Zero(), Vec3::Zero(), Mat3::Zero());
   for (int i = 0; i < n; ++i) {
-    const Vec3 d = magnetometer_measurement(Mat3::Identity(), Vec3(10, 0, 0), Vec3::Zero(), Vec3::Zero(),
-                                            Mat3::Zero(), 0.3, rng) - clean;
+    const Vec3 d =
+        magnetometer_measurement(Mat3::Identity(), Vec3(10, 0, 0), Vec3::Zero(), Vec3::Zero(), Mat3::Zero(), 0.3, rng) -
+        clean;
     mean += d.y();
     s2 += d.y() * d.y();
   }

@@ -26,8 +26,7 @@ TEST(JsonInput, InvalidJsonNamesLineAndColumn) {
 }
 
 TEST(JsonInput, NanLiteralIsRejected) {
-  EXPECT_NE(message_of("{\"a\": NaN}", [](JsonObject& o) { o.number("a"); }).find("invalid JSON"),
-            std::string::npos);
+  EXPECT_NE(message_of("{\"a\": NaN}", [](JsonObject& o) { o.number("a"); }).find("invalid JSON"), std::string::npos);
 }
 
 TEST(JsonInput, HugeNumberIsNotFinite) {
