@@ -4,6 +4,7 @@ project(maghead VERSION 0.1.0 DESCRIPTION "Magnetometer to true heading, with ca
 option(MAGHEAD_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(MAGHEAD_BUILD_APPS "Build the maghead command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(MAGHEAD_BUILD_BENCHMARKS "Build the Google Benchmark programs (needs libbenchmark-dev, libgeographiclib-dev)" OFF)
+option(MAGHEAD_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
 option(MAGHEAD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -24,7 +25,11 @@ find_package(Threads REQUIRED)
 add_library(maghead_build_flags INTERFACE)
 target_compile_options(maghead_build_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)  # GCC 12 false positive in std::string (PR 105329)
-if(MAGHEAD_SANITIZE)
+if(MAGHEAD_BUILD_FUZZERS)
+  # Coverage instrumentation for the whole library, so libFuzzer sees into the parsers.
+  target_compile_options(maghead_build_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  target_link_options(maghead_build_flags INTERFACE -fsanitize=address,undefined)
+elseif(MAGHEAD_SANITIZE)
   target_compile_options(maghead_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(maghead_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
@@ -41,6 +46,10 @@ if(MAGHEAD_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+
+if(MAGHEAD_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 if(MAGHEAD_BUILD_BENCHMARKS)
