@@ -5,9 +5,10 @@ CMAKE_FLAGS ?=
 
 # Debian packages the build needs (apt names). GeographicLib is a test oracle and benchmark peer only.
 DEB_PACKAGES := build-essential cmake libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev \
-                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev
+                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev \
+                clang clang-format clang-tidy libclang-rt-dev
 
-.PHONY: all deps configure build run test bench clean
+.PHONY: all deps configure build run test bench fuzz clean
 
 all: build
 
@@ -36,6 +37,11 @@ test: build
 bench: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DMAGHEAD_BUILD_BENCHMARKS=ON $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
+
+# libFuzzer targets (clang), each run for FUZZ_SECONDS.
+FUZZ_SECONDS ?= 60
+fuzz: deps
+	tools/fuzz.sh $(FUZZ_SECONDS)
 
 clean:
 	rm -rf $(BUILD)
