@@ -5,15 +5,22 @@ CMAKE_FLAGS ?=
 
 # Debian packages the build needs (apt names). GeographicLib is a test oracle and benchmark peer only.
 DEB_PACKAGES := build-essential cmake libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev \
-                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev \
-                clang clang-format clang-tidy libclang-rt-dev
+                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev
+# Extra tools for the CI lanes and fuzzing (not needed to build, run or test).
+DEV_PACKAGES := clang clang-format clang-tidy libclang-rt-dev
 
-.PHONY: all deps configure build run test bench fuzz clean
+.PHONY: all deps deps-dev install-packages configure build run test bench fuzz clean
 
 all: build
 
 deps:
-	@missing=""; for p in $(DEB_PACKAGES); do \
+	@$(MAKE) --no-print-directory install-packages PACKAGES="$(DEB_PACKAGES)"
+
+deps-dev: deps
+	@$(MAKE) --no-print-directory install-packages PACKAGES="$(DEV_PACKAGES)"
+
+install-packages:
+	@missing=""; for p in $(PACKAGES); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q 'install ok installed' || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
@@ -40,7 +47,7 @@ bench: deps
 
 # libFuzzer targets (clang), each run for FUZZ_SECONDS.
 FUZZ_SECONDS ?= 60
-fuzz: deps
+fuzz: deps-dev
 	tools/fuzz.sh $(FUZZ_SECONDS)
 
 clean:
