@@ -9,7 +9,6 @@ add_library(maghead
   core/json_input.cpp
   core/csv.cpp
   core/scenario.cpp
-  core/scenario_model_field.cpp
 )
 add_library(maghead::maghead ALIAS maghead)
 target_compile_features(maghead PUBLIC cxx_std_20)
@@ -22,4 +21,7 @@ target_link_libraries(maghead
 set_target_properties(maghead PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Areas (each adds its sources to the maghead target):
-# add_subdirectory(geomag)
+add_subdirectory(geomag)
+add_subdirectory(pipeline)
+add_subdirectory(budget)
+add_subdirectory(calibration)

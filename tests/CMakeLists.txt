@@ -26,5 +26,30 @@ maghead_add_test(core_tests
   core/json_input_test.cpp
   core/calibration_io_test.cpp
   core/csv_test.cpp
+  core/guards_test.cpp
   core/cli_scenario_test.cpp
 )
+
+maghead_add_test(geomag_tests
+  geomag/official_values_test.cpp
+  geomag/engine_test.cpp
+  geomag/readers_test.cpp
+  geomag/cli_field_test.cpp
+)
+
+maghead_add_test(pipeline_tests
+  pipeline/axes_test.cpp
+  pipeline/fast_trig_test.cpp
+  pipeline/pipeline_test.cpp
+  pipeline/cli_heading_test.cpp
+)
+target_include_directories(pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
+# Real-data validation on BROAD (prints docs/heading.md's figures; skips without ../shared).
+add_executable(validate_broad ${PROJECT_SOURCE_DIR}/tools/validate_broad/validate_broad.cpp)
+target_link_libraries(validate_broad PRIVATE maghead fmt::fmt-header-only maghead_build_flags)
+target_compile_definitions(validate_broad PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_SHARED_DIR}")
+add_test(NAME pipeline.validate_broad COMMAND validate_broad --check)
+
+maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
+
+maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)

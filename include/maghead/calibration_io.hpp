@@ -5,7 +5,8 @@
 /// Required: `hard_iron` (3-vector b_m, unit of the magnetometer data) and `soft_iron` (3x3 rows, W = I_3 + M_m)
 /// or `correction` (3x3 rows, W^-1); if both are present they must agree (|W C - I| < 1e-6).
 /// Informative (type-checked, otherwise ignored): `field_magnitude`, `method`, `residual_rms`, `fit_error_percent`,
-/// `coverage`, `condition_number`, `samples_used`, `status`, `notes`, `model`, `heading_error_deg`, `unit`.
+/// `coverage`, `condition_number`, `samples_used`, `status`, `notes`, `model`, `heading_error_deg`, `unit`,
+/// `raw_residual_rms`, `outliers`, `repeated_rows_removed`.
 /// Any other key is an error.
 #include <nlohmann/json.hpp>
 #include <string>

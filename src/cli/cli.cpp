@@ -17,6 +17,10 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     app.require_subcommand(1);
     app.fallthrough(false);
     register_scenario_commands(app, ctx);
+    register_field_commands(app, ctx);
+    register_heading_command(app, ctx);
+    register_budget_command(app, ctx);
+    register_calibrate_command(app, ctx);
 
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments in reverse order
     try {

@@ -15,5 +15,13 @@ struct Context {
 
 /// Registers `example` and `scenario`.
 void register_scenario_commands(CLI::App& app, Context& ctx);
+/// Registers `heading`.
+void register_heading_command(CLI::App& app, Context& ctx);
+/// Registers `budget`.
+void register_budget_command(CLI::App& app, Context& ctx);
+/// Registers `calibrate`.
+void register_calibrate_command(CLI::App& app, Context& ctx);
+/// Registers `field` and `grid`.
+void register_field_commands(CLI::App& app, Context& ctx);
 
 }  // namespace maghead::cli

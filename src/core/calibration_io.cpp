@@ -50,7 +50,7 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
   cal.W = W;
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
   for (const char* k : {"field_magnitude", "residual_rms", "fit_error_percent", "coverage", "condition_number",
-                        "samples_used", "heading_error_deg"})
+                        "samples_used", "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed"})
     if (o.has(k)) (void)o.number(k);
   for (const char* k : {"method", "status", "model", "unit"})
     if (o.has(k)) (void)o.string(k);

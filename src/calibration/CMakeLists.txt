@@ -1,0 +1,9 @@
+# Magnetometer calibration (include/maghead/calibration.hpp).
+target_sources(maghead PRIVATE
+  calibration.cpp
+  attitude_aided.cpp
+  algebraic_fit.cpp
+  geometric_fit.cpp
+  checks.cpp
+  robust.cpp
+)

@@ -1,0 +1,233 @@
+// Magnetometer-only calibration (sphere, diagonal, ellipsoid), coverage, names and the result JSON.
+#include "maghead/calibration.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <cmath>
+
+#include "algebraic_fit.hpp"
+#include "checks.hpp"
+#include "geometric_fit.hpp"
+#include "maghead/calibration_io.hpp"
+#include "maghead/conventions.hpp"
+#include "robust.hpp"
+
+namespace maghead {
+
+const char* calibration_model_name(CalibrationModel m) noexcept {
+  switch (m) {
+    case CalibrationModel::sphere: return "sphere";
+    case CalibrationModel::diagonal: return "diagonal";
+    case CalibrationModel::ellipsoid: return "ellipsoid";
+    case CalibrationModel::attitude_aided: return "attitude-aided";
+  }
+  return "ellipsoid";
+}
+
+std::optional<CalibrationModel> parse_calibration_model(std::string_view name) noexcept {
+  for (const CalibrationModel m : {CalibrationModel::sphere, CalibrationModel::diagonal, CalibrationModel::ellipsoid,
+                                   CalibrationModel::attitude_aided})
+    if (name == calibration_model_name(m)) return m;
+  return std::nullopt;
+}
+
+const char* calibration_status_name(CalibrationStatus s) noexcept {
+  return s == CalibrationStatus::ok ? "ok" : "refused";
+}
+
+const char* refusal_reason_name(RefusalReason r) noexcept {
+  switch (r) {
+    case RefusalReason::none: return "none";
+    case RefusalReason::too_few_samples: return "too few samples";
+    case RefusalReason::single_axis_rotation: return "rotation about one axis only";
+    case RefusalReason::low_coverage: return "coverage too low";
+    case RefusalReason::not_an_ellipsoid: return "not an ellipsoid";
+    case RefusalReason::ill_conditioned: return "parameters not determined";
+  }
+  return "none";
+}
+
+double direction_coverage(std::span<const Vec3> v) {
+  constexpr int kBands = 10, kSectors = 10;  // equal height in z = equal area (Archimedes)
+  std::array<bool, kBands * kSectors> hit{};
+  int count = 0;
+  for (const Vec3& x : v) {
+    const double n = x.norm();
+    if (!(n > 0.0)) continue;
+    const int band = std::clamp(static_cast<int>((x.z() / n + 1.0) * 0.5 * kBands), 0, kBands - 1);
+    const int sector = std::clamp(static_cast<int>((std::atan2(x.y(), x.x()) + kPi) / kTwoPi * kSectors), 0,
+                                  kSectors - 1);
+    bool& h = hit[static_cast<std::size_t>(band * kSectors + sector)];
+    count += h ? 0 : 1;
+    h = true;
+  }
+  return count / static_cast<double>(kBands * kSectors);
+}
+
+namespace {
+
+using calib::ShapeParameters;
+
+ShapeParameters shape_of(CalibrationModel m) {
+  switch (m) {
+    case CalibrationModel::sphere: return ShapeParameters::scalar;
+    case CalibrationModel::diagonal: return ShapeParameters::diagonal;
+    default: return ShapeParameters::symmetric;
+  }
+}
+
+// Symmetric square root of a symmetric positive definite matrix.
+Mat3 sqrt_spd(const Mat3& M) {
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(M);
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() *
+         es.eigenvectors().transpose();
+}
+
+// Initial (b, S = W^-1) for the model and the magnitude F_ref it maps to. Returns false (r refused) when the
+// algebraic fit has no ellipsoid.
+bool initial_estimate(CalibrationResult& r, std::span<const Vec3> m, const calib::Normalisation& nrm,
+                      const calib::SphereFit& sphere, const CalibrationOptions& o, Vec3& b, Mat3& S, double& F_ref) {
+  if (r.model != CalibrationModel::ellipsoid) {
+    F_ref = o.field_magnitude.value_or(sphere.radius);
+    b = sphere.centre;
+    S = (F_ref / sphere.radius) * Mat3::Identity();
+    return true;
+  }
+  const calib::Scatter10 scatter = calib::ellipsoid_scatter(m, nrm);
+  const calib::EllipsoidFit e = calib::fit_ellipsoid_li_griffiths(scatter, nrm);
+  if (!e.ok || !calib::unconstrained_quadric_is_ellipsoid(scatter)) {
+    calib::refuse(r, RefusalReason::not_an_ellipsoid,
+                  "the algebraic fit is not an ellipsoid (the data are too noisy or too partial for a full "
+                  "soft-iron fit)");
+    return false;
+  }
+  // |M^(1/2) (m - c)| = 1; with det W = 1 the magnitude is det(M)^(-1/6).
+  F_ref = o.field_magnitude.value_or(std::pow(e.M.determinant(), -1.0 / 6.0));
+  b = e.centre;
+  S = F_ref * sqrt_spd(e.M);
+  return true;
+}
+
+CalibrationResult fit_model(std::span<const Vec3> m_m_b, const CalibrationOptions& o) {
+  CalibrationResult r;
+  r.model = o.model;
+  r.samples_given = m_m_b.size();
+  r.raw_residual_rms = calib::magnitude_spread_rms(m_m_b);
+  if (o.model == CalibrationModel::attitude_aided)
+    return calib::refuse(r, RefusalReason::too_few_samples,
+                         "the attitude-aided model needs an attitude for every sample (calibrate_with_attitude)");
+  if (!calib::check_samples(r, m_m_b)) return r;
+
+  const calib::Normalisation nrm = calib::normalisation(m_m_b);
+  const calib::SphereFit sphere = calib::fit_sphere_linear(m_m_b, nrm);
+  if (!sphere.ok)
+    return calib::refuse(r, RefusalReason::not_an_ellipsoid, "the data do not lie on a sphere or an ellipsoid");
+  {
+    std::vector<Vec3> d(m_m_b.size());
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = m_m_b[i] - sphere.centre;
+    r.coverage = direction_coverage(d);
+  }
+  if (!calib::check_coverage(r)) return r;
+
+  Vec3 b0;
+  Mat3 S0;
+  double F_ref = 0.0;
+  if (!initial_estimate(r, m_m_b, nrm, sphere, o, b0, S0, F_ref)) return r;
+  const calib::GeometricFit g =
+      calib::refine_geometric(m_m_b, b0, S0, F_ref, shape_of(o.model), o.loss, o.max_iterations);
+  r.iterations = g.iterations;
+  r.condition_number = g.condition_number;
+  if (!calib::check_condition(r)) return r;
+
+  Mat3 W = g.S.inverse();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (W + W.transpose()), Eigen::EigenvaluesOnly);
+  if (!W.allFinite() || !(es.eigenvalues().minCoeff() > 0.0))
+    return calib::refuse(r, RefusalReason::not_an_ellipsoid, "the refined fit is not an ellipsoid");
+  double F = F_ref, residual_scale = 1.0;
+  r.field_magnitude_given = o.field_magnitude.has_value();
+  if (!r.field_magnitude_given) {
+    const double c = std::cbrt(W.determinant());  // det(W / c) = 1; |(W / c)^-1 (m - b)| = c F_ref
+    W /= c;
+    F = c * F_ref;
+    residual_scale = c;
+  }
+  r.calibration.hard_iron_b = g.b;
+  r.calibration.W = W;
+  r.field_magnitude = F;
+
+  std::vector<double> res = g.residuals;
+  for (double& x : res) x *= residual_scale;
+  const calib::ResidualSummary s = calib::summarize_residuals(res, g.robust_sigma * residual_scale);
+  r.residual_rms = s.rms;
+  r.outliers = s.outliers;
+  r.samples_used = r.samples_given - s.outliers;
+  {
+    const Mat3 C = W.inverse();
+    std::vector<Vec3> d(m_m_b.size());
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = C * (m_m_b[i] - g.b);
+    r.coverage = direction_coverage(d);
+  }
+  calib::fill_derived_figures(r, o.horizontal_field);
+  r.status = CalibrationStatus::ok;
+  return r;
+}
+
+}  // namespace
+
+namespace calib {
+std::optional<CalibrationModel> simpler_supported_model(std::span<const Vec3> m_m_b, const CalibrationOptions& o,
+                                                        CalibrationModel refused) {
+  const CalibrationModel order[] = {CalibrationModel::ellipsoid, CalibrationModel::diagonal, CalibrationModel::sphere};
+  for (const CalibrationModel m : order) {
+    if (parameter_count(m) >= parameter_count(refused)) continue;
+    CalibrationOptions simpler = o;
+    simpler.model = m;
+    if (fit_model(m_m_b, simpler).status == CalibrationStatus::ok) return m;
+  }
+  return std::nullopt;
+}
+}  // namespace calib
+
+CalibrationResult calibrate_magnetometer(std::span<const Vec3> m_m_b, const CalibrationOptions& o) {
+  CalibrationResult r = fit_model(m_m_b, o);
+  if (r.status == CalibrationStatus::refused && o.model != CalibrationModel::attitude_aided)
+    r.suggested_model = calib::simpler_supported_model(m_m_b, o, o.model);
+  return r;
+}
+
+nlohmann::json calibration_result_json(const CalibrationResult& r) {
+  nlohmann::json j = r.status == CalibrationStatus::ok ? calibration_core_json(r.calibration) : nlohmann::json::object();
+  j["method"] = calibration_model_name(r.model);
+  j["status"] = calibration_status_name(r.status);
+  if (r.status == CalibrationStatus::refused) {
+    j["reason"] = r.message;
+    j["suggested_model"] = r.suggested_model ? calibration_model_name(*r.suggested_model) : "none";
+    j["samples_used"] = r.samples_given;
+    if (r.coverage > 0.0) j["coverage"] = r.coverage;
+    return j;
+  }
+  j["field_magnitude"] = r.field_magnitude;
+  j["residual_rms"] = r.residual_rms;
+  j["raw_residual_rms"] = r.raw_residual_rms;
+  j["fit_error_percent"] = r.fit_error_percent;
+  j["coverage"] = r.coverage;
+  j["condition_number"] = r.condition_number;
+  j["heading_error_deg"] = r.heading_error_deg;
+  j["samples_used"] = r.samples_used;
+  j["outliers"] = r.outliers;
+  nlohmann::json notes = nlohmann::json::array();
+  notes.push_back(r.rotation_observable
+                      ? "W is the full 3x3 matrix (rotation observable from the attitude reference)"
+                      : "W is symmetric positive definite: its rotation part is not observable without an attitude "
+                        "reference");
+  if (!r.field_magnitude_given)
+    notes.push_back("no reference field magnitude: W is normalised to det W = 1 and field_magnitude is fitted");
+  if (!r.horizontal_field_given)
+    notes.push_back("heading_error_deg assumes a horizontal field equal to field_magnitude (the magnetic equator); "
+                    "divide it by cos(dip)");
+  j["notes"] = notes;
+  return j;
+}
+
+}  // namespace maghead

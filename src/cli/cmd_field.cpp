@@ -1,0 +1,367 @@
+// `maghead field` (one point, or a CSV of points) and `maghead grid` (a latitude/longitude grid on all cores):
+// the geomagnetic elements, their annual rates, uncertainty and zone from a built-in or user-supplied model.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "columns.hpp"
+#include "commands.hpp"
+#include "maghead/conventions.hpp"
+#include "maghead/csv.hpp"
+#include "maghead/error.hpp"
+#include "maghead/geomag.hpp"
+#include "maghead/geomag/elements.hpp"
+#include "maghead/geomag/model.hpp"
+#include "output.hpp"
+
+namespace maghead::cli {
+
+namespace {
+
+using geomag::FieldPoint;
+
+// The element columns of the CSV outputs and the JSON keys, in output order (GV is optional, handled apart).
+struct ElementColumn {
+  const char* key;
+  double FieldPoint::*member;
+};
+constexpr ElementColumn kMainElements[] = {
+    {"X_nT", &FieldPoint::X_nT}, {"Y_nT", &FieldPoint::Y_nT}, {"Z_nT", &FieldPoint::Z_nT},
+    {"H_nT", &FieldPoint::H_nT}, {"F_nT", &FieldPoint::F_nT}, {"I_deg", &FieldPoint::I_deg},
+    {"D_deg", &FieldPoint::D_deg}};
+constexpr ElementColumn kRates[] = {
+    {"Xdot_nT_per_yr", &FieldPoint::Xdot_nT_per_yr}, {"Ydot_nT_per_yr", &FieldPoint::Ydot_nT_per_yr},
+    {"Zdot_nT_per_yr", &FieldPoint::Zdot_nT_per_yr}, {"Hdot_nT_per_yr", &FieldPoint::Hdot_nT_per_yr},
+    {"Fdot_nT_per_yr", &FieldPoint::Fdot_nT_per_yr}, {"Idot_deg_per_yr", &FieldPoint::Idot_deg_per_yr},
+    {"Ddot_deg_per_yr", &FieldPoint::Ddot_deg_per_yr}};
+constexpr const char* kGvKey = "GV_deg";
+constexpr const char* kZoneKey = "zone";
+
+// All element columns: X..D, GV, rates, zone.
+std::vector<std::string> all_element_keys() {
+  std::vector<std::string> k;
+  for (const auto& c : kMainElements) k.emplace_back(c.key);
+  k.emplace_back(kGvKey);
+  for (const auto& c : kRates) k.emplace_back(c.key);
+  k.emplace_back(kZoneKey);
+  return k;
+}
+
+// The CSV text of one element column (empty GV outside |lat| >= 55 deg).
+std::string element_text(const FieldPoint& p, const std::string& key) {
+  if (key == kGvKey) return p.GV_deg ? round_trip(*p.GV_deg) : std::string();
+  if (key == kZoneKey) return geomag::zone_name(p.zone);
+  for (const auto& c : kMainElements)
+    if (key == c.key) return round_trip(p.*c.member);
+  for (const auto& c : kRates)
+    if (key == c.key) return round_trip(p.*c.member);
+  throw InputError("unknown element '" + key + "'");
+}
+
+// "--element D" accepts the JSON key ("D_deg") or its short name ("D", "Ddot", "GV", "zone").
+std::string element_key(const std::string& name) {
+  for (const std::string& k : all_element_keys())
+    if (name == k || name == k.substr(0, k.find('_'))) return k;
+  std::string keys;
+  for (const std::string& k : all_element_keys()) keys += (keys.empty() ? "" : ", ") + k;
+  throw InputError("--element: unknown element '" + name + "' (one of " + keys + ")");
+}
+
+std::string csv_escape(std::string_view s) {
+  if (s.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(s);
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string join_csv(const std::vector<std::string>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + v[i];
+  return s;
+}
+
+// Today's date (UTC) as a decimal year, the default of --date.
+double today_decimal_year() {
+  const auto days = std::chrono::floor<std::chrono::days>(std::chrono::system_clock::now());
+  const std::chrono::year_month_day ymd{days};
+  return geomag::parse_date(fmt::format("{:04d}-{:02d}-{:02d}", int(ymd.year()), unsigned(ymd.month()),
+                                        unsigned(ymd.day())),
+                            "today");
+}
+
+struct ZoneCount {
+  std::size_t caution = 0, blackout = 0;
+  std::string first_where;
+  void add(geomag::Zone z, const std::string& where) {
+    if (z == geomag::Zone::ok) return;
+    (z == geomag::Zone::caution ? caution : blackout)++;
+    if (first_where.empty()) first_where = where;
+  }
+  void warn(std::ostream& err) const {
+    if (caution + blackout == 0) return;
+    err << fmt::format(
+        "maghead: warning: {} point(s) in the blackout zone (H <= {} nT) and {} in the caution zone (H <= {} nT), "
+        "first at {}: the declination is unreliable there\n",
+        blackout, geomag::kBlackoutH_nT, caution, geomag::kCautionH_nT, first_where);
+  }
+};
+
+void warn_zone(std::ostream& err, const FieldPoint& p) {
+  if (p.zone == geomag::Zone::ok) return;
+  err << fmt::format("maghead: warning: H = {:.0f} nT: {} zone of the WMM ({}): the declination is unreliable\n",
+                     p.H_nT, geomag::zone_name(p.zone),
+                     p.zone == geomag::Zone::blackout ? "H <= 2000 nT" : "2000 < H <= 6000 nT");
+}
+
+// ---- maghead field: one point ----
+
+struct FieldOptions {
+  std::optional<double> lat_deg, lon_deg;
+  double height_km = 0.0;
+  std::string date, model{geomag::kDefaultModel}, input, columns;
+  bool json = false, extrapolate = false;
+};
+
+nlohmann::json point_json(const geomag::Model& m, double year, double lat, double lon, double h, const FieldPoint& p) {
+  nlohmann::json j;
+  j["model"] = geomag::model_name(m);
+  j["date_decimal_year"] = year;
+  j["lat_deg"] = lat;
+  j["lon_deg"] = lon;
+  j["height_km"] = h;
+  for (const auto& c : kMainElements) j[c.key] = p.*c.member;
+  j[kGvKey] = p.GV_deg ? nlohmann::json(*p.GV_deg) : nlohmann::json(nullptr);
+  for (const auto& c : kRates) j[c.key] = p.*c.member;
+  if (p.uncertainty.available) {
+    const auto& u = p.uncertainty;
+    j["uncertainty"] = {{"X_nT", u.X_nT}, {"Y_nT", u.Y_nT}, {"Z_nT", u.Z_nT}, {"H_nT", u.H_nT},
+                        {"F_nT", u.F_nT}, {"I_deg", u.I_deg}, {"D_deg", u.D_deg}};
+  } else {
+    j["uncertainty"] = nullptr;
+  }
+  j[kZoneKey] = geomag::zone_name(p.zone);
+  return j;
+}
+
+void print_point(std::ostream& out, const geomag::Model& m, double year, double lat, double lon, double h,
+                 const FieldPoint& p) {
+  out << fmt::format("Model {} (valid {:.1f} to {:.1f}), date {} (decimal year)\n", geomag::model_name(m),
+                     geomag::valid_from(m), geomag::valid_to(m), fixed(year, 4));
+  out << fmt::format("Position: latitude {} deg, longitude {} deg, height {} km above the WGS84 ellipsoid\n\n",
+                     round_trip(lat), round_trip(lon), round_trip(h));
+  const auto& u = p.uncertainty;
+  auto sigma = [&](double v, const char* unit, int dec) {
+    return u.available ? fmt::format("{:>10} {}", fixed(v, dec), unit) : std::string("         -");
+  };
+  out << fmt::format("{:<34}{:>14}  {:<7}{:>12}  {:<10}{:>14}\n", "element", "value", "", "rate", "per year",
+                     "1-sigma");
+  auto row = [&](const char* name, double v, double rate, const char* unit, int dec, const std::string& sig) {
+    out << fmt::format("{:<34}{:>14} {:<8}{:>12} {:<10} {}\n", name, fixed(v, dec), unit, fixed(rate, dec + 1),
+                       std::string(unit) + "/yr", sig);
+  };
+  row("X  north component", p.X_nT, p.Xdot_nT_per_yr, "nT", 1, sigma(u.X_nT, "nT", 0));
+  row("Y  east component", p.Y_nT, p.Ydot_nT_per_yr, "nT", 1, sigma(u.Y_nT, "nT", 0));
+  row("Z  down component", p.Z_nT, p.Zdot_nT_per_yr, "nT", 1, sigma(u.Z_nT, "nT", 0));
+  row("H  horizontal intensity", p.H_nT, p.Hdot_nT_per_yr, "nT", 1, sigma(u.H_nT, "nT", 0));
+  row("F  total intensity", p.F_nT, p.Fdot_nT_per_yr, "nT", 1, sigma(u.F_nT, "nT", 0));
+  row("I  inclination (dip, + down)", p.I_deg, p.Idot_deg_per_yr, "deg", 3, sigma(u.I_deg, "deg", 2));
+  row("D  declination (+ east)", p.D_deg, p.Ddot_deg_per_yr, "deg", 3, sigma(u.D_deg, "deg", 2));
+  out << fmt::format("{:<34}{:>14} {}\n", "GV grid variation", p.GV_deg ? fixed(*p.GV_deg, 3) : std::string("-"),
+                     p.GV_deg ? "deg" : "(defined for |lat| >= 55 deg)");
+  out << fmt::format("{:<34}{:>14}\n", "zone", geomag::zone_name(p.zone));
+}
+
+int run_point(Context& ctx, const FieldOptions& o) {
+  if (!o.lat_deg || !o.lon_deg) throw InputError("field: give --lat and --lon, or --input FILE.csv");
+  const auto model = geomag::resolve_model(o.model);
+  const double year = o.date.empty() ? today_decimal_year() : geomag::parse_date(o.date, "--date");
+  geomag::check_query(*model, *o.lat_deg, *o.lon_deg, o.height_km, year, o.extrapolate, "field");
+  const FieldPoint p = geomag::evaluate(*model, *o.lat_deg, *o.lon_deg, o.height_km, year);
+  warn_zone(ctx.err, p);
+  if (o.json) {
+    write_json(ctx.out, point_json(*model, year, *o.lat_deg, *o.lon_deg, o.height_km, p));
+  } else {
+    print_point(ctx.out, *model, year, *o.lat_deg, *o.lon_deg, o.height_km, p);
+  }
+  return kExitOk;
+}
+
+// ---- maghead field --input: a CSV of points ----
+
+int run_batch(Context& ctx, const FieldOptions& o) {
+  if (o.lat_deg || o.lon_deg || !o.date.empty())
+    throw InputError("field: --input takes the position and date from its columns: drop --lat/--lon/--date");
+  if (o.json) throw InputError("field: --json is for one point; --input writes CSV");
+  const auto model = geomag::resolve_model(o.model);
+  std::ifstream in(o.input, std::ios::binary);
+  if (!in) throw InputError(o.input + ": cannot open");
+  CsvReader csv(in, o.input);
+  const ColumnMap map = parse_column_map(o.columns);
+  const std::size_t c_date = require_column(csv, map, "date"), c_lat = require_column(csv, map, "lat_deg"),
+                    c_lon = require_column(csv, map, "lon_deg"), c_h = require_column(csv, map, "height_km");
+  std::vector<std::string> header;
+  for (const auto& h : csv.header()) header.push_back(csv_escape(h));
+  const std::vector<std::string> keys = all_element_keys();
+  header.insert(header.end(), keys.begin(), keys.end());
+  ctx.out << join_csv(header) << '\n';
+  std::size_t bad = 0;
+  ZoneCount zones;
+  auto number = [&](std::size_t col, const char* name) {
+    double v = 0;
+    const NumberStatus st = parse_number(csv.field(col), v);
+    if (st != NumberStatus::ok)
+      throw InputError(fmt::format("{}column '{}': {}", csv.where(), name, describe(st)));
+    return v;
+  };
+  while (csv.next()) {
+    try {
+      if (!csv.row_error().empty()) throw InputError(csv.where() + csv.row_error());
+      if (csv.size() != csv.header().size())
+        throw InputError(fmt::format("{}{} fields, the header has {}", csv.where(), csv.size(), csv.header().size()));
+      const double lat = number(c_lat, "lat_deg"), lon = number(c_lon, "lon_deg"), h = number(c_h, "height_km");
+      const std::string where = csv.where();
+      const double year = geomag::parse_date(csv.field(c_date), where.substr(0, where.size() - 2));
+      geomag::check_query(*model, lat, lon, h, year, o.extrapolate, where.substr(0, where.size() - 2));
+      const FieldPoint p = geomag::evaluate(*model, lat, lon, h, year);
+      zones.add(p.zone, where.substr(0, where.size() - 2));
+      std::string line;
+      for (std::size_t i = 0; i < csv.size(); ++i) line += (i ? "," : "") + csv_escape(csv.field(i));
+      for (const std::string& k : keys) line += "," + element_text(p, k);
+      ctx.out << line << '\n';
+    } catch (const InputError& e) {
+      ++bad;
+      ctx.err << "maghead: error: " << e.what() << '\n';
+    }
+  }
+  zones.warn(ctx.err);
+  if (bad > 0) {
+    ctx.err << fmt::format("maghead: {} bad row(s) in {} skipped; the other rows were written\n", bad, o.input);
+    return kExitBadInput;
+  }
+  return kExitOk;
+}
+
+// ---- maghead grid ----
+
+struct Range {
+  double from = 0, to = 0, step = 0;
+  std::size_t count = 0;
+  double at(std::size_t i) const { return from + double(i) * step; }
+};
+
+Range parse_range(const std::string& text, const char* option) {
+  const auto c1 = text.find(':'), c2 = text.find(':', c1 == std::string::npos ? c1 : c1 + 1);
+  Range r;
+  if (c1 == std::string::npos || c2 == std::string::npos ||
+      parse_number(std::string_view(text).substr(0, c1), r.from) != NumberStatus::ok ||
+      parse_number(std::string_view(text).substr(c1 + 1, c2 - c1 - 1), r.to) != NumberStatus::ok ||
+      parse_number(std::string_view(text).substr(c2 + 1), r.step) != NumberStatus::ok)
+    throw InputError(fmt::format("{}: '{}' is not A:B:STEP (degrees)", option, text));
+  if (!(r.step > 0) || r.to < r.from)
+    throw InputError(fmt::format("{}: '{}' needs STEP > 0 and A <= B", option, text));
+  constexpr double kEndSlack = 1e-9;  // B is included when it is a whole number of steps from A up to rounding
+  const double n = std::floor((r.to - r.from) / r.step + kEndSlack);
+  constexpr double kMaxPerAxis = 1e6;
+  if (n >= kMaxPerAxis) throw InputError(fmt::format("{}: '{}' gives more than 1e6 values", option, text));
+  r.count = static_cast<std::size_t>(n) + 1;
+  return r;
+}
+
+struct GridOptions {
+  std::string lat_range, lon_range, date, model{geomag::kDefaultModel}, element;
+  double height_km = 0.0;
+  bool extrapolate = false;
+};
+
+int run_grid(Context& ctx, const GridOptions& o) {
+  const Range lat = parse_range(o.lat_range, "--lat-range"), lon = parse_range(o.lon_range, "--lon-range");
+  const auto model = geomag::resolve_model(o.model);
+  const double year = o.date.empty() ? today_decimal_year() : geomag::parse_date(o.date, "--date");
+  geomag::check_query(*model, lat.from, lon.from, o.height_km, year, o.extrapolate, "grid");
+  geomag::check_query(*model, lat.at(lat.count - 1), lon.at(lon.count - 1), o.height_km, year, o.extrapolate, "grid");
+  const std::vector<std::string> keys =
+      o.element.empty() ? all_element_keys() : std::vector<std::string>{element_key(o.element)};
+  ctx.out << "lat_deg,lon_deg," << join_csv(keys) << '\n';
+
+  // Latitude rows in blocks: each worker takes rows from a shared counter, evaluates its latitude circle once,
+  // and formats the row; blocks are written in order.
+  constexpr std::size_t kRowsPerBlock = 64;
+  const unsigned n_threads = std::max(1u, std::thread::hardware_concurrency());
+  ZoneCount zones;
+  std::vector<std::string> rows;
+  std::vector<ZoneCount> row_zones;
+  for (std::size_t first = 0; first < lat.count; first += kRowsPerBlock) {
+    const std::size_t n_rows = std::min(kRowsPerBlock, lat.count - first);
+    rows.assign(n_rows, {});
+    row_zones.assign(n_rows, {});
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+      for (std::size_t i; (i = next++) < n_rows;) {
+        const double lat_deg = lat.at(first + i);
+        const geomag::LatitudeCircle circle = model->circle(deg_to_rad(lat_deg), o.height_km, year);
+        std::string& out = rows[i];
+        for (std::size_t k = 0; k < lon.count; ++k) {
+          const double lon_deg = lon.at(k);
+          const FieldPoint p =
+              geomag::to_elements(circle.at(deg_to_rad(lon_deg)), lat_deg, lon_deg, model->error_model());
+          row_zones[i].add(p.zone, fmt::format("lat {} deg, lon {} deg", round_trip(lat_deg), round_trip(lon_deg)));
+          out += round_trip(lat_deg) + "," + round_trip(lon_deg);
+          for (const std::string& key : keys) out += "," + element_text(p, key);
+          out += '\n';
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < std::min<std::size_t>(n_threads, n_rows); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (std::size_t i = 0; i < n_rows; ++i) {
+      ctx.out << rows[i];
+      zones.caution += row_zones[i].caution;
+      zones.blackout += row_zones[i].blackout;
+      if (zones.first_where.empty()) zones.first_where = row_zones[i].first_where;
+    }
+  }
+  zones.warn(ctx.err);
+  return kExitOk;
+}
+
+}  // namespace
+
+void register_field_commands(CLI::App& app, Context& ctx) {
+  auto o = std::make_shared<FieldOptions>();
+  CLI::App* f = app.add_subcommand("field", "Geomagnetic field, rates, uncertainty and zone at a point or for a CSV");
+  f->add_option("--lat", o->lat_deg, "Geodetic latitude, deg (WGS84), -90 to 90");
+  f->add_option("--lon", o->lon_deg, "Longitude, deg, positive east");
+  f->add_option("--height-km", o->height_km, "Height above the WGS84 ellipsoid, km (default 0; -10 to 1000)");
+  f->add_option("--date", o->date, "Decimal year (2025.5) or YYYY-MM-DD (default: today, UTC)");
+  f->add_option("--model", o->model, "wmm2025 (default), wmmhr2025, igrf14, or a .COF / igrfNNcoeffs.txt file");
+  f->add_option("--input", o->input, "CSV with columns date,lat_deg,lon_deg,height_km (others passed through)");
+  f->add_option("--columns", o->columns, "Column names for --input: canonical=Header Name,...");
+  f->add_flag("--json", o->json, "Print one JSON object");
+  f->add_flag("--extrapolate", o->extrapolate, "Evaluate outside the model's validity");
+  f->callback([&ctx, o] { ctx.exit_code = o->input.empty() ? run_point(ctx, *o) : run_batch(ctx, *o); });
+
+  auto g = std::make_shared<GridOptions>();
+  CLI::App* gr = app.add_subcommand("grid", "Geomagnetic elements on a latitude/longitude grid (CSV, all cores)");
+  gr->add_option("--lat-range", g->lat_range, "A:B:STEP latitudes, deg (B included)")->required();
+  gr->add_option("--lon-range", g->lon_range, "A:B:STEP longitudes, deg (B included)")->required();
+  gr->add_option("--height-km", g->height_km, "Height above the WGS84 ellipsoid, km (default 0)");
+  gr->add_option("--date", g->date, "Decimal year or YYYY-MM-DD (default: today, UTC)");
+  gr->add_option("--model", g->model, "wmm2025 (default), wmmhr2025, igrf14, or a coefficient file");
+  gr->add_option("--element", g->element, "One element only (D, I, F, H, X, Y, Z, GV, Ddot, ... or a JSON key)");
+  gr->add_flag("--extrapolate", g->extrapolate, "Evaluate outside the model's validity");
+  gr->callback([&ctx, g] { ctx.exit_code = run_grid(ctx, *g); });
+}
+
+}  // namespace maghead::cli

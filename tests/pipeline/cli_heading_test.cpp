@@ -1,0 +1,221 @@
+// `maghead heading` end to end, in-process, on synthetic logs written from known truth.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "maghead/conventions.hpp"
+#include "maghead/geomag.hpp"
+#include "maghead/heading.hpp"
+#include "synthetic_log.hpp"
+#include "test_support.hpp"
+
+namespace maghead {
+namespace {
+
+using test::run_cli;
+using test::SyntheticTruth;
+using test::TempFile;
+
+// Output is printed with 6 decimals (5e-7 deg rounding) and the input CSV with 17 significant digits, so a
+// noise-free log reproduces the truth to rounding; 1e-5 deg leaves margin for the cos/sin of the written inputs.
+constexpr double kPrintedTol_deg = 1e-5;
+
+std::string fmt17(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
+// A CSV with columns t_s, mx, my, mz and ax, ay, az or roll_deg, pitch_deg, plus a pass-through column `truth`.
+std::string make_csv(const std::vector<test::SyntheticSample>& samples, bool accelerometer) {
+  std::string csv = accelerometer ? "t_s,mx,my,mz,ax,ay,az,truth\n" : "pitch_deg,t_s,mz,my,mx,roll_deg,truth\n";
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const auto& s = samples[i];
+    const std::string t = fmt17(0.01 * static_cast<double>(i)), truth = fmt17(rad_to_deg(s.attitude.yaw_rad));
+    if (accelerometer) {
+      csv += t + "," + fmt17(s.m_s.x()) + "," + fmt17(s.m_s.y()) + "," + fmt17(s.m_s.z()) + "," + fmt17(s.f_s.x()) +
+             "," + fmt17(s.f_s.y()) + "," + fmt17(s.f_s.z()) + "," + truth + "\n";
+    } else {
+      csv += fmt17(rad_to_deg(s.pitch_meas_rad)) + "," + t + "," + fmt17(s.m_s.z()) + "," + fmt17(s.m_s.y()) + "," +
+             fmt17(s.m_s.x()) + "," + fmt17(rad_to_deg(s.roll_meas_rad)) + "," + truth + "\n";
+    }
+  }
+  return csv;
+}
+
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::size_t col(const std::string& name) const {
+    for (std::size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return i;
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  std::string x;
+  while (std::getline(ss, x, ',')) f.push_back(x);
+  if (!line.empty() && line.back() == ',') f.emplace_back();
+  return f;
+}
+
+Table parse(const std::string& text) {
+  Table t;
+  std::stringstream ss(text);
+  std::string line;
+  std::getline(ss, line);
+  t.header = split(line);
+  while (std::getline(ss, line)) t.rows.push_back(split(line));
+  return t;
+}
+
+const std::string kCalibrationJson = R"({"hard_iron": [12.0, -7.5, 4.0],
+  "soft_iron": [[1.04, 0.02, -0.01], [0.02, 0.97, 0.015], [-0.01, 0.015, 1.01]]})";
+
+TEST(CliHeading, RecoversTruthForMappingsAndBothAttitudeSources) {
+  for (const char* axes : {"x,y,z", "x,-y,-z", "y,x,-z"}) {
+    for (bool acc : {true, false}) {
+      SyntheticTruth t;
+      t.calibration = test::example_calibration();
+      t.axes = parse_sensor_axes(axes);
+      TempFile in(make_csv(test::make_samples(t, 100, 21), acc), "log.csv");
+      TempFile cal(kCalibrationJson, "cal.json");
+      const auto r = run_cli({"heading", "--input", in.path(), "--calibration", cal.path(), "--sensor-axes", axes,
+                              "--declination-deg", fmt17(rad_to_deg(t.declination_rad))});
+      ASSERT_EQ(r.code, 0) << r.err;
+      const Table tab = parse(r.out);
+      ASSERT_EQ(tab.rows.size(), 100u);
+      EXPECT_EQ(tab.header[0], "t_s");
+      EXPECT_EQ(tab.header.back(), "truth");  // passed through
+      const std::size_t th = tab.col("true_heading_deg"), tr = tab.col("truth"), mh = tab.col("magnetic_heading_deg");
+      for (const auto& row : tab.rows) {
+        EXPECT_NEAR(wrap_difference_deg(std::stod(row[th]) - std::stod(row[tr])), 0.0, kPrintedTol_deg) << axes;
+        EXPECT_NEAR(wrap_difference_deg(std::stod(row[th]) - std::stod(row[mh])), rad_to_deg(t.declination_rad),
+                    kPrintedTol_deg);
+      }
+    }
+  }
+}
+
+TEST(CliHeading, BadRowsReportedFlaggedAndContinued) {
+  SyntheticTruth t;
+  auto samples = test::make_samples(t, 5, 22);
+  std::string csv = make_csv(samples, true);
+  // Line 3 (second data row): a non-numeric field; line 5: a missing field.
+  std::vector<std::string> lines;
+  std::stringstream ss(csv);
+  for (std::string l; std::getline(ss, l);) lines.push_back(l);
+  lines[2] = "0.01,abc,1,2,0,0,-9.8,0";
+  lines[4] = "0.03,1,2,3,0,0,-9.8";
+  lines[5] = "0.04,1e200,2,3,0,0,-9.8,0";  // finite input whose norm overflows: never printed as inf
+  std::string bad;
+  for (const auto& l : lines) bad += l + "\n";
+  TempFile in(bad, "log.csv");
+  const auto r = run_cli({"heading", "--input", in.path()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("log.csv:3: column 'mx': not a number ('abc')"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("log.csv:5: expected 8 fields, got 7"), std::string::npos) << r.err;
+  const Table tab = parse(r.out);
+  ASSERT_EQ(tab.rows.size(), 5u);
+  const std::size_t fl = tab.col("flags"), th = tab.col("true_heading_deg");
+  EXPECT_EQ(tab.rows[1][fl], "bad_row");
+  EXPECT_EQ(tab.rows[1][th], "");
+  EXPECT_EQ(tab.rows[3][fl], "bad_row");
+  EXPECT_NE(tab.rows[2][th], "");  // the good rows are kept
+  EXPECT_EQ(tab.rows[4][fl], "bad_row");
+  EXPECT_NE(r.err.find("log.csv:6: values too large"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("inf"), std::string::npos);
+  EXPECT_EQ(r.out.find("nan"), std::string::npos);
+}
+
+TEST(CliHeading, MissingColumnIsAnErrorBeforeAnyOutput) {
+  TempFile in("t_s,mx,my,ax,ay,az\n0,1,2,0,0,-1\n", "log.csv");
+  const auto r = run_cli({"heading", "--input", in.path()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find("missing required column 'mz'"), std::string::npos) << r.err;
+  TempFile no_att("mx,my,mz\n1,2,3\n", "log.csv");
+  const auto r2 = run_cli({"heading", "--input", no_att.path()});
+  EXPECT_EQ(r2.code, 2);
+  EXPECT_EQ(r2.out, "");
+  EXPECT_NE(r2.err.find("ax,ay,az"), std::string::npos) << r2.err;
+}
+
+TEST(CliHeading, ImproperAxisMappingRejected) {
+  TempFile in("mx,my,mz,ax,ay,az\n1,2,3,0,0,-1\n", "log.csv");
+  const auto r = run_cli({"heading", "--input", in.path(), "--sensor-axes", "x,y,-z"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find("reflection"), std::string::npos) << r.err;
+}
+
+TEST(CliHeading, ColumnMappingAndSummary) {
+  // Level body, field north and down: magnetic heading 0; a held magnetometer value on the third row.
+  TempFile in(
+      "Time (s),Mag X,Mag Y,Mag Z,Acc X,Acc Y,Acc Z\n"
+      "0,20,0,-40,0,0,1\n0.1,20,0,-40.5,0,0,1\n0.2,20,0,-40.5,0,0,1\n",
+      "log.csv");
+  const auto r = run_cli({"heading", "--input", in.path(), "--columns",
+                          "t_s=Time (s),mx=Mag X,my=Mag Y,mz=Mag Z,ax=Acc X,ay=Acc Y,az=Acc Z", "--sensor-axes",
+                          "x,-y,-z", "--declination-deg", "3", "--json-summary"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);  // only the summary: no --output
+  EXPECT_EQ(j["rows"], 3);
+  EXPECT_EQ(j["bad_rows"], 0);
+  EXPECT_EQ(j["flags"]["stale"], 1);
+  EXPECT_EQ(j["settings"]["sensor_axes"], "x,-y,-z");
+  EXPECT_EQ(j["settings"]["references"]["gravity"], 1.0);  // data in g
+  EXPECT_NEAR(j["heading"]["circular_mean_true_heading_deg"].get<double>(), 3.0, 1e-9);
+}
+
+TEST(CliHeading, OutputFileAndOptionConflicts) {
+  TempFile in("mx,my,mz,ax,ay,az\n20,0,40,0,0,-9.8\n", "log.csv");
+  const std::string out = in.dir() + "/out.csv";
+  const auto r = run_cli({"heading", "--input", in.path(), "--output", out, "--declination-deg", "-2.5"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Table tab = parse(test::read_file(out));
+  ASSERT_EQ(tab.rows.size(), 1u);
+  EXPECT_EQ(tab.rows[0][tab.col("true_heading_deg")], "357.500000");
+  EXPECT_NEAR(std::stod(tab.rows[0][tab.col("dip_deg")]), rad_to_deg(std::atan2(40.0, 20.0)), kPrintedTol_deg);
+  const auto c = run_cli({"heading", "--input", in.path(), "--declination-deg", "1", "--lat", "10"});
+  EXPECT_EQ(c.code, 2);
+  EXPECT_EQ(c.out, "");
+}
+
+// Per-row positions: the model is evaluated once per distinct (lat, lon, height, date), its declination is applied
+// and its inclination is the dip reference. Expected values come from geomag::evaluate (tested by the geomag area
+// against the official WMM test values).
+TEST(CliHeading, PerRowModelDeclinationIsCachedAndApplied) {
+  TempFile in(
+      "mx,my,mz,ax,ay,az,lat_deg,lon_deg,height_km,date\n"
+      "20,0,40,0,0,-9.8,52.5,13.3,0,2025.5\n20,0.5,40,0,0,-9.8,52.5,13.3,0,2025.5\n"
+      "20,0,40,0,0,-9.8,-33.9,151.2,0,2025-07-01\n20,0,40,0,0,-9.8,95,151.2,0,2025.5\n",
+      "log.csv");
+  const std::string out = in.dir() + "/out.csv";
+  const auto r = run_cli({"heading", "--input", in.path(), "--output", out, "--json-summary"});
+  EXPECT_EQ(r.code, 2);  // the latitude 95 row
+  EXPECT_NE(r.err.find("log.csv:5:"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["settings"]["model_evaluations"], 2);
+  const auto model = geomag::resolve_model(std::string(geomag::kDefaultModel));
+  const double d_berlin = geomag::evaluate(*model, 52.5, 13.3, 0, 2025.5).D_deg;
+  const double d_sydney = geomag::evaluate(*model, -33.9, 151.2, 0, geomag::parse_date("2025-07-01", "")).D_deg;
+  const Table tab = parse(test::read_file(out));
+  ASSERT_EQ(tab.rows.size(), 4u);
+  const std::size_t dc = tab.col("declination_deg"), th = tab.col("true_heading_deg");
+  EXPECT_NEAR(std::stod(tab.rows[0][dc]), d_berlin, kPrintedTol_deg);
+  EXPECT_NEAR(std::stod(tab.rows[0][th]), wrap_heading_deg(d_berlin), kPrintedTol_deg);  // field due north
+  EXPECT_NEAR(std::stod(tab.rows[2][dc]), d_sydney, kPrintedTol_deg);
+  EXPECT_EQ(tab.rows[3][tab.col("flags")], "bad_row");
+}
+
+}  // namespace
+}  // namespace maghead
