@@ -58,7 +58,11 @@ void BM_EllipsoidFit(benchmark::State& state) {
   }
   state.SetComplexityN(state.range(0));
 }
-BENCHMARK(BM_EllipsoidFit)->RangeMultiplier(10)->Range(1000, 100000)->Arg(300000)->Unit(benchmark::kMillisecond)
+BENCHMARK(BM_EllipsoidFit)
+    ->RangeMultiplier(10)
+    ->Range(1000, 100000)
+    ->Arg(300000)
+    ->Unit(benchmark::kMillisecond)
     ->Complexity(benchmark::oN);
 
 void BM_SphereFit(benchmark::State& state) {
@@ -68,7 +72,10 @@ void BM_SphereFit(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(calibrate_magnetometer(d.m, o));
   state.SetComplexityN(state.range(0));
 }
-BENCHMARK(BM_SphereFit)->RangeMultiplier(10)->Range(1000, 100000)->Unit(benchmark::kMillisecond)
+BENCHMARK(BM_SphereFit)
+    ->RangeMultiplier(10)
+    ->Range(1000, 100000)
+    ->Unit(benchmark::kMillisecond)
     ->Complexity(benchmark::oN);
 
 void BM_AttitudeAided(benchmark::State& state) {

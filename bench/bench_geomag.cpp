@@ -6,10 +6,10 @@
 //
 // Per-point time = the benchmark's time / items (items_per_second is reported). The first run of each model also
 // checks that both libraries give the same field (counter max_diff_nT).
-#include <GeographicLib/MagneticCircle.hpp>
-#include <GeographicLib/MagneticModel.hpp>
 #include <benchmark/benchmark.h>
 #include <unistd.h>
+#include <GeographicLib/MagneticCircle.hpp>
+#include <GeographicLib/MagneticModel.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -94,27 +94,27 @@ struct CalibrationOptions {
 struct CalibrationResult {
   CalibrationStatus status = CalibrationStatus::refused;
   RefusalReason reason = RefusalReason::none;
-  std::string message;                         ///< one line: why refused (empty when ok)
+  std::string message;                              ///< one line: why refused (empty when ok)
   std::optional<CalibrationModel> suggested_model;  ///< when refused: the most complete simpler model that
                                                     ///< calibrates the same data without refusal, if any
   CalibrationModel model = CalibrationModel::ellipsoid;
-  MagCalibration calibration;                  ///< b_m (data unit) and W; valid when status == ok
-  bool rotation_observable = false;            ///< true only for attitude-aided (otherwise W is symmetric)
-  bool field_magnitude_given = false;          ///< F was a reference (else fitted, with det W = 1)
-  double field_magnitude = 0.0;                ///< F, data unit
-  double residual_rms = 0.0;                   ///< RMS of |W^-1(m - b)| - F (attitude-aided: per-axis RMS of
-                                               ///< W^-1(m - b) - C_n^b m^n), data unit, outliers excluded
-  double raw_residual_rms = 0.0;               ///< RMS of |m| - mean|m| of the raw data, data unit
-  double fit_error_percent = 0.0;              ///< 100 residual_rms / F (NXP's "fit error")
-  double coverage = 0.0;                       ///< fraction of the 100 equal-area direction cells hit, [0, 1]
-  double condition_number = 0.0;               ///< of the column-scaled Jacobian (design matrix) at the solution
-  double heading_error_deg = 0.0;              ///< expected 1-sigma heading error: atan(residual_rms / H)
-  double horizontal_field = 0.0;               ///< H used for heading_error_deg, data unit
-  bool horizontal_field_given = false;         ///< false: H = F was assumed (a lower bound of the error)
-  std::size_t samples_given = 0;               ///< samples passed in
-  std::size_t samples_used = 0;                ///< samples_given - outliers
-  std::size_t outliers = 0;                    ///< samples whose residual exceeds kOutlierSigmas robust sigma
-  int iterations = 0;                          ///< refinement iterations
+  MagCalibration calibration;           ///< b_m (data unit) and W; valid when status == ok
+  bool rotation_observable = false;     ///< true only for attitude-aided (otherwise W is symmetric)
+  bool field_magnitude_given = false;   ///< F was a reference (else fitted, with det W = 1)
+  double field_magnitude = 0.0;         ///< F, data unit
+  double residual_rms = 0.0;            ///< RMS of |W^-1(m - b)| - F (attitude-aided: per-axis RMS of
+                                        ///< W^-1(m - b) - C_n^b m^n), data unit, outliers excluded
+  double raw_residual_rms = 0.0;        ///< RMS of |m| - mean|m| of the raw data, data unit
+  double fit_error_percent = 0.0;       ///< 100 residual_rms / F (NXP's "fit error")
+  double coverage = 0.0;                ///< fraction of the 100 equal-area direction cells hit, [0, 1]
+  double condition_number = 0.0;        ///< of the column-scaled Jacobian (design matrix) at the solution
+  double heading_error_deg = 0.0;       ///< expected 1-sigma heading error: atan(residual_rms / H)
+  double horizontal_field = 0.0;        ///< H used for heading_error_deg, data unit
+  bool horizontal_field_given = false;  ///< false: H = F was assumed (a lower bound of the error)
+  std::size_t samples_given = 0;        ///< samples passed in
+  std::size_t samples_used = 0;         ///< samples_given - outliers
+  std::size_t outliers = 0;             ///< samples whose residual exceeds kOutlierSigmas robust sigma
+  int iterations = 0;                   ///< refinement iterations
 };
 
 /// Residuals beyond this many robust standard deviations (1.4826 MAD) count as outliers.

@@ -44,8 +44,8 @@ SphereFit fit_sphere_linear(std::span<const Vec3> m, const Normalisation& nrm) {
 
 Eigen::Matrix<double, 10, 1> ellipsoid_design_row(const Vec3& x) {
   Eigen::Matrix<double, 10, 1> d;
-  d << x.x() * x.x(), x.y() * x.y(), x.z() * x.z(), 2.0 * x.y() * x.z(), 2.0 * x.x() * x.z(),
-      2.0 * x.x() * x.y(), 2.0 * x.x(), 2.0 * x.y(), 2.0 * x.z(), 1.0;
+  d << x.x() * x.x(), x.y() * x.y(), x.z() * x.z(), 2.0 * x.y() * x.z(), 2.0 * x.x() * x.z(), 2.0 * x.x() * x.y(),
+      2.0 * x.x(), 2.0 * x.y(), 2.0 * x.z(), 1.0;
   return d;
 }
 

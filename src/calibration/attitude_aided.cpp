@@ -93,8 +93,7 @@ CalibrationResult fit_with_attitude(std::span<const Vec3> m_m_b, std::span<const
   if (m_m_b.size() != C_b_n.size())
     return calib::refuse(r, RefusalReason::too_few_samples,
                          fmt::format("{} measurements but {} attitudes", m_m_b.size(), C_b_n.size()));
-  if (!(F > 0.0))
-    return calib::refuse(r, RefusalReason::ill_conditioned, "the reference field m^n is zero");
+  if (!(F > 0.0)) return calib::refuse(r, RefusalReason::ill_conditioned, "the reference field m^n is zero");
   const std::size_t n = m_m_b.size();
   std::vector<Vec3> v(n);
   for (std::size_t i = 0; i < n; ++i) v[i] = C_b_n[i] * m_n;

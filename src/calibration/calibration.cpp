@@ -17,10 +17,14 @@ namespace maghead {
 
 const char* calibration_model_name(CalibrationModel m) noexcept {
   switch (m) {
-    case CalibrationModel::sphere: return "sphere";
-    case CalibrationModel::diagonal: return "diagonal";
-    case CalibrationModel::ellipsoid: return "ellipsoid";
-    case CalibrationModel::attitude_aided: return "attitude-aided";
+    case CalibrationModel::sphere:
+      return "sphere";
+    case CalibrationModel::diagonal:
+      return "diagonal";
+    case CalibrationModel::ellipsoid:
+      return "ellipsoid";
+    case CalibrationModel::attitude_aided:
+      return "attitude-aided";
   }
   return "ellipsoid";
 }
@@ -38,12 +42,18 @@ const char* calibration_status_name(CalibrationStatus s) noexcept {
 
 const char* refusal_reason_name(RefusalReason r) noexcept {
   switch (r) {
-    case RefusalReason::none: return "none";
-    case RefusalReason::too_few_samples: return "too few samples";
-    case RefusalReason::single_axis_rotation: return "rotation about one axis only";
-    case RefusalReason::low_coverage: return "coverage too low";
-    case RefusalReason::not_an_ellipsoid: return "not an ellipsoid";
-    case RefusalReason::ill_conditioned: return "parameters not determined";
+    case RefusalReason::none:
+      return "none";
+    case RefusalReason::too_few_samples:
+      return "too few samples";
+    case RefusalReason::single_axis_rotation:
+      return "rotation about one axis only";
+    case RefusalReason::low_coverage:
+      return "coverage too low";
+    case RefusalReason::not_an_ellipsoid:
+      return "not an ellipsoid";
+    case RefusalReason::ill_conditioned:
+      return "parameters not determined";
   }
   return "none";
 }
@@ -56,8 +66,8 @@ double direction_coverage(std::span<const Vec3> v) {
     const double n = x.norm();
     if (!(n > 0.0)) continue;
     const int band = std::clamp(static_cast<int>((x.z() / n + 1.0) * 0.5 * kBands), 0, kBands - 1);
-    const int sector = std::clamp(static_cast<int>((std::atan2(x.y(), x.x()) + kPi) / kTwoPi * kSectors), 0,
-                                  kSectors - 1);
+    const int sector =
+        std::clamp(static_cast<int>((std::atan2(x.y(), x.x()) + kPi) / kTwoPi * kSectors), 0, kSectors - 1);
     bool& h = hit[static_cast<std::size_t>(band * kSectors + sector)];
     count += h ? 0 : 1;
     h = true;
@@ -71,17 +81,19 @@ using calib::ShapeParameters;
 
 ShapeParameters shape_of(CalibrationModel m) {
   switch (m) {
-    case CalibrationModel::sphere: return ShapeParameters::scalar;
-    case CalibrationModel::diagonal: return ShapeParameters::diagonal;
-    default: return ShapeParameters::symmetric;
+    case CalibrationModel::sphere:
+      return ShapeParameters::scalar;
+    case CalibrationModel::diagonal:
+      return ShapeParameters::diagonal;
+    default:
+      return ShapeParameters::symmetric;
   }
 }
 
 // Symmetric square root of a symmetric positive definite matrix.
 Mat3 sqrt_spd(const Mat3& M) {
   const Eigen::SelfAdjointEigenSolver<Mat3> es(M);
-  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() *
-         es.eigenvectors().transpose();
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
 }
 
 // Initial (b, S = W^-1) for the model and the magnitude F_ref it maps to. Returns false (r refused) when the
@@ -197,7 +209,8 @@ CalibrationResult calibrate_magnetometer(std::span<const Vec3> m_m_b, const Cali
 }
 
 nlohmann::json calibration_result_json(const CalibrationResult& r) {
-  nlohmann::json j = r.status == CalibrationStatus::ok ? calibration_core_json(r.calibration) : nlohmann::json::object();
+  nlohmann::json j =
+      r.status == CalibrationStatus::ok ? calibration_core_json(r.calibration) : nlohmann::json::object();
   j["method"] = calibration_model_name(r.model);
   j["status"] = calibration_status_name(r.status);
   if (r.status == CalibrationStatus::refused) {
@@ -224,8 +237,9 @@ nlohmann::json calibration_result_json(const CalibrationResult& r) {
   if (!r.field_magnitude_given)
     notes.push_back("no reference field magnitude: W is normalised to det W = 1 and field_magnitude is fitted");
   if (!r.horizontal_field_given)
-    notes.push_back("heading_error_deg assumes a horizontal field equal to field_magnitude (the magnetic equator); "
-                    "divide it by cos(dip)");
+    notes.push_back(
+        "heading_error_deg assumes a horizontal field equal to field_magnitude (the magnetic equator); "
+        "divide it by cos(dip)");
   j["notes"] = notes;
   return j;
 }

@@ -10,20 +10,28 @@ namespace maghead::calib {
 
 int parameter_count(CalibrationModel m) noexcept {
   switch (m) {
-    case CalibrationModel::sphere: return 4;
-    case CalibrationModel::diagonal: return 6;
-    case CalibrationModel::ellipsoid: return 9;
-    case CalibrationModel::attitude_aided: return 12;
+    case CalibrationModel::sphere:
+      return 4;
+    case CalibrationModel::diagonal:
+      return 6;
+    case CalibrationModel::ellipsoid:
+      return 9;
+    case CalibrationModel::attitude_aided:
+      return 12;
   }
   return 12;
 }
 
 double min_coverage(CalibrationModel m) noexcept {
   switch (m) {
-    case CalibrationModel::sphere: return kMinCoverageSphere;
-    case CalibrationModel::diagonal: return kMinCoverageDiagonal;
-    case CalibrationModel::ellipsoid: return kMinCoverageEllipsoid;
-    case CalibrationModel::attitude_aided: return kMinCoverageAttitudeAided;
+    case CalibrationModel::sphere:
+      return kMinCoverageSphere;
+    case CalibrationModel::diagonal:
+      return kMinCoverageDiagonal;
+    case CalibrationModel::ellipsoid:
+      return kMinCoverageEllipsoid;
+    case CalibrationModel::attitude_aided:
+      return kMinCoverageAttitudeAided;
   }
   return 1.0;
 }
@@ -65,8 +73,8 @@ bool check_samples(CalibrationResult& r, std::span<const Vec3> directions) {
   const std::size_t need = kMinSamplesPerParameter * static_cast<std::size_t>(parameter_count(r.model));
   if (r.samples_given < need) {
     refuse(r, RefusalReason::too_few_samples,
-           fmt::format("too few samples: {} given, the {} model needs at least {} ({} per parameter)",
-                       r.samples_given, calibration_model_name(r.model), need, kMinSamplesPerParameter));
+           fmt::format("too few samples: {} given, the {} model needs at least {} ({} per parameter)", r.samples_given,
+                       calibration_model_name(r.model), need, kMinSamplesPerParameter));
     return false;
   }
   const double ratio = planar_spread_ratio(directions);

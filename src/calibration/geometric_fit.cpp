@@ -27,8 +27,12 @@ constexpr double kSigmaFloorRel = 1e-12;
 Mat3 shape_from(ShapeParameters p, const double* s) {
   Mat3 S = Mat3::Zero();
   switch (p) {
-    case ShapeParameters::scalar: S = s[0] * Mat3::Identity(); break;
-    case ShapeParameters::diagonal: S.diagonal() << s[0], s[1], s[2]; break;
+    case ShapeParameters::scalar:
+      S = s[0] * Mat3::Identity();
+      break;
+    case ShapeParameters::diagonal:
+      S.diagonal() << s[0], s[1], s[2];
+      break;
     case ShapeParameters::symmetric:
       S << s[0], s[3], s[4], s[3], s[1], s[5], s[4], s[5], s[2];
       break;
@@ -38,8 +42,12 @@ Mat3 shape_from(ShapeParameters p, const double* s) {
 
 void shape_to(ShapeParameters p, const Mat3& S, double* s) {
   switch (p) {
-    case ShapeParameters::scalar: s[0] = S.trace() / 3.0; break;
-    case ShapeParameters::diagonal: s[0] = S(0, 0), s[1] = S(1, 1), s[2] = S(2, 2); break;
+    case ShapeParameters::scalar:
+      s[0] = S.trace() / 3.0;
+      break;
+    case ShapeParameters::diagonal:
+      s[0] = S(0, 0), s[1] = S(1, 1), s[2] = S(2, 2);
+      break;
     case ShapeParameters::symmetric:
       s[0] = S(0, 0), s[1] = S(1, 1), s[2] = S(2, 2);
       s[3] = 0.5 * (S(0, 1) + S(1, 0)), s[4] = 0.5 * (S(0, 2) + S(2, 0)), s[5] = 0.5 * (S(1, 2) + S(2, 1));
@@ -50,8 +58,12 @@ void shape_to(ShapeParameters p, const Mat3& S, double* s) {
 // d r / d s for the shape parameters, given u = S y / |S y| and y = m - b.
 void shape_jacobian(ShapeParameters p, const Vec3& u, const Vec3& y, double* J) {
   switch (p) {
-    case ShapeParameters::scalar: J[0] = u.dot(y); break;
-    case ShapeParameters::diagonal: J[0] = u.x() * y.x(), J[1] = u.y() * y.y(), J[2] = u.z() * y.z(); break;
+    case ShapeParameters::scalar:
+      J[0] = u.dot(y);
+      break;
+    case ShapeParameters::diagonal:
+      J[0] = u.x() * y.x(), J[1] = u.y() * y.y(), J[2] = u.z() * y.z();
+      break;
     case ShapeParameters::symmetric:
       J[0] = u.x() * y.x(), J[1] = u.y() * y.y(), J[2] = u.z() * y.z();
       J[3] = u.x() * y.y() + u.y() * y.x();
@@ -85,9 +97,9 @@ double evaluate(std::span<const Vec3> m, const Params& q, double F, RobustLoss l
 // Weighted normal equations H = sum w J J^T, g = sum w J r of the linearised problem and the residuals r, in one
 // pass; returns the robust cost.
 template <int NP>
-double normal_equations(std::span<const Vec3> m, const Params& q, double F, ShapeParameters params,
-                        RobustLoss loss, double sigma, Eigen::Matrix<double, NP, NP>& H,
-                        Eigen::Matrix<double, NP, 1>& g, std::vector<double>& r) {
+double normal_equations(std::span<const Vec3> m, const Params& q, double F, ShapeParameters params, RobustLoss loss,
+                        double sigma, Eigen::Matrix<double, NP, NP>& H, Eigen::Matrix<double, NP, 1>& g,
+                        std::vector<double>& r) {
   H.setZero();
   g.setZero();
   Eigen::Matrix<double, NP, 1> J;
@@ -218,22 +230,27 @@ GeometricFit refine(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, dou
 
 int shape_parameter_count(ShapeParameters p) noexcept {
   switch (p) {
-    case ShapeParameters::scalar: return 1;
-    case ShapeParameters::diagonal: return 3;
-    case ShapeParameters::symmetric: return 6;
+    case ShapeParameters::scalar:
+      return 1;
+    case ShapeParameters::diagonal:
+      return 3;
+    case ShapeParameters::symmetric:
+      return 6;
   }
   return 6;
 }
 
-GeometricFit refine_geometric(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, double F,
-                              ShapeParameters params, RobustLoss loss, int max_iterations) {
+GeometricFit refine_geometric(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, double F, ShapeParameters params,
+                              RobustLoss loss, int max_iterations) {
   switch (params) {
-    case ShapeParameters::scalar: return refine<4>(m, b0, S0, F, params, loss, max_iterations);
-    case ShapeParameters::diagonal: return refine<6>(m, b0, S0, F, params, loss, max_iterations);
-    case ShapeParameters::symmetric: break;
+    case ShapeParameters::scalar:
+      return refine<4>(m, b0, S0, F, params, loss, max_iterations);
+    case ShapeParameters::diagonal:
+      return refine<6>(m, b0, S0, F, params, loss, max_iterations);
+    case ShapeParameters::symmetric:
+      break;
   }
   return refine<9>(m, b0, S0, F, params, loss, max_iterations);
 }
-
 
 }  // namespace maghead::calib

@@ -30,8 +30,8 @@ struct GeometricFit {
 };
 
 /// Refines (b0, S0). F > 0 in the unit of m.
-GeometricFit refine_geometric(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, double F,
-                              ShapeParameters params, RobustLoss loss, int max_iterations);
+GeometricFit refine_geometric(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, double F, ShapeParameters params,
+                              RobustLoss loss, int max_iterations);
 
 /// sqrt(lambda_max / lambda_min) of the Jacobi-scaled normal matrix H (i.e. the condition number of the
 /// column-scaled design); kSingularCondition when singular.

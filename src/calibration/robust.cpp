@@ -26,7 +26,8 @@ double robust_sigma(std::vector<double>& abs_r, double floor) {
 
 double robust_weight(RobustLoss loss, double r, double sigma) noexcept {
   switch (loss) {
-    case RobustLoss::squared: return 1.0;
+    case RobustLoss::squared:
+      return 1.0;
     case RobustLoss::huber: {
       const double k = kHuberK * sigma, a = std::abs(r);
       return a <= k ? 1.0 : k / a;
@@ -41,7 +42,8 @@ double robust_weight(RobustLoss loss, double r, double sigma) noexcept {
 
 double robust_cost(RobustLoss loss, double r, double sigma) noexcept {
   switch (loss) {
-    case RobustLoss::squared: return 0.5 * r * r;
+    case RobustLoss::squared:
+      return 0.5 * r * r;
     case RobustLoss::huber: {
       const double k = kHuberK * sigma, a = std::abs(r);
       return a <= k ? 0.5 * r * r : k * (a - 0.5 * k);

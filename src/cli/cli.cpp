@@ -12,7 +12,8 @@ namespace maghead::cli {
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   Context ctx{out, err};
   try {
-    CLI::App app{"maghead: magnetometer and accelerometer readings to true heading, with the error to expect", "maghead"};
+    CLI::App app{"maghead: magnetometer and accelerometer readings to true heading, with the error to expect",
+                 "maghead"};
     app.set_version_flag("--version", std::string("maghead ") + MAGHEAD_VERSION);
     app.require_subcommand(1);
     app.fallthrough(false);

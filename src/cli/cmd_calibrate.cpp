@@ -122,7 +122,8 @@ struct Reference {
 Reference reference_field(const CalibrateOptions& o) {
   const bool point = o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count();
   if (static_cast<int>(o.magnitude_opt->count() > 0) + static_cast<int>(o.ned_opt->count() > 0) +
-          static_cast<int>(point) > 1)
+          static_cast<int>(point) >
+      1)
     throw InputError("give only one of --field-magnitude, --field-ned and --lat/--lon/--date");
   Reference r;
   if (o.magnitude_opt->count()) {
@@ -150,8 +151,8 @@ Reference reference_field(const CalibrateOptions& o) {
 
 void print_matrix(std::ostream& out, const char* title, const Mat3& m) {
   for (int i = 0; i < 3; ++i)
-    out << fmt::format("  {:<26}[{:>10}, {:>10}, {:>10}]\n", i == 0 ? title : "", fixed(m(i, 0), 6),
-                       fixed(m(i, 1), 6), fixed(m(i, 2), 6));
+    out << fmt::format("  {:<26}[{:>10}, {:>10}, {:>10}]\n", i == 0 ? title : "", fixed(m(i, 0), 6), fixed(m(i, 1), 6),
+                       fixed(m(i, 2), 6));
 }
 
 void print_table(std::ostream& out, const CalibrateOptions& o, const CalibrationResult& r, const Reference& ref) {
@@ -167,8 +168,7 @@ void print_table(std::ostream& out, const CalibrateOptions& o, const Calibration
   out << fmt::format("  {:<26}{} %\n", "fit error", fixed(r.fit_error_percent, 3));
   out << fmt::format("  {:<26}{} % of the sphere of directions\n", "coverage", fixed(100.0 * r.coverage, 0));
   out << fmt::format("  {:<26}{}\n", "condition number", fixed(r.condition_number, 2));
-  out << fmt::format("  {:<26}{} deg (1 sigma per sample{})\n", "expected heading error",
-                     fixed(r.heading_error_deg, 3),
+  out << fmt::format("  {:<26}{} deg (1 sigma per sample{})\n", "expected heading error", fixed(r.heading_error_deg, 3),
                      r.horizontal_field_given ? "" : "; H = F assumed, divide by cos(dip)");
   out << fmt::format("  {:<26}{} ({} outliers)\n", "samples used", r.samples_used, r.outliers);
   if (!r.rotation_observable) out << "  note: W is symmetric (rotation not observable without attitudes)\n";
@@ -177,7 +177,8 @@ void print_table(std::ostream& out, const CalibrateOptions& o, const Calibration
 int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   const Reference ref = reference_field(o);
   const auto model = parse_calibration_model(o.model_name);
-  if (!model) throw InputError("--model: '" + o.model_name + "' is not one of sphere, diagonal, ellipsoid, attitude-aided");
+  if (!model)
+    throw InputError("--model: '" + o.model_name + "' is not one of sphere, diagonal, ellipsoid, attitude-aided");
   const bool aided = *model == CalibrationModel::attitude_aided;
   if (aided && !ref.m_n) throw InputError("--model attitude-aided needs --field-ned N,E,D or --lat/--lon/--date");
   CalibrationOptions opt;
@@ -187,10 +188,11 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   if (ref.m_n) opt.horizontal_field = std::hypot(ref.m_n->x(), ref.m_n->y());
 
   const Recording rec = read_recording(o, aided, ctx.err);
-  ctx.err << fmt::format("maghead: {}: {} rows, {} bad rows skipped, {} repeated magnetometer rows removed, {} samples\n",
-                         o.input, rec.rows, rec.bad_rows, rec.repeated_rows, rec.m_m_b.size());
-  const CalibrationResult r = aided ? calibrate_with_attitude(rec.m_m_b, rec.C_b_n, *ref.m_n, opt)
-                                    : calibrate_magnetometer(rec.m_m_b, opt);
+  ctx.err << fmt::format(
+      "maghead: {}: {} rows, {} bad rows skipped, {} repeated magnetometer rows removed, {} samples\n", o.input,
+      rec.rows, rec.bad_rows, rec.repeated_rows, rec.m_m_b.size());
+  const CalibrationResult r =
+      aided ? calibrate_with_attitude(rec.m_m_b, rec.C_b_n, *ref.m_n, opt) : calibrate_magnetometer(rec.m_m_b, opt);
   nlohmann::json j = calibration_result_json(r);
   j["repeated_rows_removed"] = rec.repeated_rows;
   if (r.status != CalibrationStatus::ok) {
@@ -221,8 +223,8 @@ void register_calibrate_command(CLI::App& app, Context& ctx) {
   CLI::App* c = app.add_subcommand("calibrate", "Estimate hard iron and soft iron from a magnetometer recording");
   c->add_option("--input", o->input, "CSV with columns mx,my,mz (any one unit), optionally roll_deg,pitch_deg,yaw_deg")
       ->required();
-  o->model_opt = c->add_option("--model", o->model_name, "sphere | diagonal | ellipsoid | attitude-aided")
-                     ->capture_default_str();
+  o->model_opt =
+      c->add_option("--model", o->model_name, "sphere | diagonal | ellipsoid | attitude-aided")->capture_default_str();
   o->magnitude_opt = c->add_option("--field-magnitude", o->field_magnitude,
                                    "Reference field magnitude F, in the unit of the data (else det W = 1)");
   o->ned_opt = c->add_option("--field-ned", o->field_ned, "Nav-frame field N,E,D in the unit of the data");

@@ -35,14 +35,14 @@ struct ElementColumn {
   const char* key;
   double FieldPoint::*member;
 };
-constexpr ElementColumn kMainElements[] = {
-    {"X_nT", &FieldPoint::X_nT}, {"Y_nT", &FieldPoint::Y_nT}, {"Z_nT", &FieldPoint::Z_nT},
-    {"H_nT", &FieldPoint::H_nT}, {"F_nT", &FieldPoint::F_nT}, {"I_deg", &FieldPoint::I_deg},
-    {"D_deg", &FieldPoint::D_deg}};
+constexpr ElementColumn kMainElements[] = {{"X_nT", &FieldPoint::X_nT},  {"Y_nT", &FieldPoint::Y_nT},
+                                           {"Z_nT", &FieldPoint::Z_nT},  {"H_nT", &FieldPoint::H_nT},
+                                           {"F_nT", &FieldPoint::F_nT},  {"I_deg", &FieldPoint::I_deg},
+                                           {"D_deg", &FieldPoint::D_deg}};
 constexpr ElementColumn kRates[] = {
-    {"Xdot_nT_per_yr", &FieldPoint::Xdot_nT_per_yr}, {"Ydot_nT_per_yr", &FieldPoint::Ydot_nT_per_yr},
-    {"Zdot_nT_per_yr", &FieldPoint::Zdot_nT_per_yr}, {"Hdot_nT_per_yr", &FieldPoint::Hdot_nT_per_yr},
-    {"Fdot_nT_per_yr", &FieldPoint::Fdot_nT_per_yr}, {"Idot_deg_per_yr", &FieldPoint::Idot_deg_per_yr},
+    {"Xdot_nT_per_yr", &FieldPoint::Xdot_nT_per_yr},  {"Ydot_nT_per_yr", &FieldPoint::Ydot_nT_per_yr},
+    {"Zdot_nT_per_yr", &FieldPoint::Zdot_nT_per_yr},  {"Hdot_nT_per_yr", &FieldPoint::Hdot_nT_per_yr},
+    {"Fdot_nT_per_yr", &FieldPoint::Fdot_nT_per_yr},  {"Idot_deg_per_yr", &FieldPoint::Idot_deg_per_yr},
     {"Ddot_deg_per_yr", &FieldPoint::Ddot_deg_per_yr}};
 constexpr const char* kGvKey = "GV_deg";
 constexpr const char* kZoneKey = "zone";
@@ -94,9 +94,8 @@ std::string join_csv(const std::vector<std::string>& v) {
 double today_decimal_year() {
   const auto days = std::chrono::floor<std::chrono::days>(std::chrono::system_clock::now());
   const std::chrono::year_month_day ymd{days};
-  return geomag::parse_date(fmt::format("{:04d}-{:02d}-{:02d}", int(ymd.year()), unsigned(ymd.month()),
-                                        unsigned(ymd.day())),
-                            "today");
+  return geomag::parse_date(
+      fmt::format("{:04d}-{:02d}-{:02d}", int(ymd.year()), unsigned(ymd.month()), unsigned(ymd.day())), "today");
 }
 
 struct ZoneCount {
@@ -144,7 +143,7 @@ nlohmann::json point_json(const geomag::Model& m, double year, double lat, doubl
   for (const auto& c : kRates) j[c.key] = p.*c.member;
   if (p.uncertainty.available) {
     const auto& u = p.uncertainty;
-    j["uncertainty"] = {{"X_nT", u.X_nT}, {"Y_nT", u.Y_nT}, {"Z_nT", u.Z_nT}, {"H_nT", u.H_nT},
+    j["uncertainty"] = {{"X_nT", u.X_nT}, {"Y_nT", u.Y_nT},   {"Z_nT", u.Z_nT},  {"H_nT", u.H_nT},
                         {"F_nT", u.F_nT}, {"I_deg", u.I_deg}, {"D_deg", u.D_deg}};
   } else {
     j["uncertainty"] = nullptr;
@@ -219,8 +218,7 @@ int run_batch(Context& ctx, const FieldOptions& o) {
   auto number = [&](std::size_t col, const char* name) {
     double v = 0;
     const NumberStatus st = parse_number(csv.field(col), v);
-    if (st != NumberStatus::ok)
-      throw InputError(fmt::format("{}column '{}': {}", csv.where(), name, describe(st)));
+    if (st != NumberStatus::ok) throw InputError(fmt::format("{}column '{}': {}", csv.where(), name, describe(st)));
     return v;
   };
   while (csv.next()) {
@@ -267,8 +265,7 @@ Range parse_range(const std::string& text, const char* option) {
       parse_number(std::string_view(text).substr(c1 + 1, c2 - c1 - 1), r.to) != NumberStatus::ok ||
       parse_number(std::string_view(text).substr(c2 + 1), r.step) != NumberStatus::ok)
     throw InputError(fmt::format("{}: '{}' is not A:B:STEP (degrees)", option, text));
-  if (!(r.step > 0) || r.to < r.from)
-    throw InputError(fmt::format("{}: '{}' needs STEP > 0 and A <= B", option, text));
+  if (!(r.step > 0) || r.to < r.from) throw InputError(fmt::format("{}: '{}' needs STEP > 0 and A <= B", option, text));
   constexpr double kEndSlack = 1e-9;  // B is included when it is a whole number of steps from A up to rounding
   const double n = std::floor((r.to - r.from) / r.step + kEndSlack);
   constexpr double kMaxPerAxis = 1e6;

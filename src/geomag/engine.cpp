@@ -185,8 +185,8 @@ void Engine::sum_columns(const SphericalPosition& pos, Sink&& sink) const {
   double q_mm = 1.0;  // Q_m^m = P_m^m / sin(theta)
   std::size_t m = 1;
   for (; m + 1 <= N; m += 2) {
-    const Term* ka = term;                  // column m: n = m..N
-    const Term* kb = term + (N - m + 1);    // column m + 1: n = m+1..N
+    const Term* ka = term;                // column m: n = m..N
+    const Term* kb = term + (N - m + 1);  // column m + 1: n = m+1..N
     if (m >= 2) q_mm *= sectoral_[m] * u;
     double qa = q_mm, qa_prev = 0.0;
     q_mm *= sectoral_[m + 1] * u;

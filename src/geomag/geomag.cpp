@@ -50,9 +50,12 @@ std::optional<double> parse_iso_date(std::string_view s, const std::string& wher
 
 const char* zone_name(Zone z) noexcept {
   switch (z) {
-    case Zone::caution: return "caution";
-    case Zone::blackout: return "blackout";
-    case Zone::ok: break;
+    case Zone::caution:
+      return "caution";
+    case Zone::blackout:
+      return "blackout";
+    case Zone::ok:
+      break;
   }
   return "ok";
 }
@@ -63,8 +66,8 @@ std::shared_ptr<const Model> resolve_model(const std::string& name_or_path) {
   if (!std::filesystem::exists(name_or_path, ec)) {
     std::string names;
     for (const auto& n : builtin_names()) names += (names.empty() ? "" : ", ") + n;
-    throw InputError(fmt::format("model '{}': not a built-in model ({}) nor a readable coefficient file",
-                                 name_or_path, names));
+    throw InputError(
+        fmt::format("model '{}': not a built-in model ({}) nor a readable coefficient file", name_or_path, names));
   }
   return std::make_shared<const Model>(read_model_file(name_or_path));
 }

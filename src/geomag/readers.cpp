@@ -49,13 +49,13 @@ class LineSource {
   double number(std::size_t i, const char* what) const {
     double v = 0;
     const NumberStatus st = parse_number(fields_[i], v);
-    if (st != NumberStatus::ok)
-      fail(std::string(what) + " '" + std::string(fields_[i]) + "': " + describe(st));
+    if (st != NumberStatus::ok) fail(std::string(what) + " '" + std::string(fields_[i]) + "': " + describe(st));
     return v;
   }
   int integer(std::size_t i, const char* what) const {
     const double v = number(i, what);
-    if (v != std::floor(v) || std::abs(v) > 1e6) fail(std::string(what) + " '" + std::string(fields_[i]) + "' is not an integer");
+    if (v != std::floor(v) || std::abs(v) > 1e6)
+      fail(std::string(what) + " '" + std::string(fields_[i]) + "' is not an integer");
     return static_cast<int>(v);
   }
   const std::string& source() const { return source_; }
@@ -179,8 +179,8 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
                  (n >= 1 && m == 0 ? " (h is not defined for m = 0)" : ""));
       pending_h = -1;
     } else {
-      if (pending_h >= 0) src.fail("missing h row for (n, m) = (" + std::to_string(pending_n) + ", " +
-                                   std::to_string(pending_h) + ")");
+      if (pending_h >= 0)
+        src.fail("missing h row for (n, m) = (" + std::to_string(pending_n) + ", " + std::to_string(pending_h) + ")");
       order.accept(src, n, m, "g");
       pending_h = m >= 1 ? m : -1;
       pending_n = n;
@@ -201,8 +201,9 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
     }
   }
   if (!have_columns) src.fail("no 'g/h n m ...' column line");
-  if (pending_h >= 0) src.fail("file ends before the h row of (n, m) = (" + std::to_string(pending_n) + ", " +
-                               std::to_string(pending_h) + ")");
+  if (pending_h >= 0)
+    src.fail("file ends before the h row of (n, m) = (" + std::to_string(pending_n) + ", " + std::to_string(pending_h) +
+             ")");
   d.degree = order.finish(src, "at the end of the file: ");
   d.valid_from_yr = d.epochs_yr.front();
   d.valid_to_yr = d.epochs_yr.back() + kCofValidity_yr;

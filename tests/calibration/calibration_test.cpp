@@ -58,7 +58,8 @@ TEST_P(EllipsoidNoise, RecoversHardIronSymmetricSoftIronAndNoise) {
   const Vec3 m_n = example_field_n();
   const Mat3 M = symmetric_M();
   const auto rec = simulate_uniform(kN, m_n, kHardIron, M, sigma, 42);
-  const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
+  const CalibrationResult r =
+      calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
   EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN));
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + M), kSoftIronRelTol);
@@ -85,7 +86,8 @@ TEST(Calibration, LongRecordingsKeepTheFullDataAccuracy) {
   const Scenario s = Scenario::example_6_1();
   auto rec = simulate_uniform(n, m_n, kHardIron, symmetric_M(), sigma, 17);
   for (std::size_t i = 0; i < n; i += 50) rec.m_m_b[i] += Vec3(20.0, -15.0, 10.0);
-  const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
+  const CalibrationResult r =
+      calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
   EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, n));
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + symmetric_M()), kSoftIronRelTol);
@@ -126,7 +128,8 @@ TEST(Calibration, NonSymmetricSoftIronGivesItsSymmetricPolarFactor) {
   const Eigen::SelfAdjointEigenSolver<Mat3> es(W * W.transpose());
   const Mat3 P = es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
   const auto rec = simulate_uniform(kN, m_n, s.hard_iron_b_uT, s.soft_iron_M, 0.1, 11);
-  const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
+  const CalibrationResult r =
+      calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
   EXPECT_LT(rel_error(r.calibration.W, P), kSoftIronRelTol);
   EXPECT_LT((r.calibration.W - r.calibration.W.transpose()).cwiseAbs().maxCoeff(), 1e-12);
@@ -168,8 +171,10 @@ TEST(Calibration, TwoPercentOutliersDoNotMoveTheEstimate) {
   std::normal_distribution<double> g(0.0, 1.0);
   std::uniform_real_distribution<double> size(10.0, 60.0);
   std::size_t injected = 0;
-  for (std::size_t i = 0; i < kN; i += 50, ++injected) rec.m_m_b[i] += Vec3(g(rng), g(rng), g(rng)).normalized() * size(rng);
-  const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
+  for (std::size_t i = 0; i < kN; i += 50, ++injected)
+    rec.m_m_b[i] += Vec3(g(rng), g(rng), g(rng)).normalized() * size(rng);
+  const CalibrationResult r =
+      calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
   // The clean tolerances, with 98 % of the samples.
   EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN - injected));

@@ -88,8 +88,8 @@ TEST(CliCalibrate, GeomagneticReferenceMagnitudeInMicrotesla) {
   const auto model = geomag::resolve_model(std::string(geomag::kDefaultModel));
   const geomag::FieldPoint fp = geomag::evaluate(*model, 52.5, 13.3, 0.0, geomag::parse_date("2026-03-01", ""));
   TempFile in(recording_csv(uniform_recording()), "rec.csv");
-  const auto r = run_cli({"calibrate", "--input", in.path(), "--lat", "52.5", "--lon", "13.3", "--date",
-                          "2026-03-01", "--json"});
+  const auto r =
+      run_cli({"calibrate", "--input", in.path(), "--lat", "52.5", "--lon", "13.3", "--date", "2026-03-01", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_DOUBLE_EQ(j["field_magnitude"].get<double>(), fp.F_nT / 1000.0);

@@ -23,10 +23,28 @@ TEST(CliField, JsonPointMatchesTheReportTableAndHasEveryKey) {
   const auto r = run_cli({"field", "--lat", "80", "--lon", "0", "--height-km", "0", "--date", "2025.0", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* k : {"model", "date_decimal_year", "lat_deg", "lon_deg", "height_km", "X_nT", "Y_nT", "Z_nT",
-                        "H_nT", "F_nT", "I_deg", "D_deg", "GV_deg", "Xdot_nT_per_yr", "Ydot_nT_per_yr",
-                        "Zdot_nT_per_yr", "Hdot_nT_per_yr", "Fdot_nT_per_yr", "Idot_deg_per_yr", "Ddot_deg_per_yr",
-                        "uncertainty", "zone"})
+  for (const char* k : {"model",
+                        "date_decimal_year",
+                        "lat_deg",
+                        "lon_deg",
+                        "height_km",
+                        "X_nT",
+                        "Y_nT",
+                        "Z_nT",
+                        "H_nT",
+                        "F_nT",
+                        "I_deg",
+                        "D_deg",
+                        "GV_deg",
+                        "Xdot_nT_per_yr",
+                        "Ydot_nT_per_yr",
+                        "Zdot_nT_per_yr",
+                        "Hdot_nT_per_yr",
+                        "Fdot_nT_per_yr",
+                        "Idot_deg_per_yr",
+                        "Ddot_deg_per_yr",
+                        "uncertainty",
+                        "zone"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["model"], "wmm2025");
   EXPECT_NEAR(j["X_nT"].get<double>(), 6521.6, kPrinted01Tol_nT);
@@ -116,20 +134,32 @@ double num(const std::map<std::string, std::string>& row, const std::string& key
   return v;
 }
 
-const char* kElementKeys[] = {"X_nT", "Y_nT", "Z_nT", "H_nT", "F_nT", "I_deg", "D_deg", "Xdot_nT_per_yr",
-                              "Ydot_nT_per_yr", "Zdot_nT_per_yr", "Hdot_nT_per_yr", "Fdot_nT_per_yr",
-                              "Idot_deg_per_yr", "Ddot_deg_per_yr"};
+const char* kElementKeys[] = {"X_nT",
+                              "Y_nT",
+                              "Z_nT",
+                              "H_nT",
+                              "F_nT",
+                              "I_deg",
+                              "D_deg",
+                              "Xdot_nT_per_yr",
+                              "Ydot_nT_per_yr",
+                              "Zdot_nT_per_yr",
+                              "Hdot_nT_per_yr",
+                              "Fdot_nT_per_yr",
+                              "Idot_deg_per_yr",
+                              "Ddot_deg_per_yr"};
 
 // The requirement: point, batch and grid paths agree to 1e-9 nT (and deg).
 constexpr double kPathsAgreeTol = 1e-9;
 
 TEST(CliFieldBatch, KeepsGoodRowsReportsBadOnesAndAgreesWithThePointPath) {
-  const TempFile in("id,height_km,date,lat_deg,lon_deg\n"
-                    "a,0,2025.5,45,-75\n"
-                    "b,0,2025.5,95,-75\n"
-                    "\"c,1\",10,2027-06-30,-60,130\n"
-                    "d,0,2035,0,0\n",
-                    "points.csv");
+  const TempFile in(
+      "id,height_km,date,lat_deg,lon_deg\n"
+      "a,0,2025.5,45,-75\n"
+      "b,0,2025.5,95,-75\n"
+      "\"c,1\",10,2027-06-30,-60,130\n"
+      "d,0,2035,0,0\n",
+      "points.csv");
   const auto r = run_cli({"field", "--input", in.path()});
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find(in.path() + ":3: latitude 95"), std::string::npos) << r.err;

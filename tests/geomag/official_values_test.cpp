@@ -20,14 +20,17 @@ namespace {
 constexpr double kNoisyColumnTol_nT = 1e-3;
 constexpr double kNoisyZTol_nT = 4e-6;
 constexpr double kNoisyRateTol_nT_per_yr = 2e-6;
-const std::map<std::string, double> kHundredPointTol{
-    {"X_nT", kNoisyColumnTol_nT},          {"H_nT", kNoisyColumnTol_nT},          {"F_nT", kNoisyColumnTol_nT},
-    {"Z_nT", kNoisyZTol_nT},               {"Xdot_nT_per_yr", kNoisyRateTol_nT_per_yr},
-    {"Hdot_nT_per_yr", kNoisyRateTol_nT_per_yr}, {"Fdot_nT_per_yr", kNoisyRateTol_nT_per_yr}};
+const std::map<std::string, double> kHundredPointTol{{"X_nT", kNoisyColumnTol_nT},
+                                                     {"H_nT", kNoisyColumnTol_nT},
+                                                     {"F_nT", kNoisyColumnTol_nT},
+                                                     {"Z_nT", kNoisyZTol_nT},
+                                                     {"Xdot_nT_per_yr", kNoisyRateTol_nT_per_yr},
+                                                     {"Hdot_nT_per_yr", kNoisyRateTol_nT_per_yr},
+                                                     {"Fdot_nT_per_yr", kNoisyRateTol_nT_per_yr}};
 
 struct Table {
-  const char* file;    // in tests/data/geomag
-  const char* model;   // built-in model
+  const char* file;   // in tests/data/geomag
+  const char* model;  // built-in model
   std::size_t rows;
   int figures_per_row;
   bool hundred_point;  // the 100-point layout and its noisy columns

@@ -61,17 +61,17 @@ TEST_P(BadFiles, AreRejectedWithFileLineAndReason) {
   EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Geomag, BadFiles,
-    ::testing::Values(BadCase{"truncated.cof", ":5:", "expected 6 fields"},
-                      BadCase{"missing_terminator.cof", ":6:", "missing terminator"},
-                      BadCase{"wrong_order.cof", ":4:", "wrong degree order: expected (n, m) = (2, 0), got (n, m) = (2, 1)"},
-                      BadCase{"non_numeric.cof", ":4:", "g '-25x0.0': not a number"},
-                      BadCase{"duplicated.cof", ":4:", "duplicated (n, m) = (1, 1)"},
-                      BadCase{"igrf_truncated.txt", ":9:", "degree 2 is incomplete"},
-                      BadCase{"igrf_h_for_m0.txt", ":7:", "h is not defined for m = 0"},
-                      BadCase{"igrf_non_numeric.txt", ":8:", "coefficient '29,80': not a number"},
-                      BadCase{"igrf_duplicated.txt", ":5:", "duplicated g(n, m) = (1, 0)"}));
+INSTANTIATE_TEST_SUITE_P(Geomag, BadFiles,
+                         ::testing::Values(BadCase{"truncated.cof", ":5:", "expected 6 fields"},
+                                           BadCase{"missing_terminator.cof", ":6:", "missing terminator"},
+                                           BadCase{"wrong_order.cof", ":4:",
+                                                   "wrong degree order: expected (n, m) = (2, 0), got (n, m) = (2, 1)"},
+                                           BadCase{"non_numeric.cof", ":4:", "g '-25x0.0': not a number"},
+                                           BadCase{"duplicated.cof", ":4:", "duplicated (n, m) = (1, 1)"},
+                                           BadCase{"igrf_truncated.txt", ":9:", "degree 2 is incomplete"},
+                                           BadCase{"igrf_h_for_m0.txt", ":7:", "h is not defined for m = 0"},
+                                           BadCase{"igrf_non_numeric.txt", ":8:", "coefficient '29,80': not a number"},
+                                           BadCase{"igrf_duplicated.txt", ":5:", "duplicated g(n, m) = (1, 0)"}));
 
 TEST(IgrfReader, ReadsEpochsAndSecularVariation) {
   const auto d = read_model_file(test_data("geomag/tiny_igrf.txt"));
@@ -120,8 +120,8 @@ TEST(BuiltinTables, EqualThePublishedFiles) {
   const struct {
     const char* name;
     const char* file;
-  } cases[] = {{"wmm2025", "geomag/WMM2025.COF"}, {"wmmhr2025", "geomag/WMMHR2025.COF"},
-               {"igrf14", "geomag/igrf14coeffs.txt"}};
+  } cases[] = {
+      {"wmm2025", "geomag/WMM2025.COF"}, {"wmmhr2025", "geomag/WMMHR2025.COF"}, {"igrf14", "geomag/igrf14coeffs.txt"}};
   for (const auto& c : cases) {
     const std::string path = shared_file(c.file);
     if (path.empty()) GTEST_SKIP() << c.file << " not present";

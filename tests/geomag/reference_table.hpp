@@ -54,14 +54,23 @@ inline std::vector<ReferenceRow> load_reference(const std::string& path) {
 
 /// Our value of a column of the reference tables.
 inline double element_value(const geomag::FieldPoint& p, const std::string& column) {
-  const std::map<std::string, double> v{
-      {"X_nT", p.X_nT}, {"Y_nT", p.Y_nT}, {"Z_nT", p.Z_nT}, {"H_nT", p.H_nT}, {"F_nT", p.F_nT},
-      {"I_deg", p.I_deg}, {"D_deg", p.D_deg}, {"GV_deg", p.GV_deg.value_or(0.0)},
-      {"Xdot_nT_per_yr", p.Xdot_nT_per_yr}, {"Ydot_nT_per_yr", p.Ydot_nT_per_yr},
-      {"Zdot_nT_per_yr", p.Zdot_nT_per_yr}, {"Hdot_nT_per_yr", p.Hdot_nT_per_yr},
-      {"Fdot_nT_per_yr", p.Fdot_nT_per_yr}, {"Idot_deg_per_yr", p.Idot_deg_per_yr},
-      {"Ddot_deg_per_yr", p.Ddot_deg_per_yr}, {"Idot_arcmin_per_yr", 60.0 * p.Idot_deg_per_yr},
-      {"Ddot_arcmin_per_yr", 60.0 * p.Ddot_deg_per_yr}};
+  const std::map<std::string, double> v{{"X_nT", p.X_nT},
+                                        {"Y_nT", p.Y_nT},
+                                        {"Z_nT", p.Z_nT},
+                                        {"H_nT", p.H_nT},
+                                        {"F_nT", p.F_nT},
+                                        {"I_deg", p.I_deg},
+                                        {"D_deg", p.D_deg},
+                                        {"GV_deg", p.GV_deg.value_or(0.0)},
+                                        {"Xdot_nT_per_yr", p.Xdot_nT_per_yr},
+                                        {"Ydot_nT_per_yr", p.Ydot_nT_per_yr},
+                                        {"Zdot_nT_per_yr", p.Zdot_nT_per_yr},
+                                        {"Hdot_nT_per_yr", p.Hdot_nT_per_yr},
+                                        {"Fdot_nT_per_yr", p.Fdot_nT_per_yr},
+                                        {"Idot_deg_per_yr", p.Idot_deg_per_yr},
+                                        {"Ddot_deg_per_yr", p.Ddot_deg_per_yr},
+                                        {"Idot_arcmin_per_yr", 60.0 * p.Idot_deg_per_yr},
+                                        {"Ddot_arcmin_per_yr", 60.0 * p.Ddot_deg_per_yr}};
   return v.at(column);
 }
 

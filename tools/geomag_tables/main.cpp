@@ -18,10 +18,10 @@ namespace {
 using maghead::geomag::ModelData;
 
 struct Spec {
-  const char* file;         // published file name
-  const char* name;         // built-in name
-  const char* identifier;   // C++ table name
-  const char* credit;       // who publishes it
+  const char* file;        // published file name
+  const char* name;        // built-in name
+  const char* identifier;  // C++ table name
+  const char* credit;      // who publishes it
 };
 
 void write_table(const ModelData& d, const Spec& s, const std::string& out_path) {

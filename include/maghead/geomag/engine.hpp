@@ -17,8 +17,8 @@
 
 namespace maghead::geomag {
 
-inline constexpr double kReferenceRadius_km = 6371.2;  ///< a, the geomagnetic reference radius
-inline constexpr double kWgs84A_km = 6378.137;  ///< WGS84 semi-major axis
+inline constexpr double kReferenceRadius_km = 6371.2;   ///< a, the geomagnetic reference radius
+inline constexpr double kWgs84A_km = 6378.137;          ///< WGS84 semi-major axis
 inline constexpr double kWgs84F = 1.0 / 298.257223563;  ///< WGS84 flattening
 
 /// One Gauss term (n, m) in nT and nT/yr.
@@ -29,10 +29,10 @@ struct GaussTerm {
 
 /// A point of the WGS84 ellipsoid expressed in geocentric spherical coordinates, with the rotation back.
 struct SphericalPosition {
-  double r_km = 0;           ///< geocentric radius
-  double cos_theta = 0;      ///< cos(geocentric colatitude) = sin(geocentric latitude)
-  double sin_theta = 0;      ///< sin(geocentric colatitude) >= 0
-  double cos_psi = 1;        ///< psi = geocentric minus geodetic latitude
+  double r_km = 0;       ///< geocentric radius
+  double cos_theta = 0;  ///< cos(geocentric colatitude) = sin(geocentric latitude)
+  double sin_theta = 0;  ///< sin(geocentric colatitude) >= 0
+  double cos_psi = 1;    ///< psi = geocentric minus geodetic latitude
   double sin_psi = 0;
 };
 

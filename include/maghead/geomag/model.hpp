@@ -17,15 +17,15 @@ namespace maghead::geomag {
 /// The published 1-sigma error model of the WMM family (nT, deg). sigma_D = sqrt(D0^2 + (D_H / H)^2) deg.
 struct ErrorModel {
   double X_nT = 0, Y_nT = 0, Z_nT = 0, H_nT = 0, F_nT = 0, I_deg = 0;
-  double D0_deg = 0;     ///< constant part of the declination sigma
-  double D_H_nT_deg = 0; ///< H-dependent part: (D_H / H) deg with H in nT
+  double D0_deg = 0;      ///< constant part of the declination sigma
+  double D_H_nT_deg = 0;  ///< H-dependent part: (D_H / H) deg with H in nT
 };
 
 /// Everything a model file holds.
 struct ModelData {
-  std::string name;                               ///< e.g. "wmm2025", "WMM-2020"
-  int degree = 0;                                 ///< maximum degree N
-  std::vector<double> epochs_yr;                  ///< ascending decimal years
+  std::string name;               ///< e.g. "wmm2025", "WMM-2020"
+  int degree = 0;                 ///< maximum degree N
+  std::vector<double> epochs_yr;  ///< ascending decimal years
   /// Per epoch: every (n, m) with g, h (nT). gdot, hdot (nT/yr) are read from the LAST epoch only: the secular
   /// variation after it.
   std::vector<std::vector<GaussTerm>> epoch_terms;
