@@ -1,4 +1,5 @@
 #include "algebraic_fit.hpp"
+#include "scatter.hpp"
 
 #include <cmath>
 
@@ -25,7 +26,7 @@ SphereFit fit_sphere_linear(std::span<const Vec3> m, const Normalisation& nrm) {
   for (const Vec3& p : m) {
     const Vec3 x = (p - nrm.centre) * inv;
     const Eigen::Vector4d row(2.0 * x.x(), 2.0 * x.y(), 2.0 * x.z(), 1.0);
-    A.selfadjointView<Eigen::Lower>().rankUpdate(row);
+    add_outer_lower(A, row);
     rhs += row * x.squaredNorm();
   }
   A = A.selfadjointView<Eigen::Lower>();
@@ -52,7 +53,7 @@ Eigen::Matrix<double, 10, 1> ellipsoid_design_row(const Vec3& x) {
 Scatter10 ellipsoid_scatter(std::span<const Vec3> m, const Normalisation& nrm) {
   Scatter10 S = Scatter10::Zero();
   const double inv = 1.0 / nrm.scale;
-  for (const Vec3& p : m) S.selfadjointView<Eigen::Lower>().rankUpdate(ellipsoid_design_row((p - nrm.centre) * inv));
+  for (const Vec3& p : m) add_outer_lower(S, ellipsoid_design_row((p - nrm.centre) * inv));
   return S.selfadjointView<Eigen::Lower>();
 }
 

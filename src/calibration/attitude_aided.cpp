@@ -8,6 +8,7 @@
 #include "geometric_fit.hpp"
 #include "maghead/calibration.hpp"
 #include "robust.hpp"
+#include "scatter.hpp"
 
 namespace maghead {
 
@@ -35,7 +36,7 @@ LinearFit solve_weighted(std::span<const Vec3> m, std::span<const Vec3> v, std::
   Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
   for (std::size_t i = 0; i < m.size(); ++i) {
     const Eigen::Vector4d x(v[i].x(), v[i].y(), v[i].z(), 1.0);
-    A.selfadjointView<Eigen::Lower>().rankUpdate(x, w[i]);
+    calib::add_outer_lower(A, x, w[i]);
     B.noalias() += (w[i] * x) * m[i].transpose();
   }
   A = A.selfadjointView<Eigen::Lower>();

@@ -60,7 +60,7 @@ const char* refusal_reason_name(RefusalReason r) noexcept {
 
 double direction_coverage(std::span<const Vec3> v) {
   constexpr int kBands = 10, kSectors = 10;  // equal height in z = equal area (Archimedes)
-  std::array<bool, kBands * kSectors> hit{};
+  std::array<bool, std::size_t{kBands} * kSectors> hit{};
   int count = 0;
   for (const Vec3& x : v) {
     const double n = x.norm();
@@ -68,7 +68,7 @@ double direction_coverage(std::span<const Vec3> v) {
     const int band = std::clamp(static_cast<int>((x.z() / n + 1.0) * 0.5 * kBands), 0, kBands - 1);
     const int sector =
         std::clamp(static_cast<int>((std::atan2(x.y(), x.x()) + kPi) / kTwoPi * kSectors), 0, kSectors - 1);
-    bool& h = hit[static_cast<std::size_t>(band * kSectors + sector)];
+    bool& h = hit[static_cast<std::size_t>(band) * kSectors + static_cast<std::size_t>(sector)];
     count += h ? 0 : 1;
     h = true;
   }

@@ -1,4 +1,5 @@
 #include "checks.hpp"
+#include "scatter.hpp"
 
 #include <fmt/format.h>
 
@@ -42,10 +43,10 @@ double planar_spread_ratio(std::span<const Vec3> v) {
   for (const Vec3& x : v) mean += x;
   mean /= static_cast<double>(v.size());
   Mat3 C = Mat3::Zero();
-  for (const Vec3& x : v) C.selfadjointView<Eigen::Lower>().rankUpdate(x - mean);
+  for (const Vec3& x : v) add_outer_lower(C, Vec3(x - mean));
   C = C.selfadjointView<Eigen::Lower>();
   const Eigen::SelfAdjointEigenSolver<Mat3> es(C, Eigen::EigenvaluesOnly);
-  const Vec3 ev = es.eigenvalues();  // ascending
+  const Vec3& ev = es.eigenvalues();  // ascending
   if (!(ev(2) > 0.0)) return 0.0;
   return std::sqrt(std::max(ev(0), 0.0) / ev(2));
 }

@@ -91,6 +91,7 @@ Recording read_recording(const CalibrateOptions& o, bool with_attitude, std::ost
   std::vector<const char*> names = {"mx", "my", "mz"};
   if (with_attitude) names.insert(names.end(), {"roll_deg", "pitch_deg", "yaw_deg"});
   std::vector<std::size_t> cols;
+  cols.reserve(names.size());
   for (const char* n : names) cols.push_back(require_column(csv, map, n));
 
   Recording rec;

@@ -59,8 +59,8 @@ char* put_fixed(char* p, double x, int decimals) {
       "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
       "8081828384858687888990919293949596979899";
   if (decimals > 9 || !(std::abs(x) < 1e9)) return std::to_chars(p, p + 400, x, std::chars_format::fixed, decimals).ptr;
-  const auto u = static_cast<unsigned long long>(std::abs(x) * kPow10[decimals] + 0.5);  // round half away from 0
-  if (x < 0.0 && u != 0) *p++ = '-';                                                     // no "-0.000000"
+  const auto u = static_cast<unsigned long long>(std::llround(std::abs(x) * kPow10[decimals]));  // half away from 0
+  if (x < 0.0 && u != 0) *p++ = '-';                                                             // no "-0.000000"
   const auto pow = static_cast<unsigned long long>(kPow10[decimals]);
   auto ip = static_cast<std::uint32_t>(u / pow), fp = static_cast<std::uint32_t>(u % pow);  // both < 1e9
   char tmp[16];
@@ -70,7 +70,7 @@ char* put_fixed(char* p, double x, int decimals) {
       const std::uint32_t pair = ip % 100;
       ip /= 100;
       q -= 2;
-      std::memcpy(q, kPairs + 2 * pair, 2);
+      std::memcpy(q, kPairs + std::size_t{2} * pair, 2);
     } else {
       *--q = static_cast<char>('0' + ip);
       ip = 0;
@@ -87,7 +87,7 @@ char* put_fixed(char* p, double x, int decimals) {
       const std::uint32_t pair = fp % 100;
       fp /= 100;
       f -= 2;
-      std::memcpy(f, kPairs + 2 * pair, 2);
+      std::memcpy(f, kPairs + std::size_t{2} * pair, 2);
     }
     if (left == 1) *--f = static_cast<char>('0' + fp);
     p += decimals;
@@ -159,7 +159,7 @@ InputLayout find_layout(const CsvReader& csv, const ColumnMap& map, const std::s
     if (used[i]) continue;
     std::string name = csv.header()[i];
     for (const char* out : kOutputColumns)
-      if (name == out || name == "t_s") name = "input_" + name;  // keep the output header unique
+      if (name == out || name == "t_s") name.insert(0, "input_");  // keep the output header unique
     L.passthrough.push_back(i);
     L.passthrough_names.push_back(std::move(name));
   }

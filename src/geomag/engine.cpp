@@ -82,7 +82,7 @@ struct ColumnAcc {
   // The column sum; `down_scale` is sin(theta) for m >= 1 (P_n^m = sin(theta) Q_n^m), 1 for m = 0.
   ColumnSum sum(double down_scale) const noexcept {
     ColumnSum c;
-    for (int k = 0; k < 2; ++k) {
+    for (std::size_t k = 0; k < 2; ++k) {
       c.north[2 * k] = north[k][0];
       c.north[2 * k + 1] = north[k][1];
       c.east[2 * k] = east[k][0];
