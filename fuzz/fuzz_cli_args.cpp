@@ -47,7 +47,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
         R"({"attitude_deg": {"roll": 4, "pitch": -6, "yaw": 30}, "earth_field": {"magnitude_uT": 45,
             "declination_deg": 10, "dip_deg": 40}, "hard_iron_body_uT": [-1, -0.5, 1],
             "sigma": {"roll_deg": 0.1, "noise_uT": 0.1}})");
-  write("plain.json", R"({"attitude_deg": {"yaw": 30}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})");
+  write("plain.json",
+        R"({"attitude_deg": {"yaw": 30}, "earth_field": {"magnitude_uT": 45, "declination_deg": 10, "dip_deg": 40}})");
   write("cal.json", R"({"hard_iron": [1, 2, 3], "soft_iron": [[1.01, 0, 0], [0, 0.99, 0], [0, 0, 1]]})");
   write("log.csv", "t_s,mx,my,mz,ax,ay,az\n0,20,1,40,0,0,-1\n0.1,20,1,40,0,0,-1\n0.2,19,2,41,0.1,0,-1\nx,1,2\n");
   write("points.csv", "date,lat_deg,lon_deg,height_km\n2025.5,80,0,0\n2026-01-01,-45,170,1\n");

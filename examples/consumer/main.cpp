@@ -15,7 +15,7 @@ int main() {
   std::printf("WMM2025 at 80N 0E, 2025.0: D = %.2f deg, F = %.1f nT\n", p.D_deg, p.F_nT);
 
   // The seed's figure is 4.644700992 deg; the report's D is printed to 0.01 deg and F to 0.1 nT (55178.5).
-  const bool ok = std::abs(error_deg - 4.644700992) < 1e-9 && std::abs(p.D_deg - 1.28) < 0.005 &&
-                  std::abs(p.F_nT - 55178.5) < 0.05;
+  const bool ok =
+      std::abs(error_deg - 4.644700992) < 1e-9 && std::abs(p.D_deg - 1.28) < 0.005 && std::abs(p.F_nT - 55178.5) < 0.05;
   return ok ? 0 : 1;
 }
