@@ -162,10 +162,42 @@ void BM_PerSampleGivenAttitude(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// The span overloads (the CLI's path): the same 4096 samples per call, blocks of 64 inside.
+void BM_BlockAccelerometer(benchmark::State& state) {
+  static const Samples s;
+  maghead::HeadingPipeline p(bench_settings());
+  std::vector<maghead::SampleResult> out(s.m.size());
+  for (auto _ : state) {
+    p.process(s.m, s.f, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * s.m.size()));
+}
+
+void BM_BlockGivenAttitude(benchmark::State& state) {
+  static const Samples s;
+  std::vector<double> roll, pitch;
+  for (const auto& f : s.f) {
+    roll.push_back(0.001 * f.x());
+    pitch.push_back(0.001 * f.y());
+  }
+  maghead::HeadingPipeline p(bench_settings());
+  std::vector<maghead::SampleResult> out(s.m.size());
+  for (auto _ : state) {
+    p.process_with_attitude(s.m, roll, pitch, out);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * s.m.size()));
+}
+
 }  // namespace
 
 BENCHMARK(BM_PerSampleAccelerometer);
 BENCHMARK(BM_PerSampleGivenAttitude);
+BENCHMARK(BM_BlockAccelerometer);
+BENCHMARK(BM_BlockGivenAttitude);
 BENCHMARK(BM_HeadingCli)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_AwkPeer)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK_MAIN();

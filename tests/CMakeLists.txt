@@ -49,6 +49,7 @@ add_executable(validate_broad ${PROJECT_SOURCE_DIR}/tools/validate_broad/validat
 target_link_libraries(validate_broad PRIVATE maghead fmt::fmt-header-only maghead_build_flags)
 target_compile_definitions(validate_broad PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_SHARED_DIR}")
 add_test(NAME pipeline.validate_broad COMMAND validate_broad --check)
+set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 
 maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
 

@@ -10,9 +10,14 @@
 ///     -> declination      psi_nb = psi_mb + alpha_nE (eq. 6.7)
 ///     -> checks           flags (below)
 ///
-/// W^-1 and C_b_s are folded into one matrix at construction; a sample costs a few multiplications, three square
-/// roots, one division per angle and no library trigonometry (fast_trig in src/pipeline, accurate to 1e-11 rad).
+/// W^-1 and C_b_s are folded into one matrix at construction; a sample costs a few multiplications, four square
+/// roots, six divisions and no library trigonometry (fast_trig in src/pipeline, accurate to 1e-11 rad).
 /// Nothing is allocated and nothing throws per sample; poor data is reported through the flags.
+/// Recordings go faster through the span overloads of process(): they work in blocks of 64 samples, computing the
+/// stateless geometry of a whole block in one loop that the compiler vectorises, then the flags and the running
+/// references in sample order. A span call gives the results of the same samples passed one at a time.
+/// The domain is finite input: infinities or NaN give meaningless (but no trapping) results, and a vector whose
+/// squared norm overflows (components beyond ~1e154) gives an infinite field_norm, which callers can test.
 ///
 /// Flags (bits of SampleResult::flags; names as written in the CLI's `flags` column, joined by '|'):
 /// | flag     | raised when                                                              | default threshold |
@@ -28,11 +33,14 @@
 /// estimate; g_ref is ReferenceSettings::gravity, else 9.80665 when the first accelerometer norm exceeds 3, else 1
 /// (data in g). A running estimate is the mean of the first `warmup_samples` samples, then follows the data by at
 /// most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
-/// that a disturbance does not drag the reference with it. A disturbance present from the very start of a log is
+/// that a disturbance does not drag the reference with it. After the warm-up the checks compare with the estimate
+/// as it was at the start of the current run of 64 samples (counted from the first sample; it lags by at most
+/// 64 tracking steps), which lets consecutive samples be computed in parallel. A disturbance present from the very start of a log is
 /// taken as the reference: give field_norm / dip when that can happen.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "maghead/axes.hpp"
@@ -40,6 +48,16 @@
 #include "maghead/types.hpp"
 
 namespace maghead {
+
+namespace detail {
+/// Internal: the constants of the per-sample geometry, as row-major arrays for the vectorised loops.
+struct PipelineKernel {
+  double a[9];         ///< C_b_s W^-1
+  double c[9];         ///< C_b_s (accelerometer)
+  double b[3];         ///< hard iron b_m, sensor axes
+  double declination;  ///< alpha_nE in (-pi, pi]
+};
+}  // namespace detail
 
 /// Bits of SampleResult::flags.
 enum SampleFlag : std::uint32_t {
@@ -110,6 +128,14 @@ class HeadingPipeline {
   /// A sample with roll and pitch given (radians, body FRD relative to NED); no tilt check.
   SampleResult process_with_attitude(const Vec3& m_s, double roll_rad, double pitch_rad) noexcept;
 
+  /// Samples in order, the fast way for recordings (see the file comment): out[i] for m_s[i], f_s[i].
+  /// Processes min(sizes) samples and returns that count.
+  std::size_t process(std::span<const Vec3> m_s, std::span<const Vec3> f_s, std::span<SampleResult> out) noexcept;
+  /// Samples in order with roll and pitch given (radians): out[i] for m_s[i], roll_rad[i], pitch_rad[i].
+  /// Processes min(sizes) samples and returns that count.
+  std::size_t process_with_attitude(std::span<const Vec3> m_s, std::span<const double> roll_rad,
+                                    std::span<const double> pitch_rad, std::span<SampleResult> out) noexcept;
+
   /// Declination for the following samples (radians, positive east; wrapped to (-pi, pi]).
   void set_declination_rad(double declination_rad) noexcept;
   /// Reference dip for the following samples (radians), e.g. the model's inclination; replaces the running estimate.
@@ -126,27 +152,42 @@ class HeadingPipeline {
  private:
   /// A reference given or estimated from the data (see the file comment).
   struct Reference {
-    double value = 0.0;
+    double value = 0.0;  // the estimate (or the given value)
+    double check = 0.0;  // the value the checks use (see refresh)
     bool fixed = false;
     std::size_t count = 0;
-    void update(double x, bool passed, std::size_t warmup, double step) noexcept;
+    static Reference given(double v) noexcept { return {v, v, true, 0}; }
+    // Before the checks of a sample: the first sample starts the estimate; during the warm-up the checks use the
+    // mean so far, afterwards the estimate as it was at the start of the current epoch of kCheckEpoch samples.
+    void refresh(double x, bool epoch_start, std::size_t warmup) noexcept;
+    // After the checks: warm-up mean of the samples that are not held values, then a step of at most `step`
+    // towards x for samples that passed.
+    void update(double x, bool passed, bool held, std::size_t warmup, double step) noexcept;
   };
+  // The checks of a tracked reference use its value refreshed every kCheckEpoch samples: the decision to track
+  // then does not wait for the previous sample's update, so consecutive samples do not form one long chain of
+  // dependent operations. The check value lags the estimate by at most kCheckEpoch * tracking_rate.
+  static constexpr std::size_t kCheckEpoch = 64;
 
-  struct Tilt {
-    double sin_roll, cos_roll, sin_pitch, cos_pitch;
-  };
-  SampleResult finish(const Vec3& m_s, const Tilt& t) noexcept;
+  struct Block;
+  // One block of at most kBlock samples: f_s == nullptr means roll/pitch given.
+  void process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad,
+                     std::size_t n, SampleResult* out) noexcept;
+  // The ordered stage: flags and running references of the samples of a block.
+  void finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t n, SampleResult* out) noexcept;
+  // One sample's checks and reference updates, in order (the single-sample calls and the warm-up).
+  std::uint32_t check_sample(double norm, double dip, double horizontal, double f_norm, bool accelerometer,
+                             const Vec3& m_s) noexcept;
+  void init_gravity(double f_norm) noexcept;
 
   PipelineSettings settings_;
-  Mat3 A_;          // C_b_s W^-1
-  Mat3 C_b_s_;      // axis mapping for the accelerometer
-  Vec3 hard_iron_;  // b_m (sensor axes)
-  double declination_rad_;
+  detail::PipelineKernel kernel_{};
   double gravity_ = 0.0;
   bool gravity_known_ = false;
   Reference field_ref_, dip_ref_;
   Vec3 previous_m_s_ = Vec3::Zero();
   bool has_previous_ = false;
+  std::size_t samples_ = 0;  // processed so far (epochs of the check references)
 };
 
 }  // namespace maghead

@@ -3,3 +3,8 @@ target_sources(maghead PRIVATE
   axes.cpp
   pipeline.cpp
 )
+# The block kernel (pipeline.cpp) is written with selects instead of branches so that GCC vectorises it; two flags
+# let it: -fno-math-errno (the square roots never see a negative argument, and nothing reads errno) and
+# -fno-trapping-math (both sides of a select may be evaluated; nothing reads the floating-point exception flags).
+# Neither changes a result: no reassociation, no contraction, IEEE rounding as before.
+set_source_files_properties(pipeline.cpp TARGET_DIRECTORY maghead PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

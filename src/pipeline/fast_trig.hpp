@@ -7,8 +7,9 @@
 //   |k| < 2^20, and a tail) to |r| <= pi/4, then the Maclaurin
 //   series of sin to r^13 and cos to r^14: first omitted terms (pi/4)^15/15! < 3e-14, (pi/4)^16/16! < 2e-15.
 //   Beyond |x| = 1e5 rad the reduction loses digits and libm is used.
+#include <algorithm>
 #include <cmath>
-#include <cstdint>
+#include <cstddef>
 #include <limits>
 
 namespace maghead::detail {
@@ -20,7 +21,7 @@ inline constexpr double kTanPiOver8 = 0.41421356237309503;
 
 // Horner's scheme over constant coefficients c[0] + x (c[1] + x (...)).
 template <std::size_t N>
-constexpr double horner(double x, const double (&c)[N]) noexcept {
+[[gnu::always_inline]] constexpr double horner(double x, const double (&c)[N]) noexcept {
   double r = c[N - 1];
   for (std::size_t i = N - 1; i-- > 0;) r = r * x + c[i];  // not std::fma: a library call without -mfma
   return r;
@@ -33,24 +34,69 @@ inline constexpr double kAtanPoly[] = {
     1.104048922721824e-1,  -8.456192886940496e-2,  4.7073481419680202e-2,
 };
 
-/// atan2(y, x) in [-pi, pi], same signs and quadrants as std::atan2 (std::atan2 is used for zero or non-finite
-/// input). Selects instead of branches, so that the octant of random data costs no misprediction.
-inline double fast_atan2(double y, double x) noexcept {
+// Estrin's scheme for the atan polynomial: the same terms as Horner's, in a tree three multiply-adds deep instead
+// of six, so that one sample's chain of dependent operations is shorter.
+[[gnu::always_inline]] inline double atan_poly(double z) noexcept {
+  const double* c = kAtanPoly;
+  const double z2 = z * z, z4 = z2 * z2;
+  return (c[0] + c[1] * z) + z2 * (c[2] + c[3] * z) + z4 * ((c[4] + c[5] * z) + z2 * c[6]);
+}
+
+// atan2 in two halves: the octant reduction to num / den with |num / den| <= tan(pi/8), and the angle from
+// t = num / den. The split lets two angles share one division (fast_atan2_pair).
+struct Atan2Reduced {
+  double num, den, base;
+  bool swap, negative_x;
+  double y;
+};
+
+[[gnu::always_inline]] inline Atan2Reduced atan2_reduce(double y, double x) noexcept {
   const double ax = std::abs(x), ay = std::abs(y);
   const bool swap = ay > ax;
   const double hi = swap ? ay : ax;
   const double lo = swap ? ax : ay;
+  const bool upper = lo > kTanPiOver8 * hi;  // atan(lo/hi) = pi/4 + atan((lo - hi) / (lo + hi))
+  return {upper ? lo - hi : lo,
+          upper ? lo + hi : (hi > 0.0 ? hi : 1.0),  // 0 / 1 for the origin: a = 0
+          upper ? kFastQuarterPi : 0.0,
+          swap,
+          std::copysign(1.0, x) < 0.0,  // signbit(x), in a form that vectorises
+          y};
+}
+
+[[gnu::always_inline]] inline double atan2_finish(const Atan2Reduced& r, double t) noexcept {
+  double a = r.base + t * atan_poly(t * t);
+  a = r.swap ? kFastHalfPi - a : a;
+  a = r.negative_x ? kFastPi - a : a;
+  return std::copysign(a, r.y);
+}
+
+/// atan2(y, x) for FINITE y and x, without branches (selects only, so that a loop over samples vectorises and the
+/// octant of random data costs no misprediction). Same signs and quadrants as std::atan2, signed zeros included:
+/// atan2(+-0, +0) = +-0 and atan2(+-0, -0) = +-pi.
+[[gnu::always_inline]] inline double fast_atan2_finite(double y, double x) noexcept {
+  const Atan2Reduced r = atan2_reduce(y, x);
+  return atan2_finish(r, r.num / r.den);
+}
+
+/// Two angles atan2(y1, x1), atan2(y2, x2) with one division: 1 / (den1 den2), then t1 = num1 den2 / (den1 den2).
+/// den is in [h, 2 h] with h = max(|x|, |y|), so the product stays normal while h1 h2 does (between ~1e-300 and
+/// ~1e300: the domain of the squared norms the pipeline computes anyway). Two more roundings: < 1e-15 rad.
+[[gnu::always_inline]] inline void fast_atan2_pair(double y1, double x1, double y2, double x2, double& a1,
+                                                   double& a2) noexcept {
+  const Atan2Reduced r1 = atan2_reduce(y1, x1), r2 = atan2_reduce(y2, x2);
+  const double inv = 1.0 / (r1.den * r2.den);
+  a1 = atan2_finish(r1, r1.num * r2.den * inv);
+  a2 = atan2_finish(r2, r2.num * r1.den * inv);
+}
+
+/// atan2(y, x) in [-pi, pi], same signs and quadrants as std::atan2 (std::atan2 is used for zero or non-finite
+/// input).
+inline double fast_atan2(double y, double x) noexcept {
+  const double hi = std::max(std::abs(x), std::abs(y));
   if (!(hi > 0.0 && hi <= std::numeric_limits<double>::max())) [[unlikely]]
     return std::atan2(y, x);
-  const bool upper = lo > kTanPiOver8 * hi;  // atan(lo/hi) = pi/4 + atan((lo - hi) / (lo + hi))
-  const double num = upper ? lo - hi : lo;
-  const double den = upper ? lo + hi : hi;
-  const double base = upper ? kFastQuarterPi : 0.0;
-  const double t = num / den;
-  double a = base + t * horner(t * t, kAtanPoly);
-  a = swap ? kFastHalfPi - a : a;
-  a = x < 0.0 ? kFastPi - a : a;
-  return std::copysign(a, y);
+  return fast_atan2_finite(y, x);
 }
 
 inline constexpr double kSinSeries[] = {1.0,          -1.0 / 6,        1.0 / 120,         -1.0 / 5040,
@@ -58,40 +104,36 @@ inline constexpr double kSinSeries[] = {1.0,          -1.0 / 6,        1.0 / 120
 inline constexpr double kCosSeries[] = {1.0,         -1.0 / 2,       1.0 / 24,        -1.0 / 720,
                                         1.0 / 40320, -1.0 / 3628800, 1.0 / 479001600, -1.0 / 87178291200.0};
 
-/// sin(x) and cos(x).
-inline void fast_sincos(double x, double& s, double& c) noexcept {
-  if (!(std::abs(x) < 1e5)) {
-    s = std::sin(x);
-    c = std::cos(x);
-    return;
-  }
-  constexpr double kTwoOverPi = 0.6366197723675814;
-  constexpr double kHalfPiHead = 1.57079632673412561417e+00;  // first 33 bits of pi/2
-  constexpr double kHalfPiTail = 6.07710050650619224932e-11;  // pi/2 - kHalfPiHead
-  constexpr double kRoundShift = 6755399441055744.0;          // 1.5 * 2^52: adding it rounds to an integer
+inline constexpr double kTwoOverPi = 0.6366197723675814;
+inline constexpr double kHalfPiHead = 1.57079632673412561417e+00;  // first 33 bits of pi/2
+inline constexpr double kHalfPiTail = 6.07710050650619224932e-11;  // pi/2 - kHalfPiHead
+inline constexpr double kRoundShift = 6755399441055744.0;          // 1.5 * 2^52: adding it rounds to an integer
+/// Beyond this |x| (rad) the reduction by pi/2 loses digits.
+inline constexpr double kSinCosReducedLimit = 1e5;
+
+/// sin(x) and cos(x) for |x| < kSinCosReducedLimit, without branches (the quadrant is selected in floating point:
+/// k mod 4 from floor(k / 4) = round(k / 4 - 3/8), exact for the integral k here).
+[[gnu::always_inline]] inline void fast_sincos_reduced(double x, double& s, double& c) noexcept {
   const double k = (x * kTwoOverPi + kRoundShift) - kRoundShift;
   const double r = (x - k * kHalfPiHead) - k * kHalfPiTail;
   const double r2 = r * r;
   const double sr = r * horner(r2, kSinSeries);
   const double cr = horner(r2, kCosSeries);
-  switch (static_cast<std::int64_t>(k) & 3) {
-    case 0:
-      s = sr;
-      c = cr;
-      break;
-    case 1:
-      s = cr;
-      c = -sr;
-      break;
-    case 2:
-      s = -sr;
-      c = -cr;
-      break;
-    default:
-      s = -cr;
-      c = sr;
-      break;
+  const double q = k - 4.0 * (((k * 0.25 - 0.375) + kRoundShift) - kRoundShift);  // k mod 4 in {0, 1, 2, 3}
+  const bool odd = q == 1.0 || q == 3.0;
+  const double s0 = odd ? cr : sr, c0 = odd ? sr : cr;
+  s = q >= 2.0 ? -s0 : s0;
+  c = (q == 1.0 || q == 2.0) ? -c0 : c0;
+}
+
+/// sin(x) and cos(x), any x (std::sin / std::cos beyond kSinCosReducedLimit).
+inline void fast_sincos(double x, double& s, double& c) noexcept {
+  if (!(std::abs(x) < kSinCosReducedLimit)) {
+    s = std::sin(x);
+    c = std::cos(x);
+    return;
   }
+  fast_sincos_reduced(x, s, c);
 }
 
 }  // namespace maghead::detail

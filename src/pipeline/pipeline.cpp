@@ -1,5 +1,6 @@
 #include "maghead/pipeline.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -22,16 +23,6 @@ void require_positive(double v, const char* name) {
     throw InputError(std::string("pipeline setting ") + name + ": must be a finite number > 0");
 }
 
-// Wraps an angle in [-2 pi, 4 pi) (an atan2 result, or a heading plus a declination in (-pi, pi]) into [0, 2 pi).
-double to_heading_range(double a) noexcept {
-  if (a < 0.0)
-    a += kTwoPi;
-  else if (a >= kTwoPi)
-    a -= kTwoPi;
-  if (a >= kTwoPi) a = 0.0;  // a tiny negative angle plus 2 pi rounds to 2 pi
-  return a + 0.0;
-}
-
 }  // namespace
 
 const char* flag_name(int index) noexcept { return index >= 0 && index < kFlagCount ? kFlagNames[index] : ""; }
@@ -48,18 +39,37 @@ std::size_t format_flags(std::uint32_t flags, char* out) noexcept {
   return n;
 }
 
-void HeadingPipeline::Reference::update(double x, bool passed, std::size_t warmup, double step) noexcept {
+namespace {
+
+// A step of at most s from `value` towards x; with s = 0 the value stays, whatever x is (NaN included: the
+// argument order of min and max keeps the bound when a comparison is false).
+inline double track(double value, double x, double s) noexcept {
+  return std::max(value - s, std::min(value + s, x));
+}
+
+}  // namespace
+
+inline void HeadingPipeline::Reference::refresh(double x, bool epoch_start, std::size_t warmup) noexcept {
+  if (fixed) return;
+  if (count == 0) value = x;
+  if (count < warmup || epoch_start) check = value;
+}
+
+inline void HeadingPipeline::Reference::update(double x, bool passed, bool held, std::size_t warmup,
+                                               double step) noexcept {
   if (fixed) return;
   if (count < warmup) {
+    if (held) return;  // a held value would weigh one measurement many times
     ++count;
     value += (x - value) / static_cast<double>(count);
-  } else if (passed) {
-    value += x > value ? step : (x < value ? -step : 0.0);
+    return;
   }
+  // Arithmetic instead of branches: whether a sample passes is data, not a pattern a branch predictor learns.
+  value = track(value, x, step * static_cast<double>(passed && !held));
 }
 
 HeadingPipeline::HeadingPipeline(const PipelineSettings& settings)
-    : settings_(settings), declination_rad_(wrap_difference_rad(settings.declination_rad)) {
+    : settings_(settings) {
   const auto& th = settings.thresholds;
   require_positive(th.norm_rel, "norm threshold");
   require_positive(th.dip_rad, "dip threshold");
@@ -72,12 +82,12 @@ HeadingPipeline::HeadingPipeline(const PipelineSettings& settings)
     throw InputError("pipeline setting tracking rate: must be a finite number >= 0");
   if (ref.field_norm) {
     require_positive(*ref.field_norm, "reference field norm");
-    field_ref_ = {*ref.field_norm, true, 0};
+    field_ref_ = Reference::given(*ref.field_norm);
   }
   if (ref.dip_rad) {
     if (!(std::abs(*ref.dip_rad) <= kPi / 2))
       throw InputError("pipeline setting reference dip: must be in [-90, 90] deg");
-    dip_ref_ = {*ref.dip_rad, true, 0};
+    dip_ref_ = Reference::given(*ref.dip_rad);
   }
   if (ref.gravity) {
     require_positive(*ref.gravity, "reference gravity");
@@ -87,86 +97,357 @@ HeadingPipeline::HeadingPipeline(const PipelineSettings& settings)
   const Mat3& W = settings.calibration.W;
   if (!W.allFinite() || !settings.calibration.hard_iron_b.allFinite() || std::abs(W.determinant()) < 1e-12)
     throw InputError("pipeline setting calibration: W must be finite and invertible");
-  C_b_s_ = settings.axes.C_b_s;
-  A_ = C_b_s_ * W.inverse();
-  hard_iron_ = settings.calibration.hard_iron_b;
+  const Mat3 C_b_s = settings.axes.C_b_s;
+  const Mat3 A = C_b_s * W.inverse();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      kernel_.a[3 * r + c] = A(r, c);
+      kernel_.c[3 * r + c] = C_b_s(r, c);
+    }
+  for (int k = 0; k < 3; ++k) kernel_.b[k] = settings.calibration.hard_iron_b[k];
+  kernel_.declination = wrap_difference_rad(settings.declination_rad);
 }
 
 void HeadingPipeline::set_declination_rad(double declination_rad) noexcept {
-  declination_rad_ = wrap_difference_rad(declination_rad);
+  kernel_.declination = wrap_difference_rad(declination_rad);
 }
 
-void HeadingPipeline::set_reference_dip_rad(double dip_rad) noexcept { dip_ref_ = {dip_rad, true, 0}; }
+void HeadingPipeline::set_reference_dip_rad(double dip_rad) noexcept { dip_ref_ = Reference::given(dip_rad); }
+
+// ---- the geometry of a sample ----
+//
+// Stateless: angles and norms from the raw triples. Written with selects instead of branches and without library
+// calls, so that the loops over a block below vectorise; the single-sample calls use the same inline code.
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are read as packed triples");
+
+namespace {
+
+constexpr std::size_t kBlock = 64;
+using Kernel = detail::PipelineKernel;
+
+struct Angles {
+  double roll, pitch, magnetic, true_heading, horizontal, norm, dip, f_norm;
+};
+
+// [-pi, pi] (an atan2 result) to [0, 2 pi); -0 to +0.
+[[gnu::always_inline]] inline double heading_from_atan2(double a) noexcept {
+  a = a < 0.0 ? a + kTwoPi : a;
+  a = a >= kTwoPi ? 0.0 : a;  // a tiny negative angle plus 2 pi rounds to 2 pi
+  return a + 0.0;
+}
+// [0, 2 pi) plus a declination in (-pi, pi] to [0, 2 pi).
+[[gnu::always_inline]] inline double add_declination(double h, double d) noexcept {
+  double a = h + d;
+  a = a < 0.0 ? a + kTwoPi : (a >= kTwoPi ? a - kTwoPi : a);
+  a = a >= kTwoPi ? 0.0 : a;
+  return a + 0.0;
+}
+
+// Heading, norms and dip from the raw magnetometer triple and the tilt (sines and cosines of roll and pitch).
+[[gnu::always_inline]] inline void magnetic_part(const Kernel& k, const double* m_s, double sr, double cr, double sp,
+                                                 double cp, Angles& o) noexcept {
+  const double u0 = m_s[0] - k.b[0], u1 = m_s[1] - k.b[1], u2 = m_s[2] - k.b[2];
+  const double mx = k.a[0] * u0 + k.a[1] * u1 + k.a[2] * u2;
+  const double my = k.a[3] * u0 + k.a[4] * u1 + k.a[5] * u2;
+  const double mz = k.a[6] * u0 + k.a[7] * u1 + k.a[8] * u2;
+  // Eq. (6.6) arguments and the vertical (down) component in the levelled frame.
+  const double y = -my * cr + mz * sr;
+  const double w = my * sr + mz * cr;
+  const double x = mx * cp + w * sp;
+  const double v = -mx * sp + w * cp;
+  o.horizontal = std::sqrt(x * x + y * y);
+  o.norm = std::sqrt(mx * mx + my * my + mz * mz);
+  double heading, dip;
+  detail::fast_atan2_pair(y, x, v, o.horizontal, heading, dip);
+  o.magnetic = heading_from_atan2(heading);
+  o.true_heading = add_declination(o.magnetic, k.declination);
+  o.dip = dip;
+}
+
+// Accelerometer levelling, Groves eq. 5.101: roll = atan2(-f_y, -f_z), pitch = atan2(f_x, sqrt(f_y^2 + f_z^2));
+// level when undefined (f = 0).
+[[gnu::always_inline]] inline Angles accelerometer_sample(const Kernel& k, const double* m_s,
+                                                          const double* f_s) noexcept {
+  const double fx = k.c[0] * f_s[0] + k.c[1] * f_s[1] + k.c[2] * f_s[2];
+  const double fy = k.c[3] * f_s[0] + k.c[4] * f_s[1] + k.c[5] * f_s[2];
+  const double fz = k.c[6] * f_s[0] + k.c[7] * f_s[1] + k.c[8] * f_s[2];
+  const double ryz2 = fy * fy + fz * fz;
+  const double r_yz = std::sqrt(ryz2);
+  Angles o;
+  o.f_norm = std::sqrt(ryz2 + fx * fx);
+  // 1 / r_yz and 1 / |f| from one division (both are ~g: their product is far from overflow and underflow).
+  const bool has_roll = r_yz > 0.0, has_pitch = o.f_norm > 0.0;
+  const double r_safe = has_roll ? r_yz : 1.0, f_safe = has_pitch ? o.f_norm : 1.0;
+  const double inv_rf = 1.0 / (r_safe * f_safe);
+  const double inv_r = f_safe * inv_rf, inv_f = r_safe * inv_rf;
+  const double sr = has_roll ? -fy * inv_r : 0.0, cr = has_roll ? -fz * inv_r : 1.0;
+  const double sp = fx * inv_f, cp = has_pitch ? r_yz * inv_f : 1.0;
+  double roll, pitch;
+  detail::fast_atan2_pair(-fy, -fz, fx, r_yz, roll, pitch);
+  roll = has_roll ? roll : 0.0;
+  o.roll = roll == -kPi ? kPi : roll;
+  o.pitch = pitch;
+  magnetic_part(k, m_s, sr, cr, sp, cp, o);
+  return o;
+}
+
+// Roll and pitch given, with |angle| < kSinCosReducedLimit (see reduce_angle).
+[[gnu::always_inline]] inline Angles attitude_sample(const Kernel& k, const double* m_s, double roll,
+                                                     double pitch) noexcept {
+  double sr, cr, sp, cp;
+  detail::fast_sincos_reduced(roll, sr, cr);
+  detail::fast_sincos_reduced(pitch, sp, cp);
+  Angles o;
+  o.roll = roll;
+  o.pitch = pitch;
+  o.f_norm = 0.0;
+  magnetic_part(k, m_s, sr, cr, sp, cp, o);
+  return o;
+}
+
+inline double reduce_angle(double a) noexcept {
+  return std::abs(a) < detail::kSinCosReducedLimit ? a : std::remainder(a, kTwoPi);
+}
+
+// The results of a block, structure of arrays.
+struct BlockArrays {
+  double roll[kBlock], pitch[kBlock], magnetic[kBlock], true_heading[kBlock];
+  double horizontal[kBlock], norm[kBlock], dip[kBlock], f_norm[kBlock];
+};
+
+[[gnu::always_inline]] inline void store(const Angles& o, std::size_t i, BlockArrays& b) noexcept {
+  b.roll[i] = o.roll;
+  b.pitch[i] = o.pitch;
+  b.magnetic[i] = o.magnetic;
+  b.true_heading[i] = o.true_heading;
+  b.horizontal[i] = o.horizontal;
+  b.norm[i] = o.norm;
+  b.dip[i] = o.dip;
+  b.f_norm[i] = o.f_norm;
+}
+
+// The vectorised loops are compiled three times on x86-64: AVX-512 (8 lanes, mask registers, fused multiply-add),
+// AVX2 (4 lanes) and the baseline (SSE2, 2 lanes); the loader picks one by the CPU (GCC's target_clones, an ifunc).
+// The AVX-512 version contracts a * b + c into one rounding, so its results can differ from the others' (and from
+// the single-sample calls) in the last bits: < 1e-15 rad, against the 1e-11 rad of the polynomials.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(MAGHEAD_NO_KERNEL_CLONES)
+#define MAGHEAD_KERNEL_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MAGHEAD_KERNEL_CLONES
+#endif
+
+MAGHEAD_KERNEL_CLONES
+void block_accelerometer(const Kernel& k, const double* m, const double* f, std::size_t n, BlockArrays& b) noexcept {
+  for (std::size_t i = 0; i < n; ++i) store(accelerometer_sample(k, m + 3 * i, f + 3 * i), i, b);
+}
+
+MAGHEAD_KERNEL_CLONES
+void block_attitude(const Kernel& k, const double* m, const double* roll, const double* pitch, std::size_t n,
+                    BlockArrays& b) noexcept {
+  for (std::size_t i = 0; i < n; ++i) store(attitude_sample(k, m + 3 * i, roll[i], pitch[i]), i, b);
+}
+
+// The checks of settled references (given, or past the warm-up) within one check epoch: their check values are
+// constant, so the samples are independent and this loop vectorises. Writes the flags except `stale`, and the
+// tracking steps (0 for a failed check) of the two references.
+struct SettledChecks {
+  double f_check, d_check;  // check values of F_ref and dip_ref
+  double norm_tol, dip_tol, weak_h_min, gravity, tilt_tol;
+  double f_step, d_step;  // largest tracking steps
+  bool accelerometer;
+};
+
+MAGHEAD_KERNEL_CLONES
+void settled_checks(const SettledChecks& k, const BlockArrays& b, std::size_t begin, std::size_t end,
+                    std::uint32_t* flags, double* f_step, double* d_step) noexcept {
+  for (std::size_t i = begin; i < end; ++i) {
+    const bool norm_ok = std::abs(b.norm[i] - k.f_check) <= k.norm_tol;
+    const bool dip_ok = std::abs(b.dip[i] - k.d_check) <= k.dip_tol;
+    const bool weak_h = b.horizontal[i] < k.weak_h_min;
+    const bool tilt = k.accelerometer && std::abs(b.f_norm[i] - k.gravity) > k.tilt_tol;
+    flags[i] = (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) |
+               (weak_h ? kFlagWeakH : 0u);
+    f_step[i] = norm_ok ? k.f_step : 0.0;
+    d_step[i] = dip_ok ? k.d_step : 0.0;
+  }
+}
+
+inline void write_result(const Angles& o, double declination, std::uint32_t flags, SampleResult& r) noexcept {
+  r.roll_rad = o.roll;
+  r.pitch_rad = o.pitch;
+  r.magnetic_heading_rad = o.magnetic;
+  r.true_heading_rad = o.true_heading;
+  r.declination_rad = declination;
+  r.horizontal_field = o.horizontal;
+  r.field_norm = o.norm;
+  r.dip_rad = o.dip;
+  r.flags = flags;
+}
+
+inline Angles load(const BlockArrays& b, std::size_t i) noexcept {
+  return {b.roll[i], b.pitch[i], b.magnetic[i], b.true_heading[i], b.horizontal[i], b.norm[i], b.dip[i], b.f_norm[i]};
+}
+
+}  // namespace
+
+// ---- the checks, in sample order ----
+
+void HeadingPipeline::init_gravity(double f_norm) noexcept {
+  if (gravity_known_) return;
+  gravity_ = f_norm > kGravityUnitSplit ? kStandardGravity_m_s2 : 1.0;
+  gravity_known_ = true;
+}
+
+std::uint32_t HeadingPipeline::check_sample(double norm, double dip, double horizontal, double f_norm,
+                                            bool accelerometer, const Vec3& m_s) noexcept {
+  const auto& th = settings_.thresholds;
+  const auto& ref = settings_.reference;
+  const bool stale = has_previous_ & (m_s.x() == previous_m_s_.x()) & (m_s.y() == previous_m_s_.y()) &
+                     (m_s.z() == previous_m_s_.z());
+  previous_m_s_ = m_s;
+  has_previous_ = true;
+  const bool epoch_start = samples_ % kCheckEpoch == 0;
+  ++samples_;
+  field_ref_.refresh(norm, epoch_start, ref.warmup_samples);
+  dip_ref_.refresh(dip, epoch_start, ref.warmup_samples);
+  const double f_ref = field_ref_.check;
+  const bool norm_ok = std::abs(norm - f_ref) <= th.norm_rel * f_ref;
+  const bool dip_ok = std::abs(dip - dip_ref_.check) <= th.dip_rad;
+  const bool weak_h = horizontal < th.weak_h_rel * f_ref;
+  const bool tilt = accelerometer && std::abs(f_norm - gravity_) > th.tilt_rel * gravity_;
+  field_ref_.update(norm, norm_ok, stale, ref.warmup_samples, ref.tracking_rate * f_ref);
+  dip_ref_.update(dip, dip_ok, stale, ref.warmup_samples, ref.tracking_rate);
+  return (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) |
+         (weak_h ? kFlagWeakH : 0u) | (stale ? kFlagStale : 0u);
+}
 
 SampleResult HeadingPipeline::process(const Vec3& m_s, const Vec3& f_s) noexcept {
-  const Vec3 f = C_b_s_ * f_s;
-  const double r_yz = std::sqrt(f.y() * f.y() + f.z() * f.z());
-  const double f_norm = std::sqrt(r_yz * r_yz + f.x() * f.x());
-  Tilt t{0.0, 1.0, 0.0, 1.0};
-  if (r_yz > 0.0) {  // roll = atan2(-f_y, -f_z), Groves eq. 5.101
-    const double inv = 1.0 / r_yz;
-    t.sin_roll = -f.y() * inv;
-    t.cos_roll = -f.z() * inv;
-  }
-  if (f_norm > 0.0) {  // pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))
-    const double inv = 1.0 / f_norm;
-    t.sin_pitch = f.x() * inv;
-    t.cos_pitch = r_yz * inv;
-  }
-  SampleResult r = finish(m_s, t);
-  double roll = r_yz > 0.0 ? detail::fast_atan2(-f.y(), -f.z()) : 0.0;
-  if (roll == -kPi) roll = kPi;
-  r.roll_rad = roll;
-  r.pitch_rad = detail::fast_atan2(f.x(), r_yz);
-  if (!gravity_known_) {
-    gravity_ = f_norm > kGravityUnitSplit ? kStandardGravity_m_s2 : 1.0;
-    gravity_known_ = true;
-  }
-  if (std::abs(f_norm - gravity_) > settings_.thresholds.tilt_rel * gravity_) r.flags |= kFlagTilt;
+  const Angles o = accelerometer_sample(kernel_, m_s.data(), f_s.data());
+  init_gravity(o.f_norm);
+  SampleResult r;
+  write_result(o, kernel_.declination, check_sample(o.norm, o.dip, o.horizontal, o.f_norm, true, m_s), r);
   return r;
 }
 
 SampleResult HeadingPipeline::process_with_attitude(const Vec3& m_s, double roll_rad, double pitch_rad) noexcept {
-  Tilt t;
-  detail::fast_sincos(roll_rad, t.sin_roll, t.cos_roll);
-  detail::fast_sincos(pitch_rad, t.sin_pitch, t.cos_pitch);
-  SampleResult r = finish(m_s, t);
-  r.roll_rad = roll_rad;
-  r.pitch_rad = pitch_rad;
+  Angles o = attitude_sample(kernel_, m_s.data(), reduce_angle(roll_rad), reduce_angle(pitch_rad));
+  o.roll = roll_rad;
+  o.pitch = pitch_rad;
+  SampleResult r;
+  write_result(o, kernel_.declination, check_sample(o.norm, o.dip, o.horizontal, 0.0, false, m_s), r);
   return r;
 }
 
-SampleResult HeadingPipeline::finish(const Vec3& m_s, const Tilt& t) noexcept {
-  const Vec3 m = A_ * (m_s - hard_iron_);
-  // Eq. (6.6) arguments and the vertical (down) component in the levelled frame.
-  const double y = -m.y() * t.cos_roll + m.z() * t.sin_roll;
-  const double x = m.x() * t.cos_pitch + (m.y() * t.sin_roll + m.z() * t.cos_roll) * t.sin_pitch;
-  const double v = -m.x() * t.sin_pitch + (m.y() * t.sin_roll + m.z() * t.cos_roll) * t.cos_pitch;
-  SampleResult r;
-  r.horizontal_field = std::sqrt(x * x + y * y);
-  r.field_norm = std::sqrt(m.squaredNorm());
-  r.magnetic_heading_rad = to_heading_range(detail::fast_atan2(y, x));
-  r.declination_rad = declination_rad_;
-  r.true_heading_rad = to_heading_range(r.magnetic_heading_rad + declination_rad_);
-  r.dip_rad = detail::fast_atan2(v, r.horizontal_field);
+struct HeadingPipeline::Block : BlockArrays {};
 
-  const auto& th = settings_.thresholds;
-  const auto& ref = settings_.reference;
-  if (has_previous_ && m_s == previous_m_s_) r.flags |= kFlagStale;
-  previous_m_s_ = m_s;
-  has_previous_ = true;
-  if (field_ref_.count == 0 && !field_ref_.fixed) field_ref_.value = r.field_norm;
-  if (dip_ref_.count == 0 && !dip_ref_.fixed) dip_ref_.value = r.dip_rad;
-  const bool norm_ok = std::abs(r.field_norm - field_ref_.value) <= th.norm_rel * field_ref_.value;
-  const bool dip_ok = std::abs(r.dip_rad - dip_ref_.value) <= th.dip_rad;
-  if (!norm_ok) r.flags |= kFlagNorm;
-  if (!dip_ok) r.flags |= kFlagDip;
-  if (r.horizontal_field < th.weak_h_rel * field_ref_.value) r.flags |= kFlagWeakH;
-  if (!(r.flags & kFlagStale)) {  // a held value would weigh one measurement many times
-    field_ref_.update(r.field_norm, norm_ok, ref.warmup_samples, ref.tracking_rate * field_ref_.value);
-    dip_ref_.update(r.dip_rad, dip_ok, ref.warmup_samples, ref.tracking_rate);
+void HeadingPipeline::process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad,
+                                    const double* pitch_rad, std::size_t n, SampleResult* out) noexcept {
+  Block b;
+  if (f_s) {
+    block_accelerometer(kernel_, m_s->data(), f_s->data(), n, b);
+    init_gravity(b.f_norm[0]);
+  } else {
+    bool in_range = true;  // |angle| < kSinCosReducedLimit, as the vectorised loop needs
+    for (std::size_t i = 0; i < n; ++i)
+      in_range &= (std::abs(roll_rad[i]) < detail::kSinCosReducedLimit) &
+                  (std::abs(pitch_rad[i]) < detail::kSinCosReducedLimit);
+    if (in_range) {
+      block_attitude(kernel_, m_s->data(), roll_rad, pitch_rad, n, b);
+    } else {  // rare: reduce first, with libm
+      double roll[kBlock] = {}, pitch[kBlock] = {};
+      for (std::size_t i = 0; i < n; ++i) {
+        roll[i] = reduce_angle(roll_rad[i]);
+        pitch[i] = reduce_angle(pitch_rad[i]);
+      }
+      block_attitude(kernel_, m_s->data(), roll, pitch, n, b);
+    }
+    for (std::size_t i = 0; i < n; ++i) {  // the angles as given, not reduced
+      b.roll[i] = roll_rad[i];
+      b.pitch[i] = pitch_rad[i];
+    }
   }
-  return r;
+  finish_block(b, m_s, f_s != nullptr, n, out);
+}
+
+void HeadingPipeline::finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t n,
+                                   SampleResult* out) noexcept {
+  const double declination = kernel_.declination;
+  const std::size_t warmup = settings_.reference.warmup_samples;
+  const auto warming = [warmup](const Reference& r) { return !r.fixed && r.count < warmup; };
+  std::size_t i = 0;
+  // Warm-up: sample by sample (the checks use the running mean, which changes with every sample).
+  for (; i < n && (warming(field_ref_) || warming(dip_ref_)); ++i)
+    write_result(load(b, i), declination,
+                 check_sample(b.norm[i], b.dip[i], b.horizontal[i], b.f_norm[i], accelerometer, m_s[i]), out[i]);
+  if (i == n) return;
+
+  // Settled: epoch by epoch, the checks in one vectorised pass, then the tracking in sample order. The state is
+  // kept in locals: stores to `out` could otherwise alias the members and force reloads.
+  const auto& th = settings_.thresholds;
+  const double rate = settings_.reference.tracking_rate;
+  Reference field_ref = field_ref_, dip_ref = dip_ref_;
+  bool has_previous = has_previous_;
+  Vec3 previous = previous_m_s_;
+  std::size_t index = samples_;
+  std::uint32_t flags[kBlock];
+  double f_step[kBlock], d_step[kBlock];
+  while (i < n) {
+    if (index % kCheckEpoch == 0) {
+      field_ref.check = field_ref.value;  // a given reference has check == value
+      dip_ref.check = dip_ref.value;
+    }
+    const std::size_t end = std::min(n, i + (kCheckEpoch - index % kCheckEpoch));
+    const double f_ref = field_ref.check;
+    const SettledChecks k{f_ref,
+                          dip_ref.check,
+                          th.norm_rel * f_ref,
+                          th.dip_rad,
+                          th.weak_h_rel * f_ref,
+                          gravity_,
+                          th.tilt_rel * gravity_,
+                          field_ref.fixed ? 0.0 : rate * f_ref,
+                          dip_ref.fixed ? 0.0 : rate,
+                          accelerometer};
+    settled_checks(k, b, i, end, flags, f_step, d_step);
+    double f_value = field_ref.value, d_value = dip_ref.value;
+    index += end - i;
+    for (; i < end; ++i) {
+      const Vec3& m = m_s[i];
+      const bool stale = has_previous & (m.x() == previous.x()) & (m.y() == previous.y()) & (m.z() == previous.z());
+      previous = m;
+      has_previous = true;
+      const double keep = stale ? 0.0 : 1.0;  // a held value would weigh one measurement many times
+      f_value = track(f_value, b.norm[i], f_step[i] * keep);
+      d_value = track(d_value, b.dip[i], d_step[i] * keep);
+      write_result(load(b, i), declination, flags[i] | (stale ? kFlagStale : 0u), out[i]);
+    }
+    field_ref.value = f_value;
+    dip_ref.value = d_value;
+  }
+  samples_ = index;
+  field_ref_ = field_ref;
+  dip_ref_ = dip_ref;
+  has_previous_ = has_previous;
+  previous_m_s_ = previous;
+}
+
+std::size_t HeadingPipeline::process(std::span<const Vec3> m_s, std::span<const Vec3> f_s,
+                                     std::span<SampleResult> out) noexcept {
+  const std::size_t n = std::min({m_s.size(), f_s.size(), out.size()});
+  for (std::size_t i = 0; i < n; i += kBlock)
+    process_block(m_s.data() + i, f_s.data() + i, nullptr, nullptr, std::min(kBlock, n - i), out.data() + i);
+  return n;
+}
+
+std::size_t HeadingPipeline::process_with_attitude(std::span<const Vec3> m_s, std::span<const double> roll_rad,
+                                                   std::span<const double> pitch_rad,
+                                                   std::span<SampleResult> out) noexcept {
+  const std::size_t n = std::min({m_s.size(), roll_rad.size(), pitch_rad.size(), out.size()});
+  for (std::size_t i = 0; i < n; i += kBlock)
+    process_block(m_s.data() + i, nullptr, roll_rad.data() + i, pitch_rad.data() + i, std::min(kBlock, n - i),
+                  out.data() + i);
+  return n;
 }
 
 }  // namespace maghead

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "maghead/error.hpp"
 #include "maghead/heading.hpp"
@@ -257,6 +259,117 @@ TEST(PipelineFlags, FormatNames) {
   const std::uint32_t all = (1u << kFlagCount) - 1;
   EXPECT_EQ(std::string(buf, format_flags(all, buf)), "norm|dip|tilt|weak_h|stale|bad_row");
   EXPECT_STREQ(flag_name(3), "weak_h");
+}
+
+// ---- the span (block) path against the single-sample path ----
+
+// The block loops may use fused multiply-adds (the AVX-512 version): a few roundings of 1e-16 relative each, so
+// 1e-13 rad on the angles and 1e-13 relative on the norms, far below the 1e-11 rad of the fast trigonometry.
+constexpr double kPathTol = 1e-13;
+
+// A log that exercises every branch of the ordered stage: noise (flags now and then), disturbed stretches (norm
+// and dip flags, references not tracked), held magnetometer rows (stale), and a length that ends mid-block.
+std::vector<test::SyntheticSample> mixed_log(const SyntheticTruth& t, std::size_t n) {
+  auto samples = test::make_samples(t, n, 99);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i % 97 == 5 && i > 0) samples[i].m_s = samples[i - 1].m_s;        // held value
+    if (i % 500 > 430) samples[i].m_s = 1.15 * samples[i].m_s + Vec3(3, 0, 0);  // disturbance
+  }
+  return samples;
+}
+
+void expect_same(const SampleResult& a, const SampleResult& b, std::size_t i) {
+  EXPECT_NEAR(a.roll_rad, b.roll_rad, kPathTol) << i;
+  EXPECT_NEAR(a.pitch_rad, b.pitch_rad, kPathTol) << i;
+  EXPECT_NEAR(heading_error_rad(a.magnetic_heading_rad, b.magnetic_heading_rad), 0.0, kPathTol) << i;
+  EXPECT_NEAR(heading_error_rad(a.true_heading_rad, b.true_heading_rad), 0.0, kPathTol) << i;
+  EXPECT_EQ(a.declination_rad, b.declination_rad) << i;
+  EXPECT_NEAR(a.field_norm, b.field_norm, kPathTol * b.field_norm) << i;
+  EXPECT_NEAR(a.horizontal_field, b.horizontal_field, kPathTol * b.field_norm) << i;
+  EXPECT_NEAR(a.dip_rad, b.dip_rad, kPathTol) << i;
+  EXPECT_EQ(a.flags, b.flags) << i;
+}
+
+class SpanPath : public ::testing::TestWithParam<int> {};  // 0: running references, 1: given references
+
+TEST_P(SpanPath, SameResultsAsOneByOneInAnyChunking) {
+  SyntheticTruth t;
+  t.calibration = test::example_calibration();
+  t.axes = parse_sensor_axes("y,x,-z");
+  t.mag_noise_uT = 0.3;
+  t.acc_noise = 0.05;
+  t.attitude_noise_rad = 1e-3;
+  PipelineSettings settings = settings_for(t);
+  settings.reference.warmup_samples = 150;  // not a multiple of the block or the check epoch
+  settings.reference.tracking_rate = 1e-4;  // a visible tracking, so that its timing matters
+  if (GetParam() == 1) {
+    settings.reference.field_norm = t.field_uT;
+    settings.reference.dip_rad = t.dip_rad;
+  }
+  const std::size_t n = 3001;
+  const auto log = mixed_log(t, n);
+  std::vector<Vec3> m, f;
+  std::vector<double> roll, pitch;
+  for (const auto& s : log) {
+    m.push_back(s.m_s);
+    f.push_back(s.f_s);
+    roll.push_back(s.roll_meas_rad);
+    pitch.push_back(s.pitch_meas_rad);
+  }
+  for (const bool accelerometer : {true, false}) {
+    HeadingPipeline single(settings);
+    std::vector<SampleResult> expected;
+    for (std::size_t i = 0; i < n; ++i)
+      expected.push_back(accelerometer ? single.process(m[i], f[i])
+                                       : single.process_with_attitude(m[i], roll[i], pitch[i]));
+    std::size_t flagged = 0;
+    for (const auto& r : expected) flagged += r.flags != 0;
+    EXPECT_GT(flagged, n / 20);  // the log does exercise the flags
+    for (const std::size_t chunk : {std::size_t{1}, std::size_t{7}, std::size_t{64}, std::size_t{100}, n}) {
+      HeadingPipeline blocks(settings);
+      std::vector<SampleResult> got(n);
+      for (std::size_t i = 0; i < n; i += chunk) {
+        const std::size_t len = std::min(chunk, n - i);
+        const std::span<SampleResult> out(got.data() + i, len);
+        const std::size_t done =
+            accelerometer ? blocks.process(std::span(m).subspan(i, len), std::span(f).subspan(i, len), out)
+                          : blocks.process_with_attitude(std::span(m).subspan(i, len),
+                                                         std::span(roll).subspan(i, len),
+                                                         std::span(pitch).subspan(i, len), out);
+        ASSERT_EQ(done, len);
+      }
+      for (std::size_t i = 0; i < n; ++i) expect_same(got[i], expected[i], i);
+      EXPECT_NEAR(blocks.reference_field_norm(), single.reference_field_norm(), 1e-9 * t.field_uT) << chunk;
+      EXPECT_NEAR(blocks.reference_dip_rad(), single.reference_dip_rad(), 1e-9) << chunk;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Pipeline, SpanPath, ::testing::Values(0, 1));
+
+TEST(Pipeline, SpanProcessesTheShortestLength) {
+  HeadingPipeline p(PipelineSettings{});
+  std::vector<Vec3> m(10, Vec3(20, 0, 40)), f(7, Vec3(0, 0, -9.8));
+  std::vector<SampleResult> out(9);
+  EXPECT_EQ(p.process(m, f, out), 7u);
+  EXPECT_EQ(p.process(std::span<const Vec3>(), f, out), 0u);
+}
+
+TEST(Pipeline, HugeGivenAnglesAreReducedNotGarbage) {
+  // |angle| >= 1e5 rad leaves the fast reduction; the block path reduces with libm first.
+  HeadingPipeline single(PipelineSettings{}), blocks(PipelineSettings{});
+  const double big = 1e6 * kTwoPi + 0.3;  // = 0.3 rad roll, to the precision of 2 pi * 1e6
+  const Vec3 m(20, 5, 40);
+  const SampleResult a = single.process_with_attitude(m, big, 0.1);
+  std::vector<double> roll{big, 0.3}, pitch{0.1, 0.1};
+  std::vector<Vec3> ms{m, m};
+  std::vector<SampleResult> out(2);
+  blocks.process_with_attitude(ms, roll, pitch, out);
+  EXPECT_EQ(out[0].roll_rad, big);  // reported as given
+  EXPECT_NEAR(heading_error_rad(out[0].true_heading_rad, a.true_heading_rad), 0.0, 1e-12);
+  // big holds 2 pi 1e6 + 0.3 to half an ulp (4.7e-10) plus 1e6 times the rounding of 2 pi (2.4e-10); a roll
+  // error moves this heading by about twice as much: 5e-9 rad.
+  EXPECT_NEAR(heading_error_rad(out[0].true_heading_rad, out[1].true_heading_rad), 0.0, 5e-9);
 }
 
 TEST(PipelineSettingsCheck, RejectsBadSettings) {

@@ -9,7 +9,8 @@
 // `stale` (a held magnetometer value: BROAD's magnetometer updates slower than the 286 Hz log) is informative, not a
 // disturbance, and is left out of the flag fractions.
 // Prints a Markdown table (docs/heading.md). With --check, exits 1 unless the flags catch the majority of the
-// samples with heading error > 10 deg in trials 30 and 36. Exits 0 with "skipped" when ../shared is absent.
+// samples with heading error > 10 deg in trials 30 and 36. Prints "skipped" when ../shared is absent and
+// exits 0, or 77 with --check (CTest reports the test as skipped).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -123,6 +124,9 @@ void print_stats(const char* trial, const char* phase, const Stats& s) {
 
 }  // namespace
 
+// CTest's SKIP_RETURN_CODE for this test (the autotools convention): absent data is a skip, not a pass.
+constexpr int kExitSkipped = 77;
+
 int main(int argc, char** argv) {
   const bool check = argc > 1 && std::string(argv[1]) == "--check";
   const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad/";
@@ -132,7 +136,7 @@ int main(int argc, char** argv) {
   for (const auto& f : {t02, t30, t36})
     if (!std::filesystem::exists(f)) {
       std::cout << "validate_broad: skipped (" << f << " absent)\n";
-      return 0;
+      return check ? kExitSkipped : 0;
     }
   const auto r02 = run_trial(t02), r30 = run_trial(t30), r36 = run_trial(t36);
 
