@@ -59,7 +59,10 @@ char* put_fixed(char* p, double x, int decimals) {
       "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
       "8081828384858687888990919293949596979899";
   if (decimals > 9 || !(std::abs(x) < 1e9)) return std::to_chars(p, p + 400, x, std::chars_format::fixed, decimals).ptr;
-  const auto u = static_cast<unsigned long long>(std::llround(std::abs(x) * kPow10[decimals]));  // half away from 0
+  // Round half away from zero (as llround, without the library call): y + 0.5 is exact below 2^52; from 2^52 on,
+  // y is already an integer.
+  const double y = std::abs(x) * kPow10[decimals];
+  const auto u = static_cast<unsigned long long>(y < 4503599627370496.0 ? y + 0.5 : y);
   if (x < 0.0 && u != 0) *p++ = '-';                                                             // no "-0.000000"
   const auto pow = static_cast<unsigned long long>(kPow10[decimals]);
   auto ip = static_cast<std::uint32_t>(u / pow), fp = static_cast<std::uint32_t>(u % pow);  // both < 1e9
@@ -273,6 +276,12 @@ nlohmann::json summary_json(const Summary& s, const HeadingOptions& o, const Hea
 
 // ---- the run ----
 
+// Rows are read into a block of up to kRowBlock samples and computed with the pipeline's span overloads (its
+// vectorised path); the block is computed early when the pipeline's state must change between two rows (a bad
+// row forgets the previous sample; a new per-row position changes the declination), so results do not depend on
+// the block size.
+constexpr std::size_t kRowBlock = 256;
+
 class HeadingRun {
  public:
   HeadingRun(const HeadingOptions& o, Context& ctx) : o_(o), ctx_(ctx) {}
@@ -283,8 +292,9 @@ class HeadingRun {
   void write_header(const CsvReader& csv);
   bool read_value(const CsvReader& csv, std::size_t col, const char* name, double& v);
   void bad_row(const CsvReader& csv, const std::string& reason);
-  void write_row(const CsvReader& csv, const SampleResult* r);
-  bool process_row(const CsvReader& csv, HeadingPipeline& p, SampleResult& r);
+  void write_bad_row(const CsvReader& csv);
+  bool read_row(const CsvReader& csv, HeadingPipeline& p);
+  void compute_block(HeadingPipeline& p);
   void flush(bool force);
 
   const HeadingOptions& o_;
@@ -295,6 +305,13 @@ class HeadingRun {
   std::string buf_;
   Summary summary_;
   std::string reason_;
+  // The block of rows read and not yet computed: inputs, results, and each row's text around the results
+  // (t_s before them, the passed-through columns after).
+  std::vector<Vec3> m_, f_;
+  std::vector<double> roll_, pitch_;
+  std::vector<SampleResult> results_;
+  std::string row_text_;
+  std::vector<std::size_t> text_begin_, text_mid_, line_;
 };
 
 PipelineSettings HeadingRun::make_settings() const {
@@ -341,28 +358,18 @@ void HeadingRun::bad_row(const CsvReader& csv, const std::string& reason) {
     ctx_.err << "maghead: warning: " << csv.where() << reason << " (row flagged bad_row)\n";
 }
 
-void HeadingRun::write_row(const CsvReader& csv, const SampleResult* r) {
+// A row that could not be read: the t_s and passed-through fields when the row has all its fields, the results
+// empty, flags bad_row.
+void HeadingRun::write_bad_row(const CsvReader& csv) {
   if (!out_) return;
   const bool complete = csv.row_error().empty() && csv.size() == csv.header().size();
   if (L_.t) {
     if (complete) append_field(buf_, csv.field(*L_.t));
     buf_ += ',';
   }
-  if (r) {
-    char line[8 * 420];
-    char* p = line;
-    for (double x : {rad_to_deg(r->roll_rad), rad_to_deg(r->pitch_rad), rad_to_deg(r->magnetic_heading_rad),
-                     rad_to_deg(r->true_heading_rad), rad_to_deg(r->declination_rad), r->horizontal_field,
-                     r->field_norm, rad_to_deg(r->dip_rad)}) {
-      p = put_fixed(p, x, o_.decimals);
-      *p++ = ',';
-    }
-    buf_.append(line, p);
-  } else {
-    buf_.append(kOutputColumns.size() - 1, ',');
-  }
+  buf_.append(kOutputColumns.size() - 1, ',');
   char flags[kMaxFlagsText];
-  buf_.append(flags, format_flags(r ? r->flags : kFlagBadRow, flags));
+  buf_.append(flags, format_flags(kFlagBadRow, flags));
   for (auto i : L_.passthrough) {
     buf_ += ',';
     if (complete) append_field(buf_, csv.field(i));
@@ -371,7 +378,12 @@ void HeadingRun::write_row(const CsvReader& csv, const SampleResult* r) {
   flush(false);
 }
 
-bool HeadingRun::process_row(const CsvReader& csv, HeadingPipeline& p, SampleResult& r) {
+// Largest magnitude accepted for a sensor value: its square, summed over three axes and scaled by W^-1, must stay
+// finite (1.8e308). Beyond, the row is bad ("values too large"), before it reaches the pipeline.
+constexpr double kMaxSensorValue = 1e150;
+
+// Reads one row into the block; false (and reason_) when the row is bad.
+bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
   if (!csv.row_error().empty()) {
     reason_ = csv.row_error();
     return false;
@@ -384,36 +396,116 @@ bool HeadingRun::process_row(const CsvReader& csv, HeadingPipeline& p, SampleRes
   static constexpr const char* kM[] = {"mx", "my", "mz"};
   for (int i = 0; i < 3; ++i)
     if (!read_value(csv, L_.m[i], kM[i], m[i])) return false;
+  Vec3 f = Vec3::Zero();
+  double roll = 0, pitch = 0;
+  if (L_.accelerometer) {
+    static constexpr const char* kA[] = {"ax", "ay", "az"};
+    for (int i = 0; i < 3; ++i)
+      if (!read_value(csv, L_.a[i], kA[i], f[i])) return false;
+  } else {
+    if (!read_value(csv, L_.rp[0], "roll_deg", roll) || !read_value(csv, L_.rp[1], "pitch_deg", pitch)) return false;
+  }
+  if (!(m.cwiseAbs().maxCoeff() <= kMaxSensorValue && f.cwiseAbs().maxCoeff() <= kMaxSensorValue)) {
+    reason_ = "values too large (beyond 1e150, the field norm would overflow)";
+    return false;
+  }
   if (model_ && L_.lat) {
     double lat = 0, lon = 0, h = o_.height_km;
     if (!read_value(csv, *L_.lat, "lat_deg", lat) || !read_value(csv, *L_.lon, "lon_deg", lon) ||
         (L_.height && !read_value(csv, *L_.height, "height_km", h)))
       return false;
     try {
+      const std::size_t before = model_->evaluations();
       const geomag::FieldPoint& fp = model_->at(lat, lon, h, csv.field(*L_.date), "lat_deg/lon_deg/height_km/date");
-      p.set_declination_rad(deg_to_rad(fp.D_deg));
-      if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(fp.I_deg));
+      if (model_->evaluations() != before) {  // a new point: the rows before it keep the old declination
+        compute_block(p);
+        p.set_declination_rad(deg_to_rad(fp.D_deg));
+        if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(fp.I_deg));
+      }
     } catch (const InputError& e) {
       reason_ = e.what();
       return false;
     }
   }
+  m_.push_back(m);
+  line_.push_back(csv.line_number());
   if (L_.accelerometer) {
-    Vec3 f;
-    static constexpr const char* kA[] = {"ax", "ay", "az"};
-    for (int i = 0; i < 3; ++i)
-      if (!read_value(csv, L_.a[i], kA[i], f[i])) return false;
-    r = p.process(m, f);
+    f_.push_back(f);
   } else {
-    double roll = 0, pitch = 0;
-    if (!read_value(csv, L_.rp[0], "roll_deg", roll) || !read_value(csv, L_.rp[1], "pitch_deg", pitch)) return false;
-    r = p.process_with_attitude(m, deg_to_rad(roll), deg_to_rad(pitch));
+    roll_.push_back(deg_to_rad(roll));
+    pitch_.push_back(deg_to_rad(pitch));
   }
-  if (!std::isfinite(r.field_norm) || !std::isfinite(r.horizontal_field)) {  // squares overflow beyond ~1e154
-    reason_ = "values too large (the field norm overflows)";
-    return false;
+  if (out_) {
+    text_begin_.push_back(row_text_.size());
+    if (L_.t) {
+      append_field(row_text_, csv.field(*L_.t));
+      row_text_ += ',';
+    }
+    text_mid_.push_back(row_text_.size());
+    for (auto i : L_.passthrough) {
+      row_text_ += ',';
+      append_field(row_text_, csv.field(i));
+    }
   }
   return true;
+}
+
+// Computes and writes the rows of the block.
+void HeadingRun::compute_block(HeadingPipeline& p) {
+  const std::size_t n = m_.size();
+  if (n == 0) return;
+  results_.resize(n);
+  if (L_.accelerometer)
+    p.process(m_, f_, results_);
+  else
+    p.process_with_attitude(m_, roll_, pitch_, results_);
+  for (std::size_t k = 0; k < n; ++k) {
+    const SampleResult& r = results_[k];
+    // A calibration that amplifies (W^-1 beyond ~1e4) could still overflow the norm: never print inf.
+    const bool finite = std::isfinite(r.field_norm) && std::isfinite(r.horizontal_field);
+    if (finite) {
+      summary_.add(r);
+      summary_.count_flags(r.flags);
+    } else {
+      ++summary_.bad_rows;
+      summary_.count_flags(kFlagBadRow);
+      if (summary_.bad_rows <= o_.max_messages)
+        ctx_.err << "maghead: warning: " << o_.input << ":" << line_[k]
+                 << ": values too large (the calibrated field norm overflows) (row flagged bad_row)\n";
+    }
+    if (!out_) continue;
+    const std::size_t end = k + 1 < n ? text_begin_[k + 1] : row_text_.size();
+    buf_.append(row_text_, text_begin_[k], text_mid_[k] - text_begin_[k]);
+    if (!finite) {
+      buf_.append(kOutputColumns.size() - 1, ',');
+      char flags[kMaxFlagsText];
+      buf_.append(flags, format_flags(kFlagBadRow, flags));
+      buf_.append(row_text_, text_mid_[k], end - text_mid_[k]);
+      buf_ += '\n';
+      continue;
+    }
+    char line[8 * 420 + kMaxFlagsText];
+    char* q = line;
+    for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
+                     rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field,
+                     r.field_norm, rad_to_deg(r.dip_rad)}) {
+      q = put_fixed(q, x, o_.decimals);
+      *q++ = ',';
+    }
+    q += format_flags(r.flags, q);
+    buf_.append(line, q);
+    buf_.append(row_text_, text_mid_[k], end - text_mid_[k]);
+    buf_ += '\n';
+    flush(false);
+  }
+  m_.clear();
+  line_.clear();
+  f_.clear();
+  roll_.clear();
+  pitch_.clear();
+  row_text_.clear();
+  text_begin_.clear();
+  text_mid_.clear();
 }
 
 int HeadingRun::run() {
@@ -465,20 +557,21 @@ int HeadingRun::run() {
   buf_.reserve(1u << 17);
   write_header(csv);
 
-  SampleResult r;
+  for (auto* v : {&m_, &f_}) v->reserve(kRowBlock);
+  for (auto* v : {&roll_, &pitch_}) v->reserve(kRowBlock);
   while (csv.next()) {
     ++summary_.rows;
-    if (process_row(csv, pipeline, r)) {
-      summary_.add(r);
-      summary_.count_flags(r.flags);
-      write_row(csv, &r);
+    if (read_row(csv, pipeline)) {
+      if (m_.size() == kRowBlock) compute_block(pipeline);
     } else {
+      compute_block(pipeline);  // the rows before, in order, with the state before this one
       bad_row(csv, reason_);
       pipeline.forget_previous();
       summary_.count_flags(kFlagBadRow);
-      write_row(csv, nullptr);
+      write_bad_row(csv);
     }
   }
+  compute_block(pipeline);
   flush(true);
   if (file.is_open()) {
     file.close();

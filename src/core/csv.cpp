@@ -3,6 +3,7 @@
 #include <fast_float/fast_float.h>
 
 #include <cmath>
+#include <cstdint>
 #include <set>
 
 #include "maghead/error.hpp"
@@ -25,6 +26,29 @@ NumberStatus parse_number(std::string_view text, double& out) noexcept {
   const char* last = text.data() + text.size();
   if (*first == '+') ++first;  // fast_float rejects a leading '+'
   if (first == last) return NumberStatus::invalid;
+  // Fast path for what loggers write, -?d+(.d+)? with at most 15 digits: the digits as an exact integer (< 2^53)
+  // divided by an exact power of ten is one correctly rounded operation, the same double as fast_float's.
+  {
+    static constexpr double kPow10[] = {1e0, 1e1, 1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                        1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+    const char* p = first;
+    const bool negative = *p == '-';
+    p += negative;
+    std::uint64_t mantissa = 0;
+    int digits = 0, fraction = 0;
+    for (; p < last && static_cast<unsigned>(*p - '0') < 10u && digits < 16; ++p, ++digits)
+      mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+    if (digits > 0 && p + 1 < last && *p == '.') {
+      ++p;
+      for (; p < last && static_cast<unsigned>(*p - '0') < 10u && digits < 16; ++p, ++digits, ++fraction)
+        mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+    }
+    if (p == last && digits > 0 && digits <= 15 && (fraction > 0 || last[-1] != '.')) {
+      const double v = static_cast<double>(mantissa) / kPow10[fraction];
+      out = negative ? -v : v;
+      return NumberStatus::ok;
+    }
+  }
   const auto res = fast_float::from_chars(first, last, out);
   if (res.ptr != last) return NumberStatus::invalid;
   if (res.ec == std::errc::result_out_of_range) {
@@ -85,12 +109,11 @@ bool split_csv_line(std::string_view line, std::vector<std::string_view>& fields
       if (k >= n) return true;
       i = k + 1;
     } else {
-      const std::size_t comma = line.find(',', i);
-      if (comma == std::string_view::npos) {
-        fields.push_back(line.substr(i));
-        return true;
-      }
+      // A byte loop: fields are short, shorter than memchr's set-up pays for.
+      std::size_t comma = i;
+      while (comma < n && line[comma] != ',') ++comma;
       fields.push_back(line.substr(i, comma - i));
+      if (comma == n) return true;
       i = comma + 1;
     }
   }

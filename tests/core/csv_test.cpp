@@ -1,7 +1,11 @@
 // The streaming CSV reader: header handling, quoting, line ends, numbers, and its messages.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
+#include <random>
 #include <sstream>
+#include <string>
 
 #include "maghead/csv.hpp"
 #include "maghead/error.hpp"
@@ -85,6 +89,38 @@ TEST(Csv, Numbers) {
   EXPECT_EQ(parse_number("12abc", x), NumberStatus::invalid);
   EXPECT_EQ(parse_number("+", x), NumberStatus::invalid);
   EXPECT_EQ(parse_number("0x10", x), NumberStatus::invalid);
+}
+
+// The decimal fast path of parse_number against strtod (correctly rounded in glibc), an independent oracle, and
+// its borders: 15 digits (fast) and 16 (fast_float), a trailing or leading point, signs and zeros.
+TEST(Csv, DecimalFastPathIsCorrectlyRounded) {
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> digits(1, 17), point(0, 17);
+  std::uniform_int_distribution<int> digit(0, 9);
+  for (int i = 0; i < 200000; ++i) {
+    std::string text = i % 3 == 0 ? "-" : "";
+    const int n = digits(rng), p = point(rng) % (n + 1);
+    for (int k = 0; k < n; ++k) {
+      if (k == p && k > 0) text += '.';
+      text += static_cast<char>('0' + digit(rng));
+    }
+    double x = 0;
+    ASSERT_EQ(parse_number(text, x), NumberStatus::ok) << text;
+    const double want = std::strtod(text.c_str(), nullptr);
+    ASSERT_EQ(x, want) << text;
+    ASSERT_EQ(std::signbit(x), std::signbit(want)) << text;
+  }
+  for (const char* text : {"123456789012345", "1234567890123456", "0.000000000000001", "99999999999999.9", "-0.0",
+                           "0", "007.50", "1.", ".5", "-.5", "1.5e3", "4503599627370497"}) {
+    double x = 0;
+    ASSERT_EQ(parse_number(text, x), NumberStatus::ok) << text;
+    EXPECT_EQ(x, std::strtod(text, nullptr)) << text;
+    EXPECT_EQ(std::signbit(x), std::signbit(std::strtod(text, nullptr))) << text;
+  }
+  double x = 0;
+  EXPECT_EQ(parse_number("-", x), NumberStatus::invalid);
+  EXPECT_EQ(parse_number("1.-2", x), NumberStatus::invalid);
+  EXPECT_EQ(parse_number("--1", x), NumberStatus::invalid);
 }
 
 TEST(Csv, VeryLongLine) {
