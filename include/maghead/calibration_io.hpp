@@ -4,16 +4,29 @@
 ///
 /// Required: `hard_iron` (3-vector b_m, unit of the magnetometer data) and `soft_iron` (3x3 rows, W = I_3 + M_m)
 /// or `correction` (3x3 rows, W^-1); if both are present they must agree (|W C - I| < 1e-6).
-/// Informative (type-checked, otherwise ignored): `field_magnitude`, `method`, `residual_rms`, `fit_error_percent`,
+/// `field_magnitude` (optional, > 0): the field norm of the calibrated data, in the data's unit (the reference F of
+/// the fit, or the fitted F); `maghead heading` uses it as the reference of its `norm` check.
+/// Informative (type-checked, otherwise ignored): `method`, `residual_rms`, `fit_error_percent`,
 /// `coverage`, `condition_number`, `samples_used`, `status`, `notes`, `model`, `heading_error_deg`, `unit`,
 /// `raw_residual_rms`, `outliers`, `repeated_rows_removed`.
 /// Any other key is an error.
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "maghead/sensor_model.hpp"
 
 namespace maghead {
+
+/// A calibration file's contents that the library uses.
+struct CalibrationFile {
+  MagCalibration calibration;
+  std::optional<double> field_magnitude;  ///< norm of the calibrated field, data unit
+};
+
+/// Reads a calibration file with its field magnitude. Throws InputError naming the file and key.
+CalibrationFile read_calibration_file(const std::string& path);
+CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::string& source);
 
 /// Reads a calibration from a parsed JSON document; `source` names it in messages. Throws InputError.
 MagCalibration calibration_from_json(const nlohmann::json& j, const std::string& source);

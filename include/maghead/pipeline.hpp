@@ -140,6 +140,9 @@ class HeadingPipeline {
   void set_declination_rad(double declination_rad) noexcept;
   /// Reference dip for the following samples (radians), e.g. the model's inclination; replaces the running estimate.
   void set_reference_dip_rad(double dip_rad) noexcept;
+  /// Reference field norm for the following samples (data unit, > 0), e.g. the model's F scaled to the calibration;
+  /// replaces the running estimate.
+  void set_reference_field_norm(double field_norm) noexcept;
   /// Forgets the previous sample (for `stale`), e.g. after an unreadable row.
   void forget_previous() noexcept { has_previous_ = false; }
 

@@ -234,7 +234,8 @@ struct Summary {
 };
 
 nlohmann::json summary_json(const Summary& s, const HeadingOptions& o, const HeadingPipeline& p,
-                            const std::string& declination_source, const ModelField* model) {
+                            const std::string& declination_source, const std::string& field_norm_source,
+                            const ModelField* model) {
   nlohmann::json flags = nlohmann::json::object();
   for (int i = 0; i < kFlagCount; ++i) flags[flag_name(i)] = s.per_flag[i];
   nlohmann::json heading = nlohmann::json::object();
@@ -264,7 +265,7 @@ nlohmann::json summary_json(const Summary& s, const HeadingOptions& o, const Hea
        {{"field_norm", p.reference_field_norm()},
         {"dip_deg", rad_to_deg(p.reference_dip_rad())},
         {"gravity", p.reference_gravity()},
-        {"field_norm_source", o.field_norm_opt->count() ? "given" : "running estimate"},
+        {"field_norm_source", field_norm_source},
         {"dip_source", o.dip_opt->count() ? "given" : (model ? "model" : "running estimate")}}}};
   if (model) {
     settings["model"] = model->name();
@@ -288,7 +289,8 @@ class HeadingRun {
   int run();
 
  private:
-  PipelineSettings make_settings() const;
+  PipelineSettings make_settings();
+  void use_model_point(const geomag::FieldPoint& fp, HeadingPipeline& p);
   void write_header(const CsvReader& csv);
   bool read_value(const CsvReader& csv, std::size_t col, const char* name, double& v);
   void bad_row(const CsvReader& csv, const std::string& reason);
@@ -312,11 +314,25 @@ class HeadingRun {
   std::vector<SampleResult> results_;
   std::string row_text_;
   std::vector<std::size_t> text_begin_, text_mid_, line_;
+  // The norm check's reference: --field-norm, else the calibration's field_magnitude (scaled by the model's F
+  // relative to the first point when positions change per row), else the pipeline's running estimate.
+  std::optional<double> calibration_F_;
+  double first_model_F_nT_ = 0.0;
+  std::string field_norm_source_ = "running estimate";
 };
 
-PipelineSettings HeadingRun::make_settings() const {
+PipelineSettings HeadingRun::make_settings() {
   PipelineSettings s;
-  if (!o_.calibration.empty()) s.calibration = load_calibration_file(o_.calibration);
+  if (!o_.calibration.empty()) {
+    const CalibrationFile file = read_calibration_file(o_.calibration);
+    s.calibration = file.calibration;
+    if (!o_.field_norm_opt->count() && file.field_magnitude) {
+      calibration_F_ = file.field_magnitude;
+      s.reference.field_norm = *file.field_magnitude;
+      field_norm_source_ = "calibration field_magnitude";
+    }
+  }
+  if (o_.field_norm_opt->count()) field_norm_source_ = "--field-norm";
   s.axes = parse_sensor_axes(o_.sensor_axes);
   s.thresholds = o_.thresholds;
   s.thresholds.dip_rad = deg_to_rad(o_.dip_tol_deg);
@@ -382,6 +398,17 @@ void HeadingRun::write_bad_row(const CsvReader& csv) {
 // finite (1.8e308). Beyond, the row is bad ("values too large"), before it reaches the pipeline.
 constexpr double kMaxSensorValue = 1e150;
 
+// A new model point: declination, the model's dip as the dip reference, and the calibration's F scaled by the
+// model's F relative to the first point (the calibration holds F in the data's unit at the first point).
+void HeadingRun::use_model_point(const geomag::FieldPoint& fp, HeadingPipeline& p) {
+  p.set_declination_rad(deg_to_rad(fp.D_deg));
+  if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(fp.I_deg));
+  if (calibration_F_) {
+    if (first_model_F_nT_ == 0.0) first_model_F_nT_ = fp.F_nT;
+    p.set_reference_field_norm(*calibration_F_ * fp.F_nT / first_model_F_nT_);
+  }
+}
+
 // Reads one row into the block; false (and reason_) when the row is bad.
 bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
   if (!csv.row_error().empty()) {
@@ -417,10 +444,9 @@ bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
     try {
       const std::size_t before = model_->evaluations();
       const geomag::FieldPoint& fp = model_->at(lat, lon, h, csv.field(*L_.date), "lat_deg/lon_deg/height_km/date");
-      if (model_->evaluations() != before) {  // a new point: the rows before it keep the old declination
+      if (model_->evaluations() != before) {  // a new point: the rows before it keep the old references
         compute_block(p);
-        p.set_declination_rad(deg_to_rad(fp.D_deg));
-        if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(fp.I_deg));
+        use_model_point(fp, p);
       }
     } catch (const InputError& e) {
       reason_ = e.what();
@@ -533,12 +559,12 @@ int HeadingRun::run() {
     model_ = std::make_unique<ModelField>(o_.model, o_.extrapolate);
     const geomag::FieldPoint& fp =
         model_->at(o_.lat_deg, o_.lon_deg, o_.height_km, o_.date, "--lat/--lon/--height-km/--date");
-    pipeline.set_declination_rad(deg_to_rad(fp.D_deg));
-    if (!o_.dip_opt->count()) pipeline.set_reference_dip_rad(deg_to_rad(fp.I_deg));
+    use_model_point(fp, pipeline);
     declination_source = "model at --lat/--lon/--date";
   } else if (L_.lat) {
     model_ = std::make_unique<ModelField>(o_.model, o_.extrapolate);
     declination_source = "model per row (lat_deg, lon_deg, height_km, date columns)";
+    if (calibration_F_) field_norm_source_ = "calibration field_magnitude, scaled by the model's F along the positions";
   } else if (o_.model_opt->count()) {
     throw InputError("--model needs --lat, --lon and --date, or lat_deg/lon_deg/date columns in the input");
   }
@@ -582,7 +608,7 @@ int HeadingRun::run() {
   if (summary_.bad_rows > 0)
     ctx_.err << "maghead: warning: " << o_.input << ": " << summary_.bad_rows << " of " << summary_.rows
              << " rows could not be read (flagged bad_row)\n";
-  if (o_.json_summary) write_json(ctx_.out, summary_json(summary_, o_, pipeline, declination_source, model_.get()));
+  if (o_.json_summary) write_json(ctx_.out, summary_json(summary_, o_, pipeline, declination_source, field_norm_source_, model_.get()));
   return summary_.bad_rows > 0 ? kExitBadInput : kExitOk;
 }
 
@@ -617,7 +643,9 @@ void register_heading_command(CLI::App& app, Context& ctx) {
   c->add_option("--weak-h", o->thresholds.weak_h_rel,
                 "weak_h flag: horizontal_field / reference norm below this (0.15)");
   o->field_norm_opt =
-      c->add_option("--field-norm", o->field_norm, "Reference field norm, data units (default: running estimate)");
+      c->add_option("--field-norm", o->field_norm,
+                    "Reference field norm, data units (default: the calibration's field_magnitude, else a running "
+                    "estimate)");
   o->dip_opt =
       c->add_option("--dip-deg", o->dip_deg, "Reference dip, deg (default: the model's, else running estimate)");
   o->gravity_opt =

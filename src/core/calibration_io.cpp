@@ -27,9 +27,10 @@ bool is_singular(const Mat3& m) {
 }
 }  // namespace
 
-MagCalibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
+CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::string& source) {
   JsonObject o(j, source);
-  MagCalibration cal;
+  CalibrationFile file;
+  MagCalibration& cal = file.calibration;
   cal.hard_iron_b = o.vec3("hard_iron");
   const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
   if (!has_w && !has_c)
@@ -48,20 +49,31 @@ MagCalibration calibration_from_json(const nlohmann::json& j, const std::string&
   }
   if (is_singular(W)) o.fail("soft_iron", "matrix is singular and cannot be inverted");
   cal.W = W;
+  if (o.has("field_magnitude")) {
+    const double F = o.number("field_magnitude");
+    if (!(F > 0.0)) o.fail("field_magnitude", "must be positive");
+    file.field_magnitude = F;
+  }
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
-  for (const char* k : {"field_magnitude", "residual_rms", "fit_error_percent", "coverage", "condition_number",
+  for (const char* k : {"residual_rms", "fit_error_percent", "coverage", "condition_number",
                         "samples_used", "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed"})
     if (o.has(k)) (void)o.number(k);
   for (const char* k : {"method", "status", "model", "unit"})
     if (o.has(k)) (void)o.string(k);
   if (o.has("notes")) (void)o.raw("notes");
   o.finish();
-  return cal;
+  return file;
 }
 
-MagCalibration load_calibration_file(const std::string& path) {
-  return calibration_from_json(load_json_file(path), path);
+MagCalibration calibration_from_json(const nlohmann::json& j, const std::string& source) {
+  return calibration_file_from_json(j, source).calibration;
 }
+
+CalibrationFile read_calibration_file(const std::string& path) {
+  return calibration_file_from_json(load_json_file(path), path);
+}
+
+MagCalibration load_calibration_file(const std::string& path) { return read_calibration_file(path).calibration; }
 
 nlohmann::json calibration_core_json(const MagCalibration& cal) {
   nlohmann::json j;

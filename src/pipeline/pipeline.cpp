@@ -114,6 +114,10 @@ void HeadingPipeline::set_declination_rad(double declination_rad) noexcept {
 
 void HeadingPipeline::set_reference_dip_rad(double dip_rad) noexcept { dip_ref_ = Reference::given(dip_rad); }
 
+void HeadingPipeline::set_reference_field_norm(double field_norm) noexcept {
+  field_ref_ = Reference::given(field_norm);
+}
+
 // ---- the geometry of a sample ----
 //
 // Stateless: angles and norms from the raw triples. Written with selects instead of branches and without library

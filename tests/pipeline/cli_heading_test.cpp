@@ -217,5 +217,75 @@ TEST(CliHeading, PerRowModelDeclinationIsCachedAndApplied) {
   EXPECT_EQ(tab.rows[3][tab.col("flags")], "bad_row");
 }
 
+// The norm reference from the calibration's field_magnitude: a disturbance present from the first row is flagged
+// (a running estimate would take it as the reference), and --field-norm overrides it.
+TEST(CliHeading, CalibrationFieldMagnitudeIsTheNormReference) {
+  // |(20, 0, 40)| = 44.72; the first 300 rows read 20 % high, the last 100 are clean.
+  std::string csv = "mx,my,mz,ax,ay,az\n";
+  for (int i = 0; i < 400; ++i) {
+    const double k = i < 300 ? 1.2 : 1.0;
+    csv += std::to_string(20 * k) + "," + std::to_string(0.001 * (i % 7)) + "," + std::to_string(40 * k) +
+           ",0,0,-9.8\n";
+  }
+  TempFile in(csv, "log.csv");
+  TempFile cal(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_magnitude": 44.72136})",
+               "cal.json");
+  const auto with_cal = run_cli({"heading", "--input", in.path(), "--calibration", cal.path(), "--json-summary"});
+  ASSERT_EQ(with_cal.code, 0) << with_cal.err;
+  const auto j = nlohmann::json::parse(with_cal.out);
+  EXPECT_EQ(j["flags"]["norm"], 300);
+  EXPECT_EQ(j["settings"]["references"]["field_norm_source"], "calibration field_magnitude");
+  EXPECT_DOUBLE_EQ(j["settings"]["references"]["field_norm"].get<double>(), 44.72136);
+
+  TempFile plain(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]]})", "plain.json");
+  const auto running = run_cli({"heading", "--input", in.path(), "--calibration", plain.path(), "--json-summary"});
+  ASSERT_EQ(running.code, 0) << running.err;
+  const auto jr = nlohmann::json::parse(running.out);
+  EXPECT_EQ(jr["settings"]["references"]["field_norm_source"], "running estimate");
+  EXPECT_EQ(jr["flags"]["norm"], 100);  // the disturbance became the reference; the clean rows are flagged
+
+  const auto given = run_cli(
+      {"heading", "--input", in.path(), "--calibration", cal.path(), "--field-norm", "53.665", "--json-summary"});
+  ASSERT_EQ(given.code, 0) << given.err;
+  const auto jg = nlohmann::json::parse(given.out);
+  EXPECT_EQ(jg["settings"]["references"]["field_norm_source"], "--field-norm");
+  EXPECT_EQ(jg["flags"]["norm"], 100);
+
+  TempFile bad(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_magnitude": -1})",
+               "bad.json");
+  const auto b = run_cli({"heading", "--input", in.path(), "--calibration", bad.path()});
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("field_magnitude"), std::string::npos) << b.err;
+}
+
+// With per-row positions the calibration's F is scaled by the model's F relative to the first position: the
+// reference follows the Earth's field along a route. Expected references from geomag::evaluate.
+TEST(CliHeading, CalibrationFieldMagnitudeScaledByTheModelAlongARoute) {
+  const auto model = geomag::resolve_model(std::string(geomag::kDefaultModel));
+  const double F_berlin = geomag::evaluate(*model, 52.5, 13.3, 0, 2025.5).F_nT;
+  const double F_sydney = geomag::evaluate(*model, -33.9, 151.2, 0, 2025.5).F_nT;
+  const double scale = F_sydney / F_berlin;
+  ASSERT_GT(std::abs(scale - 1.0), 0.1);  // the two references differ by more than the 6 % tolerance
+  // Berlin rows at |m| = 50; Sydney rows at 50 * scale (consistent) and at 50 (inconsistent there).
+  const std::string m50 = "30,0,40", ms = std::to_string(30 * scale) + ",0," + std::to_string(40 * scale);
+  TempFile in("mx,my,mz,ax,ay,az,lat_deg,lon_deg,date\n" + m50 + ",0,0,-9.8,52.5,13.3,2025.5\n" + ms +
+                  ",0,0,-9.8,-33.9,151.2,2025.5\n" + m50 + ",0,0,-9.8,-33.9,151.2,2025.5\n",
+              "log.csv");
+  TempFile cal(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_magnitude": 50})",
+               "cal.json");
+  const std::string out = in.dir() + "/out.csv";
+  const auto r = run_cli({"heading", "--input", in.path(), "--output", out, "--calibration", cal.path(),
+                          "--dip-deg", "53.130102", "--json-summary"});  // the data's dip, not the model's
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Table tab = parse(test::read_file(out));
+  ASSERT_EQ(tab.rows.size(), 3u);
+  const std::size_t fc = tab.col("flags");
+  EXPECT_EQ(tab.rows[0][fc], "");
+  EXPECT_EQ(tab.rows[1][fc], "");
+  EXPECT_EQ(tab.rows[2][fc], "norm");
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["settings"]["references"]["field_norm"].get<double>(), 50 * scale, 1e-9);
+}
+
 }  // namespace
 }  // namespace maghead
