@@ -37,7 +37,7 @@ maghead_add_test(geomag_tests
   geomag/cli_field_test.cpp
 )
 
-maghead_add_test(pipeline_tests
+maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
   pipeline/axes_test.cpp
   pipeline/fast_trig_test.cpp
   pipeline/pipeline_test.cpp

@@ -64,7 +64,11 @@ class CsvReader {
   std::istream& in_;
   std::string source_;
   std::vector<std::string> header_;
-  std::string line_;
+  // Input read in chunks (no per-line copy); line_ views the current line inside buffer_.
+  std::vector<char> buffer_;
+  std::size_t begin_ = 0, end_ = 0;  // unread bytes: [begin_, end_)
+  bool eof_ = false;
+  std::string_view line_;
   std::string unquoted_;  // storage for fields that needed unquoting
   std::vector<std::string_view> fields_;
   std::string row_error_;

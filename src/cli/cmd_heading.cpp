@@ -50,54 +50,6 @@ constexpr std::array<const char*, 9> kOutputColumns = {"roll_deg",         "pitc
 
 // ---- output formatting (fast: the CLI writes millions of rows) ----
 
-// Writes x with `decimals` digits after the point at `p` (room for 400 chars); returns the end. Integer arithmetic
-// for |x| < 1e9 (exact to the last digit printed for decimals <= 9), two digits per step; std::to_chars beyond.
-char* put_fixed(char* p, double x, int decimals) {
-  static constexpr double kPow10[] = {1, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9};
-  static constexpr char kPairs[] =
-      "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
-      "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
-      "8081828384858687888990919293949596979899";
-  if (decimals > 9 || !(std::abs(x) < 1e9)) return std::to_chars(p, p + 400, x, std::chars_format::fixed, decimals).ptr;
-  // Round half away from zero (as llround, without the library call): y + 0.5 is exact below 2^52; from 2^52 on,
-  // y is already an integer.
-  const double y = std::abs(x) * kPow10[decimals];
-  const auto u = static_cast<unsigned long long>(y < 4503599627370496.0 ? y + 0.5 : y);
-  if (x < 0.0 && u != 0) *p++ = '-';                                                             // no "-0.000000"
-  const auto pow = static_cast<unsigned long long>(kPow10[decimals]);
-  auto ip = static_cast<std::uint32_t>(u / pow), fp = static_cast<std::uint32_t>(u % pow);  // both < 1e9
-  char tmp[16];
-  char* q = tmp + sizeof tmp;
-  do {  // integer part, two digits per step (32-bit arithmetic)
-    if (ip >= 10) {
-      const std::uint32_t pair = ip % 100;
-      ip /= 100;
-      q -= 2;
-      std::memcpy(q, kPairs + std::size_t{2} * pair, 2);
-    } else {
-      *--q = static_cast<char>('0' + ip);
-      ip = 0;
-    }
-  } while (ip > 0);
-  const auto int_len = static_cast<std::size_t>(tmp + sizeof tmp - q);
-  std::memcpy(p, q, int_len);
-  p += int_len;
-  if (decimals > 0) {
-    *p++ = '.';
-    char* f = p + decimals;
-    int left = decimals;
-    for (; left >= 2; left -= 2) {
-      const std::uint32_t pair = fp % 100;
-      fp /= 100;
-      f -= 2;
-      std::memcpy(f, kPairs + std::size_t{2} * pair, 2);
-    }
-    if (left == 1) *--f = static_cast<char>('0' + fp);
-    p += decimals;
-  }
-  return p;
-}
-
 // Appends a CSV field, quoted when it holds a comma or a quote.
 void append_field(std::string& out, std::string_view s) {
   if (s.find_first_of(",\"") == std::string_view::npos) {

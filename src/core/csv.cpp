@@ -2,7 +2,10 @@
 
 #include <fast_float/fast_float.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <cstdint>
 #include <set>
 
@@ -34,16 +37,18 @@ NumberStatus parse_number(std::string_view text, double& out) noexcept {
     const char* p = first;
     const bool negative = *p == '-';
     p += negative;
-    std::uint64_t mantissa = 0;
-    int digits = 0, fraction = 0;
-    for (; p < last && static_cast<unsigned>(*p - '0') < 10u && digits < 16; ++p, ++digits)
-      mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
-    if (digits > 0 && p + 1 < last && *p == '.') {
-      ++p;
-      for (; p < last && static_cast<unsigned>(*p - '0') < 10u && digits < 16; ++p, ++digits, ++fraction)
+    std::uint64_t mantissa = 0;  // wraps for more than 19 digits, which the fallback then parses
+    const char* const int_begin = p;
+    for (; p < last && static_cast<unsigned>(*p - '0') < 10u; ++p) mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+    const auto int_digits = p - int_begin;
+    std::ptrdiff_t fraction = 0;
+    if (int_digits > 0 && p + 1 < last && *p == '.') {
+      const char* const frac_begin = ++p;
+      for (; p < last && static_cast<unsigned>(*p - '0') < 10u; ++p)
         mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+      fraction = p - frac_begin;
     }
-    if (p == last && digits > 0 && digits <= 15 && (fraction > 0 || last[-1] != '.')) {
+    if (p == last && int_digits > 0 && int_digits + fraction <= 15 && (fraction > 0 || last[-1] != '.')) {
       const double v = static_cast<double>(mantissa) / kPow10[fraction];
       out = negative ? -v : v;
       return NumberStatus::ok;
@@ -75,11 +80,46 @@ const char* describe(NumberStatus s) noexcept {
   return "not a number";
 }
 
+namespace {
+// A line without quotes: fields between commas, found eight bytes at a time (SWAR: a byte of w ^ ',,,,,,,,' is zero
+// exactly where w has a comma; the 0x7F-add form marks zero bytes without carries between bytes).
+void split_unquoted(std::string_view line, std::vector<std::string_view>& fields) {
+  const char* start = line.data();
+  const char* p = start;
+  const char* const end = start + line.size();
+  if constexpr (std::endian::native == std::endian::little) {
+    constexpr std::uint64_t kCommas = 0x2C2C2C2C2C2C2C2Cull, kLow7 = 0x7F7F7F7F7F7F7F7Full;
+    for (; end - p >= 8; p += 8) {
+      std::uint64_t w;
+      std::memcpy(&w, p, 8);
+      const std::uint64_t x = w ^ kCommas;
+      std::uint64_t zero = ~(((x & kLow7) + kLow7) | x | kLow7);  // 0x80 in each byte that was a comma
+      while (zero) {
+        const char* comma = p + (std::countr_zero(zero) >> 3);
+        fields.emplace_back(start, static_cast<std::size_t>(comma - start));
+        start = comma + 1;
+        zero &= zero - 1;
+      }
+    }
+  }
+  for (; p < end; ++p)
+    if (*p == ',') {
+      fields.emplace_back(start, static_cast<std::size_t>(p - start));
+      start = p + 1;
+    }
+  fields.emplace_back(start, static_cast<std::size_t>(end - start));
+}
+}  // namespace
+
 bool split_csv_line(std::string_view line, std::vector<std::string_view>& fields, std::string& storage) {
   fields.clear();
   storage.clear();
+  if (line.find('"') == std::string_view::npos) {
+    split_unquoted(line, fields);
+    return true;
+  }
   // Reserve so that views into storage stay valid while it grows.
-  if (line.find('"') != std::string_view::npos) storage.reserve(line.size());
+  storage.reserve(line.size());
   std::size_t i = 0;
   const std::size_t n = line.size();
   while (true) {
@@ -127,7 +167,7 @@ CsvReader::CsvReader(std::istream& in, std::string source) : in_(in), source_(st
   } while (is_blank(line_));
   if (line_.size() >= 3 && static_cast<unsigned char>(line_[0]) == 0xEF &&
       static_cast<unsigned char>(line_[1]) == 0xBB && static_cast<unsigned char>(line_[2]) == 0xBF) {
-    line_.erase(0, 3);
+    line_.remove_prefix(3);
   }
   if (!split_csv_line(line_, fields_, unquoted_)) throw InputError(where() + "unterminated quote in the header");
   std::set<std::string> seen;
@@ -153,10 +193,41 @@ std::size_t CsvReader::require(std::string_view name) const {
   throw InputError(source_ + ": missing required column '" + std::string(name) + "' (the header has: " + has + ")");
 }
 
+// Lines are found with memchr in a buffer filled by large reads; a line longer than the buffer doubles it, so
+// memory stays at one chunk (1 MiB) plus the longest line.
+constexpr std::size_t kReadChunk = std::size_t{1} << 20;
+
 bool CsvReader::read_line() {
-  if (!std::getline(in_, line_)) return false;
+  std::size_t scanned = begin_;  // no newline in [begin_, scanned)
+  while (true) {
+    const char* data = buffer_.data();
+    const void* nl = end_ > scanned ? std::memchr(data + scanned, '\n', end_ - scanned) : nullptr;
+    if (nl) {
+      const auto at = static_cast<std::size_t>(static_cast<const char*>(nl) - data);
+      line_ = std::string_view(data + begin_, at - begin_);
+      begin_ = at + 1;
+      break;
+    }
+    if (eof_) {
+      if (begin_ == end_) return false;
+      line_ = std::string_view(data + begin_, end_ - begin_);  // the last line has no newline
+      begin_ = end_;
+      break;
+    }
+    scanned = end_ - begin_;
+    if (begin_ > 0) {  // move the partial line to the front
+      std::memmove(buffer_.data(), buffer_.data() + begin_, end_ - begin_);
+      end_ -= begin_;
+      begin_ = 0;
+    }
+    if (buffer_.size() - end_ < kReadChunk / 2) buffer_.resize(std::max(kReadChunk, 2 * buffer_.size()));
+    in_.read(buffer_.data() + end_, static_cast<std::streamsize>(buffer_.size() - end_));
+    const auto got = static_cast<std::size_t>(in_.gcount());
+    end_ += got;
+    if (got == 0) eof_ = true;
+  }
   ++line_no_;
-  if (!line_.empty() && line_.back() == '\r') line_.pop_back();
+  if (!line_.empty() && line_.back() == '\r') line_.remove_suffix(1);
   return true;
 }
 
