@@ -3,6 +3,12 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <algorithm>
+#include <thread>
+#include <mutex>
+#include <exception>
+#include <deque>
+#include <condition_variable>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -38,6 +44,7 @@ struct HeadingOptions {
   double dip_tol_deg = rad_to_deg(FlagThresholds{}.dip_rad);
   double field_norm = 0.0, dip_deg = 0.0, gravity = 0.0;
   int decimals = 6;
+  int threads = 2;
   std::size_t max_messages = 20;
   CLI::Option *declination_opt = nullptr, *lat_opt = nullptr, *lon_opt = nullptr, *date_opt = nullptr,
               *model_opt = nullptr, *height_opt = nullptr, *field_norm_opt = nullptr, *dip_opt = nullptr,
@@ -228,12 +235,76 @@ nlohmann::json summary_json(const Summary& s, const HeadingOptions& o, const Hea
 }
 
 // ---- the run ----
+//
+// Two stages joined by a bounded queue of row batches, so that reading (split, parse, model positions) and
+// computing (pipeline, formatting, writing) run on two cores: the reader fills RowBatch objects from a pool of
+// kBatches, the writer empties them in order. Memory is constant (the pool). With --threads 1 both stages run
+// in turn on one thread; the output is the same byte for byte.
+//
+// The writer computes good rows in blocks through the pipeline's span overloads (its vectorised path) and
+// computes the block early where the pipeline's state changes between two rows (a bad row forgets the previous
+// sample; a new per-row position changes the declination and references), so results do not depend on the
+// block or batch size.
 
-// Rows are read into a block of up to kRowBlock samples and computed with the pipeline's span overloads (its
-// vectorised path); the block is computed early when the pipeline's state must change between two rows (a bad
-// row forgets the previous sample; a new per-row position changes the declination), so results do not depend on
-// the block size.
-constexpr std::size_t kRowBlock = 256;
+constexpr std::size_t kRowBlock = 256;  // rows per pipeline span call
+constexpr std::size_t kBatchRows = 1024;
+constexpr std::size_t kBatches = 4;
+
+// One row as read: values, or why it is bad; its text around the results ([begin, mid) before them: t_s;
+// [mid, end) after them: the passed-through columns) in RowBatch::text.
+struct ReadRow {
+  bool good = false;
+  bool new_point = false;  // a new model position starts at this row (point below)
+  Vec3 m = Vec3::Zero(), f = Vec3::Zero();
+  double roll_rad = 0, pitch_rad = 0;
+  double D_deg = 0, I_deg = 0, F_nT = 0;
+  std::size_t line = 0, reason = 0;  // reason: index into RowBatch::reasons (bad rows)
+  std::size_t text_begin = 0, text_mid = 0, text_end = 0;
+};
+
+struct RowBatch {
+  std::vector<ReadRow> rows;
+  std::string text;
+  std::vector<std::string> reasons;
+  void clear() {
+    rows.clear();
+    text.clear();
+    reasons.clear();
+  }
+};
+
+// A blocking queue of batches; close() wakes every waiter and makes pop() return null once empty.
+class BatchQueue {
+ public:
+  void push(std::unique_ptr<RowBatch> b) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      items_.push_back(std::move(b));
+    }
+    ready_.notify_one();
+  }
+  std::unique_ptr<RowBatch> pop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    ready_.wait(lock, [this] { return !items_.empty() || closed_; });
+    if (items_.empty()) return nullptr;
+    auto b = std::move(items_.front());
+    items_.pop_front();
+    return b;
+  }
+  void close() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+    }
+    ready_.notify_all();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<std::unique_ptr<RowBatch>> items_;
+  bool closed_ = false;
+};
 
 class HeadingRun {
  public:
@@ -242,30 +313,31 @@ class HeadingRun {
 
  private:
   PipelineSettings make_settings();
-  void use_model_point(const geomag::FieldPoint& fp, HeadingPipeline& p);
-  void write_header(const CsvReader& csv);
-  bool read_value(const CsvReader& csv, std::size_t col, const char* name, double& v);
-  void bad_row(const CsvReader& csv, const std::string& reason);
-  void write_bad_row(const CsvReader& csv);
-  bool read_row(const CsvReader& csv, HeadingPipeline& p);
-  void compute_block(HeadingPipeline& p);
+  void use_model_point(double D_deg, double I_deg, double F_nT, HeadingPipeline& p);
+  void write_header();
   void flush(bool force);
+  // Reader stage.
+  bool read_batch(CsvReader& csv, RowBatch& b);  // false at the end of the input (b empty)
+  bool read_value(const CsvReader& csv, std::size_t col, const char* name, double& v);
+  bool read_row(const CsvReader& csv, ReadRow& r);
+  void row_text(const CsvReader& csv, bool complete, RowBatch& b, ReadRow& r);
+  // Writer stage.
+  void write_batch(const RowBatch& b, HeadingPipeline& p);
+  void compute_block(const RowBatch& b, HeadingPipeline& p);
 
   const HeadingOptions& o_;
   Context& ctx_;
   InputLayout L_;
-  std::unique_ptr<ModelField> model_;
+  std::unique_ptr<ModelField> model_;  // per-row positions: used by the reader stage only
+  std::string reason_;                 // reader stage
   std::ostream* out_ = nullptr;
   std::string buf_;
   Summary summary_;
-  std::string reason_;
-  // The block of rows read and not yet computed: inputs, results, and each row's text around the results
-  // (t_s before them, the passed-through columns after).
+  // The good rows of the current batch not yet computed (writer stage).
   std::vector<Vec3> m_, f_;
   std::vector<double> roll_, pitch_;
+  std::vector<const ReadRow*> block_rows_;
   std::vector<SampleResult> results_;
-  std::string row_text_;
-  std::vector<std::size_t> text_begin_, text_mid_, line_;
   // The norm check's reference: --field-norm, else the calibration's field_magnitude (scaled by the model's F
   // relative to the first point when positions change per row), else the pipeline's running estimate.
   std::optional<double> calibration_F_;
@@ -301,8 +373,7 @@ void HeadingRun::flush(bool force) {
   buf_.clear();
 }
 
-void HeadingRun::write_header(const CsvReader& csv) {
-  (void)csv;
+void HeadingRun::write_header() {
   if (!out_) return;
   if (L_.t) buf_ += "t_s,";
   for (std::size_t i = 0; i < kOutputColumns.size(); ++i) buf_ += std::string(i ? "," : "") + kOutputColumns[i];
@@ -313,6 +384,19 @@ void HeadingRun::write_header(const CsvReader& csv) {
   buf_ += '\n';
 }
 
+// A new model point: declination, the model's dip as the dip reference, and the calibration's F scaled by the
+// model's F relative to the first point (the calibration holds F in the data's unit at the first point).
+void HeadingRun::use_model_point(double D_deg, double I_deg, double F_nT, HeadingPipeline& p) {
+  p.set_declination_rad(deg_to_rad(D_deg));
+  if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(I_deg));
+  if (calibration_F_) {
+    if (first_model_F_nT_ == 0.0) first_model_F_nT_ = F_nT;
+    p.set_reference_field_norm(*calibration_F_ * F_nT / first_model_F_nT_);
+  }
+}
+
+// ---- reader stage ----
+
 bool HeadingRun::read_value(const CsvReader& csv, std::size_t col, const char* name, double& v) {
   const NumberStatus st = parse_number(csv.field(col), v);
   if (st == NumberStatus::ok) return true;
@@ -320,49 +404,12 @@ bool HeadingRun::read_value(const CsvReader& csv, std::size_t col, const char* n
   return false;
 }
 
-void HeadingRun::bad_row(const CsvReader& csv, const std::string& reason) {
-  ++summary_.bad_rows;
-  if (summary_.bad_rows <= o_.max_messages)
-    ctx_.err << "maghead: warning: " << csv.where() << reason << " (row flagged bad_row)\n";
-}
-
-// A row that could not be read: the t_s and passed-through fields when the row has all its fields, the results
-// empty, flags bad_row.
-void HeadingRun::write_bad_row(const CsvReader& csv) {
-  if (!out_) return;
-  const bool complete = csv.row_error().empty() && csv.size() == csv.header().size();
-  if (L_.t) {
-    if (complete) append_field(buf_, csv.field(*L_.t));
-    buf_ += ',';
-  }
-  buf_.append(kOutputColumns.size() - 1, ',');
-  char flags[kMaxFlagsText];
-  buf_.append(flags, format_flags(kFlagBadRow, flags));
-  for (auto i : L_.passthrough) {
-    buf_ += ',';
-    if (complete) append_field(buf_, csv.field(i));
-  }
-  buf_ += '\n';
-  flush(false);
-}
-
 // Largest magnitude accepted for a sensor value: its square, summed over three axes and scaled by W^-1, must stay
 // finite (1.8e308). Beyond, the row is bad ("values too large"), before it reaches the pipeline.
 constexpr double kMaxSensorValue = 1e150;
 
-// A new model point: declination, the model's dip as the dip reference, and the calibration's F scaled by the
-// model's F relative to the first point (the calibration holds F in the data's unit at the first point).
-void HeadingRun::use_model_point(const geomag::FieldPoint& fp, HeadingPipeline& p) {
-  p.set_declination_rad(deg_to_rad(fp.D_deg));
-  if (!o_.dip_opt->count()) p.set_reference_dip_rad(deg_to_rad(fp.I_deg));
-  if (calibration_F_) {
-    if (first_model_F_nT_ == 0.0) first_model_F_nT_ = fp.F_nT;
-    p.set_reference_field_norm(*calibration_F_ * fp.F_nT / first_model_F_nT_);
-  }
-}
-
-// Reads one row into the block; false (and reason_) when the row is bad.
-bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
+// The values of one row; false (and reason_) when the row is bad.
+bool HeadingRun::read_row(const CsvReader& csv, ReadRow& r) {
   if (!csv.row_error().empty()) {
     reason_ = csv.row_error();
     return false;
@@ -371,20 +418,20 @@ bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
     reason_ = fmt::format("expected {} fields, got {}", csv.header().size(), csv.size());
     return false;
   }
-  Vec3 m;
   static constexpr const char* kM[] = {"mx", "my", "mz"};
   for (int i = 0; i < 3; ++i)
-    if (!read_value(csv, L_.m[i], kM[i], m[i])) return false;
-  Vec3 f = Vec3::Zero();
-  double roll = 0, pitch = 0;
+    if (!read_value(csv, L_.m[i], kM[i], r.m[i])) return false;
   if (L_.accelerometer) {
     static constexpr const char* kA[] = {"ax", "ay", "az"};
     for (int i = 0; i < 3; ++i)
-      if (!read_value(csv, L_.a[i], kA[i], f[i])) return false;
+      if (!read_value(csv, L_.a[i], kA[i], r.f[i])) return false;
   } else {
+    double roll = 0, pitch = 0;
     if (!read_value(csv, L_.rp[0], "roll_deg", roll) || !read_value(csv, L_.rp[1], "pitch_deg", pitch)) return false;
+    r.roll_rad = deg_to_rad(roll);
+    r.pitch_rad = deg_to_rad(pitch);
   }
-  if (!(m.cwiseAbs().maxCoeff() <= kMaxSensorValue && f.cwiseAbs().maxCoeff() <= kMaxSensorValue)) {
+  if (!(r.m.cwiseAbs().maxCoeff() <= kMaxSensorValue && r.f.cwiseAbs().maxCoeff() <= kMaxSensorValue)) {
     reason_ = "values too large (beyond 1e150, the field norm would overflow)";
     return false;
   }
@@ -396,41 +443,56 @@ bool HeadingRun::read_row(const CsvReader& csv, HeadingPipeline& p) {
     try {
       const std::size_t before = model_->evaluations();
       const geomag::FieldPoint& fp = model_->at(lat, lon, h, csv.field(*L_.date), "lat_deg/lon_deg/height_km/date");
-      if (model_->evaluations() != before) {  // a new point: the rows before it keep the old references
-        compute_block(p);
-        use_model_point(fp, p);
+      if (model_->evaluations() != before) {
+        r.new_point = true;
+        r.D_deg = fp.D_deg;
+        r.I_deg = fp.I_deg;
+        r.F_nT = fp.F_nT;
       }
     } catch (const InputError& e) {
       reason_ = e.what();
       return false;
     }
   }
-  m_.push_back(m);
-  line_.push_back(csv.line_number());
-  if (L_.accelerometer) {
-    f_.push_back(f);
-  } else {
-    roll_.push_back(deg_to_rad(roll));
-    pitch_.push_back(deg_to_rad(pitch));
-  }
-  if (out_) {
-    text_begin_.push_back(row_text_.size());
-    if (L_.t) {
-      append_field(row_text_, csv.field(*L_.t));
-      row_text_ += ',';
-    }
-    text_mid_.push_back(row_text_.size());
-    for (auto i : L_.passthrough) {
-      row_text_ += ',';
-      append_field(row_text_, csv.field(i));
-    }
-  }
   return true;
 }
 
-// Computes and writes the rows of the block.
-void HeadingRun::compute_block(HeadingPipeline& p) {
-  const std::size_t n = m_.size();
+// The row's text around the results: t_s (as read) before, the passed-through columns after; empty fields for a
+// bad row that does not have all its fields.
+void HeadingRun::row_text(const CsvReader& csv, bool complete, RowBatch& b, ReadRow& r) {
+  if (!out_) return;
+  r.text_begin = b.text.size();
+  if (L_.t) {
+    if (complete) append_field(b.text, csv.field(*L_.t));
+    b.text += ',';
+  }
+  r.text_mid = b.text.size();
+  for (auto i : L_.passthrough) {
+    b.text += ',';
+    if (complete) append_field(b.text, csv.field(i));
+  }
+  r.text_end = b.text.size();
+}
+
+bool HeadingRun::read_batch(CsvReader& csv, RowBatch& b) {
+  b.clear();
+  while (b.rows.size() < kBatchRows && csv.next()) {
+    ReadRow& r = b.rows.emplace_back();
+    r.line = csv.line_number();
+    r.good = read_row(csv, r);
+    if (!r.good) {
+      r.reason = b.reasons.size();
+      b.reasons.push_back(reason_);
+    }
+    row_text(csv, r.good || (csv.row_error().empty() && csv.size() == csv.header().size()), b, r);
+  }
+  return !b.rows.empty();
+}
+
+// ---- writer stage ----
+
+void HeadingRun::compute_block(const RowBatch& b, HeadingPipeline& p) {
+  const std::size_t n = block_rows_.size();
   if (n == 0) return;
   results_.resize(n);
   if (L_.accelerometer)
@@ -439,6 +501,7 @@ void HeadingRun::compute_block(HeadingPipeline& p) {
     p.process_with_attitude(m_, roll_, pitch_, results_);
   for (std::size_t k = 0; k < n; ++k) {
     const SampleResult& r = results_[k];
+    const ReadRow& row = *block_rows_[k];
     // A calibration that amplifies (W^-1 beyond ~1e4) could still overflow the norm: never print inf.
     const bool finite = std::isfinite(r.field_norm) && std::isfinite(r.horizontal_field);
     if (finite) {
@@ -448,42 +511,74 @@ void HeadingRun::compute_block(HeadingPipeline& p) {
       ++summary_.bad_rows;
       summary_.count_flags(kFlagBadRow);
       if (summary_.bad_rows <= o_.max_messages)
-        ctx_.err << "maghead: warning: " << o_.input << ":" << line_[k]
+        ctx_.err << "maghead: warning: " << o_.input << ":" << row.line
                  << ": values too large (the calibrated field norm overflows) (row flagged bad_row)\n";
     }
     if (!out_) continue;
-    const std::size_t end = k + 1 < n ? text_begin_[k + 1] : row_text_.size();
-    buf_.append(row_text_, text_begin_[k], text_mid_[k] - text_begin_[k]);
-    if (!finite) {
-      buf_.append(kOutputColumns.size() - 1, ',');
-      char flags[kMaxFlagsText];
-      buf_.append(flags, format_flags(kFlagBadRow, flags));
-      buf_.append(row_text_, text_mid_[k], end - text_mid_[k]);
-      buf_ += '\n';
-      continue;
-    }
+    buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
     char line[8 * 420 + kMaxFlagsText];
     char* q = line;
-    for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
-                     rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field,
-                     r.field_norm, rad_to_deg(r.dip_rad)}) {
-      q = put_fixed(q, x, o_.decimals);
-      *q++ = ',';
+    if (finite) {
+      for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
+                       rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field,
+                       r.field_norm, rad_to_deg(r.dip_rad)}) {
+        q = put_fixed(q, x, o_.decimals);
+        *q++ = ',';
+      }
+      q += format_flags(r.flags, q);
+    } else {
+      q = std::fill_n(q, kOutputColumns.size() - 1, ',');
+      q += format_flags(kFlagBadRow, q);
     }
-    q += format_flags(r.flags, q);
     buf_.append(line, q);
-    buf_.append(row_text_, text_mid_[k], end - text_mid_[k]);
+    buf_.append(b.text, row.text_mid, row.text_end - row.text_mid);
     buf_ += '\n';
     flush(false);
   }
   m_.clear();
-  line_.clear();
   f_.clear();
   roll_.clear();
   pitch_.clear();
-  row_text_.clear();
-  text_begin_.clear();
-  text_mid_.clear();
+  block_rows_.clear();
+}
+
+void HeadingRun::write_batch(const RowBatch& b, HeadingPipeline& p) {
+  for (const ReadRow& row : b.rows) {
+    ++summary_.rows;
+    if (!row.good) {
+      compute_block(b, p);  // the rows before, in order, with the state before this one
+      ++summary_.bad_rows;
+      if (summary_.bad_rows <= o_.max_messages)
+        ctx_.err << "maghead: warning: " << o_.input << ":" << row.line << ": " << b.reasons[row.reason]
+                 << " (row flagged bad_row)\n";
+      p.forget_previous();
+      summary_.count_flags(kFlagBadRow);
+      if (out_) {
+        buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
+        buf_.append(kOutputColumns.size() - 1, ',');
+        char flags[kMaxFlagsText];
+        buf_.append(flags, format_flags(kFlagBadRow, flags));
+        buf_.append(b.text, row.text_mid, row.text_end - row.text_mid);
+        buf_ += '\n';
+        flush(false);
+      }
+      continue;
+    }
+    if (row.new_point) {  // the rows before it keep the old references
+      compute_block(b, p);
+      use_model_point(row.D_deg, row.I_deg, row.F_nT, p);
+    }
+    m_.push_back(row.m);
+    if (L_.accelerometer) {
+      f_.push_back(row.f);
+    } else {
+      roll_.push_back(row.roll_rad);
+      pitch_.push_back(row.pitch_rad);
+    }
+    block_rows_.push_back(&row);
+    if (block_rows_.size() == kRowBlock) compute_block(b, p);
+  }
+  compute_block(b, p);  // the batch's text is released after this
 }
 
 int HeadingRun::run() {
@@ -511,7 +606,7 @@ int HeadingRun::run() {
     model_ = std::make_unique<ModelField>(o_.model, o_.extrapolate);
     const geomag::FieldPoint& fp =
         model_->at(o_.lat_deg, o_.lon_deg, o_.height_km, o_.date, "--lat/--lon/--height-km/--date");
-    use_model_point(fp, pipeline);
+    use_model_point(fp.D_deg, fp.I_deg, fp.F_nT, pipeline);
     declination_source = "model at --lat/--lon/--date";
   } else if (L_.lat) {
     model_ = std::make_unique<ModelField>(o_.model, o_.extrapolate);
@@ -533,23 +628,41 @@ int HeadingRun::run() {
     out_ = &ctx_.out;
   }
   buf_.reserve(1u << 17);
-  write_header(csv);
+  write_header();
 
   for (auto* v : {&m_, &f_}) v->reserve(kRowBlock);
   for (auto* v : {&roll_, &pitch_}) v->reserve(kRowBlock);
-  while (csv.next()) {
-    ++summary_.rows;
-    if (read_row(csv, pipeline)) {
-      if (m_.size() == kRowBlock) compute_block(pipeline);
-    } else {
-      compute_block(pipeline);  // the rows before, in order, with the state before this one
-      bad_row(csv, reason_);
-      pipeline.forget_previous();
-      summary_.count_flags(kFlagBadRow);
-      write_bad_row(csv);
+  if (o_.threads <= 1) {
+    RowBatch batch;
+    while (read_batch(csv, batch)) write_batch(batch, pipeline);
+  } else {
+    BatchQueue free, full;
+    for (std::size_t i = 0; i < kBatches; ++i) free.push(std::make_unique<RowBatch>());
+    std::exception_ptr reader_error;
+    std::thread reader([&] {
+      try {
+        while (auto b = free.pop()) {
+          if (!read_batch(csv, *b)) break;
+          full.push(std::move(b));
+        }
+      } catch (...) {
+        reader_error = std::current_exception();
+      }
+      full.close();
+    });
+    try {
+      while (auto b = full.pop()) {
+        write_batch(*b, pipeline);
+        free.push(std::move(b));
+      }
+    } catch (...) {
+      free.close();  // the reader stops at its next batch
+      reader.join();
+      throw;
     }
+    reader.join();
+    if (reader_error) std::rethrow_exception(reader_error);
   }
-  compute_block(pipeline);
   flush(true);
   if (file.is_open()) {
     file.close();
@@ -560,7 +673,9 @@ int HeadingRun::run() {
   if (summary_.bad_rows > 0)
     ctx_.err << "maghead: warning: " << o_.input << ": " << summary_.bad_rows << " of " << summary_.rows
              << " rows could not be read (flagged bad_row)\n";
-  if (o_.json_summary) write_json(ctx_.out, summary_json(summary_, o_, pipeline, declination_source, field_norm_source_, model_.get()));
+  if (o_.json_summary)
+    write_json(ctx_.out,
+               summary_json(summary_, o_, pipeline, declination_source, field_norm_source_, model_.get()));
   return summary_.bad_rows > 0 ? kExitBadInput : kExitOk;
 }
 
@@ -605,6 +720,9 @@ void register_heading_command(CLI::App& app, Context& ctx) {
   c->add_option("--decimals", o->decimals, "Digits after the decimal point in the output (default 6)")
       ->check(CLI::Range(0, 12));
   c->add_option("--max-messages", o->max_messages, "Bad rows listed on stderr (default 20; all are counted)");
+  c->add_option("--threads", o->threads,
+                "1: read and compute in turn on one thread; 2 (default): reading on a second thread")
+      ->check(CLI::Range(1, 2));
   c->callback([&ctx, o] { ctx.exit_code = HeadingRun(*o, ctx).run(); });
 }
 

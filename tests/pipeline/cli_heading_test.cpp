@@ -217,6 +217,44 @@ TEST(CliHeading, PerRowModelDeclinationIsCachedAndApplied) {
   EXPECT_EQ(tab.rows[3][tab.col("flags")], "bad_row");
 }
 
+// The reading thread changes nothing: --threads 1 and 2 write the same bytes and messages, across batch borders,
+// with bad rows (also the first and last rows of a batch), per-row model positions, quoted passed-through fields.
+TEST(CliHeading, ThreadedReadingGivesTheSameOutput) {
+  std::string csv = "t_s,mx,my,mz,ax,ay,az,lat_deg,lon_deg,date,note\n";
+  for (int i = 0; i < 3000; ++i) {
+    const std::string t = std::to_string(0.01 * i);
+    if (i == 5 || i == 1023 || i == 1024 || i == 2047 || i == 2999) {
+      csv += t + ",20,x,40,0,0,-9.8,52.5,13.3,2025.5,bad\n";
+      continue;
+    }
+    if (i == 1500) {
+      csv += t + ",20,0\n";  // too few fields
+      continue;
+    }
+    const double lat = i < 1200 ? 52.5 : (i < 2100 ? 48.1 : -33.9);
+    csv += t + "," + std::to_string(20 + 0.01 * (i % 13)) + "," + std::to_string(0.3 * ((i * 7) % 11) - 1.5) +
+           ",40,0.1,-0.2,-9.8," + std::to_string(lat) + ",13.3,2025.5,\"a,\"\"b\"\"\"\n";
+  }
+  TempFile in(csv, "log.csv");
+  const std::string out1 = in.dir() + "/out1.csv", out2 = in.dir() + "/out2.csv";
+  const auto r1 = run_cli({"heading", "--input", in.path(), "--output", out1, "--threads", "1", "--json-summary"});
+  const auto r2 = run_cli({"heading", "--input", in.path(), "--output", out2, "--threads", "2", "--json-summary"});
+  EXPECT_EQ(r1.code, 2);
+  EXPECT_EQ(r2.code, 2);
+  EXPECT_EQ(r1.err, r2.err);
+  EXPECT_EQ(r1.out, r2.out);
+  const std::string text1 = test::read_file(out1);
+  EXPECT_EQ(text1, test::read_file(out2));
+  const auto j = nlohmann::json::parse(r1.out);
+  EXPECT_EQ(j["rows"], 3000);
+  EXPECT_EQ(j["bad_rows"], 6);
+  EXPECT_EQ(j["settings"]["model_evaluations"], 3);
+  const Table tab = parse(text1);
+  ASSERT_EQ(tab.rows.size(), 3000u);
+  EXPECT_EQ(tab.rows[1023][tab.col("flags")], "bad_row");
+  EXPECT_EQ(tab.rows[1023][tab.col("t_s")], std::to_string(0.01 * 1023));
+}
+
 // The norm reference from the calibration's field_magnitude: a disturbance present from the first row is flagged
 // (a running estimate would take it as the reference), and --field-norm overrides it.
 TEST(CliHeading, CalibrationFieldMagnitudeIsTheNormReference) {
