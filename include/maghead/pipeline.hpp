@@ -35,8 +35,8 @@
 /// most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
 /// that a disturbance does not drag the reference with it. After the warm-up the checks compare with the estimate
 /// as it was at the start of the current run of 64 samples (counted from the first sample; it lags by at most
-/// 64 tracking steps), which lets consecutive samples be computed in parallel. A disturbance present from the very start of a log is
-/// taken as the reference: give field_norm / dip when that can happen.
+/// 64 tracking steps), which lets consecutive samples be computed in parallel. A disturbance present from the very
+/// start of a log is taken as the reference: give field_norm / dip when that can happen.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -174,8 +174,8 @@ class HeadingPipeline {
 
   struct Block;
   // One block of at most kBlock samples: f_s == nullptr means roll/pitch given.
-  void process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad,
-                     std::size_t n, SampleResult* out) noexcept;
+  void process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad, std::size_t n,
+                     SampleResult* out) noexcept;
   // The ordered stage: flags and running references of the samples of a block.
   void finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t n, SampleResult* out) noexcept;
   // One sample's checks and reference updates, in order (the single-sample calls and the warm-up).

@@ -2,22 +2,22 @@
 // streaming in constant memory. The per-sample computation is maghead::HeadingPipeline (pipeline.hpp).
 #include <fmt/format.h>
 
-#include <array>
 #include <algorithm>
-#include <thread>
-#include <mutex>
-#include <exception>
-#include <deque>
-#include <condition_variable>
+#include <array>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
 #include <cstring>
+#include <deque>
+#include <exception>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <ostream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../pipeline/fast_trig.hpp"
@@ -516,12 +516,12 @@ void HeadingRun::compute_block(const RowBatch& b, HeadingPipeline& p) {
     }
     if (!out_) continue;
     buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
-    char line[8 * 420 + kMaxFlagsText];
+    char line[std::size_t{8} * 420 + kMaxFlagsText];  // 8 numbers of up to 420 chars (put_fixed), the flags
     char* q = line;
     if (finite) {
       for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
-                       rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field,
-                       r.field_norm, rad_to_deg(r.dip_rad)}) {
+                       rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field, r.field_norm,
+                       rad_to_deg(r.dip_rad)}) {
         q = put_fixed(q, x, o_.decimals);
         *q++ = ',';
       }
@@ -674,8 +674,7 @@ int HeadingRun::run() {
     ctx_.err << "maghead: warning: " << o_.input << ": " << summary_.bad_rows << " of " << summary_.rows
              << " rows could not be read (flagged bad_row)\n";
   if (o_.json_summary)
-    write_json(ctx_.out,
-               summary_json(summary_, o_, pipeline, declination_source, field_norm_source_, model_.get()));
+    write_json(ctx_.out, summary_json(summary_, o_, pipeline, declination_source, field_norm_source_, model_.get()));
   return summary_.bad_rows > 0 ? kExitBadInput : kExitOk;
 }
 

@@ -86,16 +86,26 @@ char* put_fixed_digits(char* p, double x) noexcept {
 char* put_fixed(char* p, double x, int decimals) noexcept {
   if (decimals > 9 || !(std::abs(x) < 1e9)) return std::to_chars(p, p + 400, x, std::chars_format::fixed, decimals).ptr;
   switch (decimals) {
-    case 0: return put_fixed_digits<0>(p, x);
-    case 1: return put_fixed_digits<1>(p, x);
-    case 2: return put_fixed_digits<2>(p, x);
-    case 3: return put_fixed_digits<3>(p, x);
-    case 4: return put_fixed_digits<4>(p, x);
-    case 5: return put_fixed_digits<5>(p, x);
-    case 6: return put_fixed_digits<6>(p, x);
-    case 7: return put_fixed_digits<7>(p, x);
-    case 8: return put_fixed_digits<8>(p, x);
-    default: return put_fixed_digits<9>(p, x);
+    case 0:
+      return put_fixed_digits<0>(p, x);
+    case 1:
+      return put_fixed_digits<1>(p, x);
+    case 2:
+      return put_fixed_digits<2>(p, x);
+    case 3:
+      return put_fixed_digits<3>(p, x);
+    case 4:
+      return put_fixed_digits<4>(p, x);
+    case 5:
+      return put_fixed_digits<5>(p, x);
+    case 6:
+      return put_fixed_digits<6>(p, x);
+    case 7:
+      return put_fixed_digits<7>(p, x);
+    case 8:
+      return put_fixed_digits<8>(p, x);
+    default:
+      return put_fixed_digits<9>(p, x);
   }
 }
 

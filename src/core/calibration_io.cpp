@@ -55,8 +55,8 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
     file.field_magnitude = F;
   }
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
-  for (const char* k : {"residual_rms", "fit_error_percent", "coverage", "condition_number",
-                        "samples_used", "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed"})
+  for (const char* k : {"residual_rms", "fit_error_percent", "coverage", "condition_number", "samples_used",
+                        "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed"})
     if (o.has(k)) (void)o.number(k);
   for (const char* k : {"method", "status", "model", "unit"})
     if (o.has(k)) (void)o.string(k);

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <cstring>
 #include <cstdint>
+#include <cstring>
 #include <set>
 
 #include "maghead/error.hpp"
@@ -39,7 +39,8 @@ NumberStatus parse_number(std::string_view text, double& out) noexcept {
     p += negative;
     std::uint64_t mantissa = 0;  // wraps for more than 19 digits, which the fallback then parses
     const char* const int_begin = p;
-    for (; p < last && static_cast<unsigned>(*p - '0') < 10u; ++p) mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
+    for (; p < last && static_cast<unsigned>(*p - '0') < 10u; ++p)
+      mantissa = mantissa * 10 + static_cast<unsigned>(*p - '0');
     const auto int_digits = p - int_begin;
     std::ptrdiff_t fraction = 0;
     if (int_digits > 0 && p + 1 < last && *p == '.') {

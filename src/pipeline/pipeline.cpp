@@ -43,9 +43,7 @@ namespace {
 
 // A step of at most s from `value` towards x; with s = 0 the value stays, whatever x is (NaN included: the
 // argument order of min and max keeps the bound when a comparison is false).
-inline double track(double value, double x, double s) noexcept {
-  return std::max(value - s, std::min(value + s, x));
-}
+inline double track(double value, double x, double s) noexcept { return std::max(value - s, std::min(value + s, x)); }
 
 }  // namespace
 
@@ -68,8 +66,7 @@ inline void HeadingPipeline::Reference::update(double x, bool passed, bool held,
   value = track(value, x, step * static_cast<double>(passed && !held));
 }
 
-HeadingPipeline::HeadingPipeline(const PipelineSettings& settings)
-    : settings_(settings) {
+HeadingPipeline::HeadingPipeline(const PipelineSettings& settings) : settings_(settings) {
   const auto& th = settings.thresholds;
   require_positive(th.norm_rel, "norm threshold");
   require_positive(th.dip_rad, "dip threshold");
@@ -270,8 +267,8 @@ void settled_checks(const SettledChecks& k, const BlockArrays& b, std::size_t be
     const bool dip_ok = std::abs(b.dip[i] - k.d_check) <= k.dip_tol;
     const bool weak_h = b.horizontal[i] < k.weak_h_min;
     const bool tilt = k.accelerometer && std::abs(b.f_norm[i] - k.gravity) > k.tilt_tol;
-    flags[i] = (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) |
-               (weak_h ? kFlagWeakH : 0u);
+    flags[i] =
+        (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u);
     f_step[i] = norm_ok ? k.f_step : 0.0;
     d_step[i] = dip_ok ? k.d_step : 0.0;
   }
@@ -307,8 +304,8 @@ std::uint32_t HeadingPipeline::check_sample(double norm, double dip, double hori
                                             bool accelerometer, const Vec3& m_s) noexcept {
   const auto& th = settings_.thresholds;
   const auto& ref = settings_.reference;
-  const bool stale = has_previous_ & (m_s.x() == previous_m_s_.x()) & (m_s.y() == previous_m_s_.y()) &
-                     (m_s.z() == previous_m_s_.z());
+  const bool stale =
+      has_previous_ & (m_s.x() == previous_m_s_.x()) & (m_s.y() == previous_m_s_.y()) & (m_s.z() == previous_m_s_.z());
   previous_m_s_ = m_s;
   has_previous_ = true;
   const bool epoch_start = samples_ % kCheckEpoch == 0;
@@ -322,8 +319,8 @@ std::uint32_t HeadingPipeline::check_sample(double norm, double dip, double hori
   const bool tilt = accelerometer && std::abs(f_norm - gravity_) > th.tilt_rel * gravity_;
   field_ref_.update(norm, norm_ok, stale, ref.warmup_samples, ref.tracking_rate * f_ref);
   dip_ref_.update(dip, dip_ok, stale, ref.warmup_samples, ref.tracking_rate);
-  return (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) |
-         (weak_h ? kFlagWeakH : 0u) | (stale ? kFlagStale : 0u);
+  return (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u) |
+         (stale ? kFlagStale : 0u);
 }
 
 SampleResult HeadingPipeline::process(const Vec3& m_s, const Vec3& f_s) noexcept {
@@ -345,8 +342,8 @@ SampleResult HeadingPipeline::process_with_attitude(const Vec3& m_s, double roll
 
 struct HeadingPipeline::Block : BlockArrays {};
 
-void HeadingPipeline::process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad,
-                                    const double* pitch_rad, std::size_t n, SampleResult* out) noexcept {
+void HeadingPipeline::process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad,
+                                    std::size_t n, SampleResult* out) noexcept {
   Block b;
   if (f_s) {
     block_accelerometer(kernel_, m_s->data(), f_s->data(), n, b);

@@ -110,8 +110,8 @@ TEST(Csv, DecimalFastPathIsCorrectlyRounded) {
     ASSERT_EQ(x, want) << text;
     ASSERT_EQ(std::signbit(x), std::signbit(want)) << text;
   }
-  for (const char* text : {"123456789012345", "1234567890123456", "0.000000000000001", "99999999999999.9", "-0.0",
-                           "0", "007.50", "1.", ".5", "-.5", "1.5e3", "4503599627370497"}) {
+  for (const char* text : {"123456789012345", "1234567890123456", "0.000000000000001", "99999999999999.9", "-0.0", "0",
+                           "007.50", "1.", ".5", "-.5", "1.5e3", "4503599627370497"}) {
     double x = 0;
     ASSERT_EQ(parse_number(text, x), NumberStatus::ok) << text;
     EXPECT_EQ(x, std::strtod(text, nullptr)) << text;

@@ -262,8 +262,8 @@ TEST(CliHeading, CalibrationFieldMagnitudeIsTheNormReference) {
   std::string csv = "mx,my,mz,ax,ay,az\n";
   for (int i = 0; i < 400; ++i) {
     const double k = i < 300 ? 1.2 : 1.0;
-    csv += std::to_string(20 * k) + "," + std::to_string(0.001 * (i % 7)) + "," + std::to_string(40 * k) +
-           ",0,0,-9.8\n";
+    csv +=
+        std::to_string(20 * k) + "," + std::to_string(0.001 * (i % 7)) + "," + std::to_string(40 * k) + ",0,0,-9.8\n";
   }
   TempFile in(csv, "log.csv");
   TempFile cal(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_magnitude": 44.72136})",
@@ -312,8 +312,8 @@ TEST(CliHeading, CalibrationFieldMagnitudeScaledByTheModelAlongARoute) {
   TempFile cal(R"({"hard_iron": [0, 0, 0], "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_magnitude": 50})",
                "cal.json");
   const std::string out = in.dir() + "/out.csv";
-  const auto r = run_cli({"heading", "--input", in.path(), "--output", out, "--calibration", cal.path(),
-                          "--dip-deg", "53.130102", "--json-summary"});  // the data's dip, not the model's
+  const auto r = run_cli({"heading", "--input", in.path(), "--output", out, "--calibration", cal.path(), "--dip-deg",
+                          "53.130102", "--json-summary"});  // the data's dip, not the model's
   ASSERT_EQ(r.code, 0) << r.err;
   const Table tab = parse(test::read_file(out));
   ASSERT_EQ(tab.rows.size(), 3u);

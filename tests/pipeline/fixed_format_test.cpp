@@ -49,12 +49,12 @@ TEST(FixedFormat, MatchesToCharsForEveryDecimalCount) {
 TEST(FixedFormat, EdgesAndTheLibraryPath) {
   EXPECT_EQ(fast(0.0, 6), "0.000000");
   EXPECT_EQ(fast(-0.0, 3), "0.000");
-  EXPECT_EQ(fast(-0.0004, 3), "0.000");  // rounds to zero: no sign
+  EXPECT_EQ(fast(-0.0004, 3), "0.000");   // rounds to zero: no sign
   EXPECT_EQ(fast(-0.0005, 3), "-0.001");  // half away from zero
   EXPECT_EQ(fast(359.9999996, 6), "360.000000");
   EXPECT_EQ(fast(99.5, 0), "100");
   EXPECT_EQ(fast(123456789.25, 1), "123456789.3");
-  EXPECT_EQ(fast(2e9, 2), "2000000000.00");  // beyond 1e9: to_chars
+  EXPECT_EQ(fast(2e9, 2), "2000000000.00");    // beyond 1e9: to_chars
   EXPECT_EQ(fast(1.5, 12), "1.500000000000");  // beyond 9 decimals: to_chars
 }
 

@@ -272,7 +272,7 @@ constexpr double kPathTol = 1e-13;
 std::vector<test::SyntheticSample> mixed_log(const SyntheticTruth& t, std::size_t n) {
   auto samples = test::make_samples(t, n, 99);
   for (std::size_t i = 0; i < n; ++i) {
-    if (i % 97 == 5 && i > 0) samples[i].m_s = samples[i - 1].m_s;        // held value
+    if (i % 97 == 5 && i > 0) samples[i].m_s = samples[i - 1].m_s;              // held value
     if (i % 500 > 430) samples[i].m_s = 1.15 * samples[i].m_s + Vec3(3, 0, 0);  // disturbance
   }
   return samples;
@@ -333,8 +333,7 @@ TEST_P(SpanPath, SameResultsAsOneByOneInAnyChunking) {
         const std::span<SampleResult> out(got.data() + i, len);
         const std::size_t done =
             accelerometer ? blocks.process(std::span(m).subspan(i, len), std::span(f).subspan(i, len), out)
-                          : blocks.process_with_attitude(std::span(m).subspan(i, len),
-                                                         std::span(roll).subspan(i, len),
+                          : blocks.process_with_attitude(std::span(m).subspan(i, len), std::span(roll).subspan(i, len),
                                                          std::span(pitch).subspan(i, len), out);
         ASSERT_EQ(done, len);
       }
