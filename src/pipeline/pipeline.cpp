@@ -232,7 +232,17 @@ struct BlockArrays {
 // AVX2 (4 lanes) and the baseline (SSE2, 2 lanes); the loader picks one by the CPU (GCC's target_clones, an ifunc).
 // The AVX-512 version contracts a * b + c into one rounding, so its results can differ from the others' (and from
 // the single-sample calls) in the last bits: < 1e-15 rad, against the 1e-11 rad of the polynomials.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(MAGHEAD_NO_KERNEL_CLONES)
+// ThreadSanitizer builds get the baseline only: their runtime is not ready when the loader calls an ifunc
+// resolver, and the program crashes before main (seen with GCC 12).
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define MAGHEAD_THREAD_SANITIZER 1
+#endif
+#endif
+#if defined(__SANITIZE_THREAD__)
+#define MAGHEAD_THREAD_SANITIZER 1
+#endif
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(MAGHEAD_NO_KERNEL_CLONES) && !defined(MAGHEAD_THREAD_SANITIZER)
 #define MAGHEAD_KERNEL_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define MAGHEAD_KERNEL_CLONES
