@@ -270,7 +270,7 @@ struct SettledChecks {
 };
 
 MAGHEAD_KERNEL_CLONES
-void settled_checks(const SettledChecks& k, const BlockArrays& b, std::size_t begin, std::size_t end,
+void settled_checks(const SettledChecks& k, const BlockArrays& b, const double* m, std::size_t begin, std::size_t end,
                     std::uint32_t* flags, double* f_step, double* d_step) noexcept {
   for (std::size_t i = begin; i < end; ++i) {
     const bool norm_ok = std::abs(b.norm[i] - k.f_check) <= k.norm_tol;
@@ -281,6 +281,15 @@ void settled_checks(const SettledChecks& k, const BlockArrays& b, std::size_t be
         (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u);
     f_step[i] = norm_ok ? k.f_step : 0.0;
     d_step[i] = dip_ok ? k.d_step : 0.0;
+  }
+  // stale: the raw triple equals the one before (the caller does the first sample, against the previous block);
+  // a held value does not move the references: it would weigh one measurement many times.
+  for (std::size_t i = begin + 1; i < end; ++i) {
+    const double* a = m + 3 * i;
+    const bool stale = (a[0] == a[-3]) & (a[1] == a[-2]) & (a[2] == a[-1]);
+    flags[i] |= stale ? kFlagStale : 0u;
+    f_step[i] = stale ? 0.0 : f_step[i];
+    d_step[i] = stale ? 0.0 : d_step[i];
   }
 }
 
@@ -420,18 +429,20 @@ void HeadingPipeline::finish_block(const Block& b, const Vec3* m_s, bool acceler
                           field_ref.fixed ? 0.0 : rate * f_ref,
                           dip_ref.fixed ? 0.0 : rate,
                           accelerometer};
-    settled_checks(k, b, i, end, flags, f_step, d_step);
+    settled_checks(k, b, m_s->data(), i, end, flags, f_step, d_step);
+    const Vec3& first = m_s[i];
+    if (has_previous && first == previous) {
+      flags[i] |= kFlagStale;
+      f_step[i] = d_step[i] = 0.0;
+    }
+    has_previous = true;
+    previous = m_s[end - 1];
     double f_value = field_ref.value, d_value = dip_ref.value;
     index += end - i;
     for (; i < end; ++i) {
-      const Vec3& m = m_s[i];
-      const bool stale = has_previous & (m.x() == previous.x()) & (m.y() == previous.y()) & (m.z() == previous.z());
-      previous = m;
-      has_previous = true;
-      const double keep = stale ? 0.0 : 1.0;  // a held value would weigh one measurement many times
-      f_value = track(f_value, b.norm[i], f_step[i] * keep);
-      d_value = track(d_value, b.dip[i], d_step[i] * keep);
-      write_result(load(b, i), declination, flags[i] | (stale ? kFlagStale : 0u), out[i]);
+      f_value = track(f_value, b.norm[i], f_step[i]);
+      d_value = track(d_value, b.dip[i], d_step[i]);
+      write_result(load(b, i), declination, flags[i], out[i]);
     }
     field_ref.value = f_value;
     dip_ref.value = d_value;
