@@ -1,6 +1,7 @@
 // The heading pipeline: (1) the whole `maghead heading` run (parse, compute, write) on a 10-million-row synthetic
 // CSV, and (2) the same computation as a plain awk script (bench/heading_peer.awk, run by mawk/gawk/awk) on the
-// same file, in the same run; (3) the per-sample computation alone (HeadingPipeline::process, no I/O).
+// same file, in the same run; (3) the per-sample computation alone (no I/O): one sample per call
+// (BM_PerSample*) and through the span overloads, 4096 samples per call in blocks of 64 (BM_Block*, the CLI's path).
 //
 // Run:  build/bench/bench_pipeline --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 // Rows per second are reported as items_per_second; compare the medians of BM_HeadingCli and BM_AwkPeer.
