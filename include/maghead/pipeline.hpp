@@ -11,11 +11,13 @@
 ///     -> checks           flags (below)
 ///
 /// W^-1 and C_b_s are folded into one matrix at construction; a sample costs a few multiplications, four square
-/// roots, six divisions and no library trigonometry (fast_trig in src/pipeline, accurate to 1e-11 rad).
+/// roots, three divisions (two angles share one) and no library trigonometry (fast_trig in src/pipeline, accurate
+/// to 1e-11 rad).
 /// Nothing is allocated and nothing throws per sample; poor data is reported through the flags.
 /// Recordings go faster through the span overloads of process(): they work in blocks of 64 samples, computing the
 /// stateless geometry of a whole block in one loop that the compiler vectorises, then the flags and the running
-/// references in sample order. A span call gives the results of the same samples passed one at a time.
+/// references in sample order. A span call gives the results and flags of the same samples passed one at a time,
+/// in any chunking (to 1e-13 rad: on AVX-512 CPUs the vectorised loop fuses multiply-adds).
 /// The domain is finite input: infinities or NaN give meaningless (but no trapping) results, and a vector whose
 /// squared norm overflows (components beyond ~1e154) gives an infinite field_norm, which callers can test.
 ///
@@ -28,11 +30,12 @@
 /// | `weak_h` | H < weak_h_rel * F_ref: the heading noise sigma_m / H is large           | 0.15              |
 /// | `stale`  | the raw magnetometer triple equals the previous sample's (a held value)  | exact equality    |
 /// | `bad_row`| set by callers that could not read a row (the CLI); never by the pipeline|                   |
-/// References: F_ref is ReferenceSettings::field_norm when given, else a running estimate; dip_ref is the value given
-/// with set_reference_dip_rad() (the geomagnetic model's inclination) or ReferenceSettings::dip_rad, else a running
-/// estimate; g_ref is ReferenceSettings::gravity, else 9.80665 when the first accelerometer norm exceeds 3, else 1
-/// (data in g). A running estimate is the mean of the first `warmup_samples` samples, then follows the data by at
-/// most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
+/// References: F_ref is ReferenceSettings::field_norm or the value given with set_reference_field_norm() (the CLI
+/// passes the calibration's field_magnitude, scaled by the model's F), else a running estimate; dip_ref is the value
+/// given with set_reference_dip_rad() (the geomagnetic model's inclination) or ReferenceSettings::dip_rad, else a
+/// running estimate; g_ref is ReferenceSettings::gravity, else 9.80665 when the first accelerometer norm exceeds 3,
+/// else 1 (data in g). A running estimate is the mean of the first `warmup_samples` samples, then follows the data by
+/// at most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
 /// that a disturbance does not drag the reference with it. After the warm-up the checks compare with the estimate
 /// as it was at the start of the current run of 64 samples (counted from the first sample; it lags by at most
 /// 64 tracking steps), which lets consecutive samples be computed in parallel. A disturbance present from the very
