@@ -49,7 +49,7 @@ char* put_fixed_digits(char* p, double x) noexcept {
   auto fp = static_cast<std::uint32_t>(u % pow);  // both < 1e9
   // Integer part (< 1e9: at most 9 digits), two digits per step (32-bit arithmetic), written right-aligned into
   // tmp and copied with a fixed-size copy (two moves, no library call); the caller's buffer has room.
-  char tmp[16] = {};
+  char tmp[24] = {};  // digits end at tmp + 10; the 10-byte copy from q (>= tmp + 1) ends before tmp + 20
   char* q = tmp + 10;
   while (ip >= 100) {
     const std::uint32_t pair = ip % 100;
@@ -64,7 +64,7 @@ char* put_fixed_digits(char* p, double x) noexcept {
     *--q = static_cast<char>('0' + ip);
   }
   const auto int_len = static_cast<std::size_t>(tmp + 10 - q);
-  std::memcpy(p, q, 10);  // q + 10 stays inside tmp; only int_len of the bytes count
+  std::memcpy(p, q, 10);  // only int_len of the bytes count
   p += int_len;
   if constexpr (D > 0) {
     *p++ = '.';
