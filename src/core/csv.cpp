@@ -194,9 +194,10 @@ std::size_t CsvReader::require(std::string_view name) const {
   throw InputError(source_ + ": missing required column '" + std::string(name) + "' (the header has: " + has + ")");
 }
 
-// Lines are found with memchr in a buffer filled by large reads; a line longer than the buffer doubles it, so
-// memory stays at one chunk (1 MiB) plus the longest line.
+// Lines are found with memchr in a buffer filled by large reads; memory stays at one chunk (at most 1 MiB) plus
+// the longest line.
 constexpr std::size_t kReadChunk = std::size_t{1} << 20;
+constexpr std::size_t kFirstChunk = std::size_t{1} << 16;
 
 bool CsvReader::read_line() {
   std::size_t scanned = begin_;  // no newline in [begin_, scanned)
@@ -221,11 +222,16 @@ bool CsvReader::read_line() {
       end_ -= begin_;
       begin_ = 0;
     }
-    if (buffer_.size() - end_ < kReadChunk / 2) buffer_.resize(std::max(kReadChunk, 2 * buffer_.size()));
-    in_.read(buffer_.data() + end_, static_cast<std::streamsize>(buffer_.size() - end_));
+    // A small first chunk (small inputs, as most tests and fuzz inputs are, stay cheap), doubled while reads fill
+    // it, up to kReadChunk; doubled beyond only for a line longer than the buffer.
+    if (buffer_.empty() || buffer_.size() - end_ < buffer_.size() / 2)
+      buffer_.resize(std::max(kFirstChunk, 2 * buffer_.size()));
+    const std::size_t requested = buffer_.size() - end_;
+    in_.read(buffer_.data() + end_, static_cast<std::streamsize>(requested));
     const auto got = static_cast<std::size_t>(in_.gcount());
     end_ += got;
     if (got == 0) eof_ = true;
+    if (got == requested && buffer_.size() < kReadChunk) buffer_.resize(std::min(kReadChunk, 2 * buffer_.size()));
   }
   ++line_no_;
   if (!line_.empty() && line_.back() == '\r') line_.remove_suffix(1);
