@@ -323,6 +323,7 @@ class HeadingRun {
   void row_text(const CsvReader& csv, bool complete, RowBatch& b, ReadRow& r);
   // Writer stage.
   void write_batch(const RowBatch& b, HeadingPipeline& p);
+  void bad_row(const RowBatch& b, const ReadRow& row, std::string_view reason);
   void compute_block(const RowBatch& b, HeadingPipeline& p);
 
   const HeadingOptions& o_;
@@ -504,32 +505,23 @@ void HeadingRun::compute_block(const RowBatch& b, HeadingPipeline& p) {
     const ReadRow& row = *block_rows_[k];
     // A calibration that amplifies (W^-1 beyond ~1e4) could still overflow the norm: never print inf.
     const bool finite = std::isfinite(r.field_norm) && std::isfinite(r.horizontal_field);
-    if (finite) {
-      summary_.add(r);
-      summary_.count_flags(r.flags);
-    } else {
-      ++summary_.bad_rows;
-      summary_.count_flags(kFlagBadRow);
-      if (summary_.bad_rows <= o_.max_messages)
-        ctx_.err << "maghead: warning: " << o_.input << ":" << row.line
-                 << ": values too large (the calibrated field norm overflows) (row flagged bad_row)\n";
+    if (!finite) {
+      bad_row(b, row, "values too large (the calibrated field norm overflows)");
+      continue;
     }
+    summary_.add(r);
+    summary_.count_flags(r.flags);
     if (!out_) continue;
     buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
     char line[std::size_t{8} * 420 + kMaxFlagsText];  // 8 numbers of up to 420 chars (put_fixed), the flags
     char* q = line;
-    if (finite) {
-      for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
-                       rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field, r.field_norm,
-                       rad_to_deg(r.dip_rad)}) {
-        q = put_fixed(q, x, o_.decimals);
-        *q++ = ',';
-      }
-      q += format_flags(r.flags, q);
-    } else {
-      q = std::fill_n(q, kOutputColumns.size() - 1, ',');
-      q += format_flags(kFlagBadRow, q);
+    for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
+                     rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field, r.field_norm,
+                     rad_to_deg(r.dip_rad)}) {
+      q = put_fixed(q, x, o_.decimals);
+      *q++ = ',';
     }
+    q += format_flags(r.flags, q);
     buf_.append(line, q);
     buf_.append(b.text, row.text_mid, row.text_end - row.text_mid);
     buf_ += '\n';
@@ -542,26 +534,30 @@ void HeadingRun::compute_block(const RowBatch& b, HeadingPipeline& p) {
   block_rows_.clear();
 }
 
+// A row without results: counted, reported on stderr (the first max_messages), written with empty values and
+// the flag bad_row between its t_s and passed-through fields.
+void HeadingRun::bad_row(const RowBatch& b, const ReadRow& row, std::string_view reason) {
+  ++summary_.bad_rows;
+  summary_.count_flags(kFlagBadRow);
+  if (summary_.bad_rows <= o_.max_messages)
+    ctx_.err << "maghead: warning: " << o_.input << ":" << row.line << ": " << reason << " (row flagged bad_row)\n";
+  if (!out_) return;
+  buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
+  buf_.append(kOutputColumns.size() - 1, ',');
+  char flags[kMaxFlagsText];
+  buf_.append(flags, format_flags(kFlagBadRow, flags));
+  buf_.append(b.text, row.text_mid, row.text_end - row.text_mid);
+  buf_ += '\n';
+  flush(false);
+}
+
 void HeadingRun::write_batch(const RowBatch& b, HeadingPipeline& p) {
   for (const ReadRow& row : b.rows) {
     ++summary_.rows;
     if (!row.good) {
       compute_block(b, p);  // the rows before, in order, with the state before this one
-      ++summary_.bad_rows;
-      if (summary_.bad_rows <= o_.max_messages)
-        ctx_.err << "maghead: warning: " << o_.input << ":" << row.line << ": " << b.reasons[row.reason]
-                 << " (row flagged bad_row)\n";
+      bad_row(b, row, b.reasons[row.reason]);
       p.forget_previous();
-      summary_.count_flags(kFlagBadRow);
-      if (out_) {
-        buf_.append(b.text, row.text_begin, row.text_mid - row.text_begin);
-        buf_.append(kOutputColumns.size() - 1, ',');
-        char flags[kMaxFlagsText];
-        buf_.append(flags, format_flags(kFlagBadRow, flags));
-        buf_.append(b.text, row.text_mid, row.text_end - row.text_mid);
-        buf_ += '\n';
-        flush(false);
-      }
       continue;
     }
     if (row.new_point) {  // the rows before it keep the old references
