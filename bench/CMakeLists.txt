@@ -18,3 +18,7 @@ target_link_libraries(bench_budget PRIVATE maghead benchmark::benchmark maghead_
 find_library(MAGHEAD_GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
 add_executable(bench_geomag bench_geomag.cpp geographiclib_model.cpp)
 target_link_libraries(bench_geomag PRIVATE maghead benchmark::benchmark fmt::fmt-header-only ${MAGHEAD_GEOGRAPHICLIB_LIBRARY} maghead_build_flags)
+
+# AHRS (issue 11): full update, batch and smoother per sample vs a Mahony complementary filter (peer, same run).
+add_executable(bench_ahrs bench_ahrs.cpp)
+target_link_libraries(bench_ahrs PRIVATE maghead benchmark::benchmark maghead_build_flags)

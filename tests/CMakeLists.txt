@@ -54,3 +54,12 @@ set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
 
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)
+
+# The AHRS on the 11 shared BROAD trials: real-time, smoothed and compass figures (docs/ahrs.md); skips without them.
+add_executable(validate_ahrs ${PROJECT_SOURCE_DIR}/tools/validate_broad/validate_ahrs.cpp)
+target_link_libraries(validate_ahrs PRIVATE maghead fmt::fmt-header-only maghead_build_flags)
+target_compile_definitions(validate_ahrs PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_SHARED_DIR}")
+add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
+set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp)

@@ -1,6 +1,7 @@
 #pragma once
 /// @file maghead.hpp
 /// Umbrella header: the whole public API of maghead.
+#include "maghead/ahrs.hpp"
 #include "maghead/attitude.hpp"
 #include "maghead/axes.hpp"
 #include "maghead/budget.hpp"
@@ -13,6 +14,7 @@
 #include "maghead/geomag.hpp"
 #include "maghead/heading.hpp"
 #include "maghead/json_input.hpp"
+#include "maghead/orientation_error.hpp"
 #include "maghead/pipeline.hpp"
 #include "maghead/scenario.hpp"
 #include "maghead/sensor_model.hpp"

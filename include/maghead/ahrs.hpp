@@ -1,0 +1,233 @@
+#pragma once
+/// @file ahrs.hpp
+/// A gyro-aided attitude and heading reference system (AHRS): an error-state (multiplicative) Kalman filter in the
+/// spirit of Groves ch. 6.1.8 / ch. 14, laid out like VQF (Params, Coefficients, State; update_gyr / update_acc /
+/// update_mag, update(), a span batch call). Equations and tuning: docs/ahrs.md.
+///
+/// Nominal state: q_n_b (body FRD to NED with TRUE north, Hamilton, v_n = q v_b q*), gyro bias b_g (rad/s, body),
+/// a change d_m of the magnetometer hard iron (body axes, data unit, Groves' b_m changing: an attached magnet).
+/// Error state (9): delta_theta (attitude error, NED, C_n_b_true = (I + [delta_theta x]) C_n_b), delta_b_g, delta_d_m.
+///
+///  - gyro:    q <- q * exp(dt (w_b - b_g)); P_tt += -A P_bt - P_tb A^T + A P_bb A^T + Q_t, A = C_n_b dt, with
+///             Q_t = (N_g^2 + (k_sf |w|)^2 tau_sf) dt (angle random walk and a rate-proportional scale-factor term),
+///             Q_b = N_b^2 dt (bias random walk), Q_d = (N_d F_ref)^2 dt.
+///  - acc:     f_b rotated to NED and low-passed there (time constant acc_tau_s; the low-pass is rotated along with
+///             every attitude correction, so it lives in the gyro-integrated frame as in VQF); its horizontal
+///             direction is the measurement of delta_theta_N, delta_theta_E, with a variance that reflects the
+///             correlated linear acceleration (inflated with the low-passed | |f| - g | and the angular rate).
+///  - mag:     heading only: the azimuth of C_n_b (m_b - d_m) against the declination, gain rows of roll and pitch
+///             zeroed, the bias gain kept only along the vertical, covariance in Joseph form with this gain; and a
+///             vector update that estimates d_m only (attitude and bias gains zeroed). A field whose norm or dip
+///             leaves the reference is not fused (heading from the gyro, its sigma grows); d_m's covariance is
+///             re-opened so that a body-fixed offset is learned through rotation; a new field that stays
+///             consistent for mag_new_field_s is accepted as the new reference.
+///  - rest:    gyro and accelerometer steady for rest_time_s: the gyro reading is a direct measurement of b_g.
+///
+/// Evaluation functions are noexcept and do not check their input (finite numbers; dt > 0 for update_gyr);
+/// AhrsFilter::update() takes care of dt <= 0, gaps and missing / held magnetometer samples and flags them.
+/// Nothing is allocated per sample.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "maghead/axes.hpp"
+#include "maghead/orientation_error.hpp"
+#include "maghead/sensor_model.hpp"
+#include "maghead/types.hpp"
+
+namespace maghead {
+
+/// Bits of AhrsOutput::flags; names as in the CLI `flags` column (ahrs_flag_name).
+enum AhrsFlag : std::uint32_t {
+  kAhrsInit = 1u << 0,         ///< `init`: still converging after the start (or a reset)
+  kAhrsRest = 1u << 1,         ///< `rest`: rest detected, bias measured
+  kAhrsLinAcc = 1u << 2,       ///< `lin_acc`: linear acceleration, accelerometer trusted less
+  kAhrsAccRejected = 1u << 3,  ///< `acc_rejected`: |f| implausible for a gravity reading (free fall, impact)
+  kAhrsMagRejected = 1u << 4,  ///< `mag_rejected`: magnetometer not fused for heading (disturbed)
+  kAhrsMagNorm = 1u << 5,      ///< `mag_norm`: |m| off the reference by more than mag_norm_tol
+  kAhrsMagDip = 1u << 6,       ///< `mag_dip`: dip off the reference by more than mag_dip_tol_rad
+  kAhrsMagNewField = 1u << 7,  ///< `mag_new_field`: a new field was accepted as the reference at this sample
+  kAhrsMagHeld = 1u << 8,      ///< `mag_held`: the magnetometer triple repeats the previous one (not fused)
+  kAhrsNoMag = 1u << 9,        ///< `no_mag`: no magnetometer sample
+  kAhrsHardIron = 1u << 10,    ///< `hard_iron`: a hard-iron change |d_m| > 3 sigma is being estimated
+  kAhrsIronUnobs = 1u << 11,   ///< `iron_unobservable`: d_m opened but the rotation is too small to learn it
+  kAhrsGap = 1u << 12,         ///< `gap`: dt larger than max_dt_s (attitude uncertainty inflated)
+  kAhrsTime = 1u << 13,        ///< `time`: dt <= 0 or not finite: the sample was not used
+  kAhrsBadRow = 1u << 14,      ///< `bad_row`: set by callers that could not read a row; never by the filter
+};
+inline constexpr int kAhrsFlagCount = 15;
+/// Name of flag bit `index`; "" outside [0, kAhrsFlagCount).
+const char* ahrs_flag_name(int index) noexcept;
+/// Writes the names of the set flags joined by '|' into out (at least kMaxAhrsFlagsText chars); returns the length.
+std::size_t format_ahrs_flags(std::uint32_t flags, char* out) noexcept;
+inline constexpr std::size_t kMaxAhrsFlagsText = 192;
+
+/// What the user tunes. Every field: unit, default, and which way it shifts trust.
+struct AhrsParams {
+  // --- gyroscope (defaults: a MEMS IMU; BROAD's myon aktos-t at rest, docs/ahrs.md) ---
+  double gyro_noise_rad_s_sqrt_hz = 1.0e-4;     ///< angle random walk N_g, rad/s/sqrt(Hz); larger = trust gyro less
+  double gyro_bias_rw_rad_s2_sqrt_hz = 2.0e-5;  ///< bias random walk N_b, rad/s/sqrt(s); larger = bias follows faster
+  double gyro_bias_sigma0_rad_s = 0.01;         ///< initial bias 1-sigma (0.57 deg/s, MEMS turn-on bias)
+  double gyro_scale_sigma = 0.005;              ///< k_sf: relative scale-factor/misalignment error (0.5 %)
+  double gyro_scale_tau_s = 1.0;                ///< tau_sf: correlation time of that error's effect, s
+  // --- accelerometer ---
+  double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
+  double acc_sigma_rad = 0.01;    ///< direction noise of the low-passed gravity in quiet conditions, rad
+  double acc_lin_gain = 0.1;      ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma (linear accel.)
+  double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
+  double acc_reject_rel = 0.5;    ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
+  double gravity_m_s2 = 9.80665;  ///< g, m/s^2 (the accelerometer input unit)
+  // --- magnetometer ---
+  double mag_heading_sigma_rad = 0.05;  ///< azimuth error of one magnetometer reading (noise + residual iron), rad
+  double mag_corr_time_s = 1.0;         ///< correlation time of that error, s; larger = trust the magnetometer less
+  double mag_vector_sigma_rel = 0.02;   ///< error of one reading, fraction of F, for the hard-iron (d_m) update
+  double mag_norm_tol = 0.06;           ///< disturbed when | |m| - F_ref | > mag_norm_tol F_ref
+  double mag_dip_tol_rad = 0.0698;      ///< disturbed when |dip - dip_ref| > 4 deg
+  double mag_new_field_s = 20.0;        ///< a disturbed but steady field is accepted as the new reference after this, s
+  double mag_iron_rw_rel = 1.0e-4;      ///< d_m random walk, fraction of F per sqrt(s)
+  double mag_iron_open_rel = 0.2;       ///< d_m 1-sigma when a disturbance opens it, fraction of F
+  double mag_iron_rotation_rad = 0.5;   ///< d_m is trusted only after the body turned this far with a consistent fit
+  double mag_iron_open_after_s = 1.0;   ///< a disturbance lasting this long opens d_m (shorter: only rejected), s
+  double mag_bias_gain = 1.0;  ///< fraction of the Kalman gain of the heading update kept for the vertical bias
+  double mag_lag_s = 0.02;     ///< timing mismatch magnetometer/gyro, s: adds rate * lag to the azimuth sigma
+  double mag_iron_observable_rel = 0.03;  ///< d_m counts as learned when its largest 1-sigma is below this, fraction
+  double mag_reference_time_s = 2.0;      ///< learn F_ref and dip_ref over the first seconds (when not given), s
+  // --- rest detection ---
+  double rest_gyro_rad_s = 0.035;  ///< |w - b_g| (low-passed) below 2 deg/s
+  double rest_acc_m_s2 = 0.5;      ///< |f - lowpass(f)| (low-passed) below this
+  double rest_time_s = 1.5;        ///< for this long
+  double rest_filter_tau_s = 0.5;  ///< low-pass of the rest detector, s
+  // --- initialisation and timing ---
+  double init_tilt_sigma_rad = 0.035;    ///< 2 deg
+  double init_heading_sigma_rad = 0.17;  ///< 10 deg
+  double init_time_s = 3.0;              ///< `init` flag at least this long
+  double max_dt_s = 0.1;                 ///< dt above this is a gap
+};
+
+/// Constants derived once from the params (and the reference field when known).
+struct AhrsCoefficients {
+  double q_theta_white = 0.0;  ///< N_g^2, rad^2/s
+  double q_theta_rate = 0.0;   ///< k_sf^2 tau_sf, s (times |w|^2 dt)
+  double q_bias = 0.0;         ///< N_b^2, rad^2/s^3
+  double acc_sigma2 = 0.0;     ///< acc_sigma_rad^2
+};
+
+/// Where the magnetic references come from.
+struct AhrsReference {
+  std::optional<double> field_norm;  ///< F_ref, data unit after calibration (e.g. model F scaled to field_magnitude)
+  std::optional<double> dip_rad;     ///< dip_ref, rad, positive down
+};
+
+/// Everything the filter needs.
+struct AhrsSettings {
+  AhrsParams params;
+  MagCalibration calibration;    ///< hard and soft iron in SENSOR axes (identity = uncalibrated)
+  SensorAxes axes;               ///< sensor-to-body mapping
+  double declination_rad = 0.0;  ///< alpha_nE (east +); set_declination_rad() per sample
+  AhrsReference reference;
+};
+
+/// What changes per sample (get_state / set_state).
+struct AhrsState {
+  Quat q_n_b = Quat::Identity();
+  Vec3 bias_b = Vec3::Zero();  ///< gyro bias, rad/s, body
+  Vec3 iron_b = Vec3::Zero();  ///< d_m, data unit, body
+  Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Zero();
+  Vec3 acc_lp_n = Vec3::Zero();     ///< low-passed specific force, NED, m/s^2
+  Vec3 rest_acc_lp = Vec3::Zero();  ///< rest detector: low-passed f_b
+  double rest_gyro_dev2 = 0.0, rest_acc_dev2 = 0.0, rest_time_s = 0.0;
+  double lin_acc_lp = 0.0;                                         ///< low-passed | |f| - g |, m/s^2
+  double rate_lp = 0.0;                                            ///< low-passed |w|, rad/s
+  double field_ref = 0.0, dip_ref = 0.0;                           ///< references (0 until known)
+  double ref_sum_norm = 0.0, ref_sum_dip = 0.0, ref_time_s = 0.0;  ///< learning the references
+  bool ref_known = false;
+  double disturbed_s = 0.0;              ///< time the field has been continuously disturbed (and steady)
+  double bad_time_s = 0.0;               ///< disturbed time, counted down while undisturbed (opens d_m)
+  double new_norm = 0.0, new_dip = 0.0;  ///< running mean of the disturbed field (new-field acceptance)
+  bool iron_open = false;                ///< d_m re-opened by a disturbance and not yet learned
+  double iron_rotation_rad = 0.0;        ///< rotation angle turned since d_m was opened
+  double iron_nis_lp = 0.0;              ///< low-passed normalised innovation squared of the d_m update (3 dof)
+  Vec3 m_prev_s = Vec3::Zero();
+  bool has_prev_mag = false;
+  bool initialized = false;
+  double time_s = 0.0;          ///< time since initialisation
+  double mag_elapsed_s = 0.0;   ///< time since the last magnetometer sample that was fused
+  std::uint32_t mag_flags = 0;  ///< flags of the last magnetometer decision (held until the next sample)
+};
+
+/// One sample's output.
+struct AhrsOutput {
+  Quat q_n_b = Quat::Identity();      ///< body FRD to NED with true north, w >= 0
+  double roll_rad = 0.0;              ///< (-pi, pi]
+  double pitch_rad = 0.0;             ///< [-pi/2, pi/2]
+  double magnetic_heading_rad = 0.0;  ///< [0, 2 pi)
+  double true_heading_rad = 0.0;      ///< [0, 2 pi)
+  double declination_rad = 0.0;
+  double heading_sigma_rad = 0.0;      ///< 1-sigma of the heading error, sqrt(P_DD)
+  double inclination_sigma_rad = 0.0;  ///< RMS of the tilt error, sqrt(P_NN + P_EE)
+  Vec3 gyro_bias_b = Vec3::Zero();     ///< rad/s, body axes
+  std::uint32_t flags = 0;
+};
+
+/// One input sample (sensor axes): gyro rad/s, specific force m/s^2, magnetometer any unit (has_mag false: none).
+struct AhrsSample {
+  Vec3 gyr_s = Vec3::Zero();
+  Vec3 acc_s = Vec3::Zero();
+  Vec3 mag_s = Vec3::Zero();
+  double dt_s = 0.0;  ///< time since the previous sample, s (the first sample's dt is ignored)
+  bool has_mag = true;
+};
+
+class AhrsFilter {
+ public:
+  /// Validates the settings (finite, positive where needed, invertible W); throws InputError naming the parameter.
+  explicit AhrsFilter(const AhrsSettings& settings);
+
+  /// One sample: gyro, accelerometer, magnetometer (optional), all in sensor axes; dt since the previous sample.
+  /// The first call initialises (levelling + compass). Returns the state after the sample.
+  AhrsOutput update(const AhrsSample& s) noexcept;
+  /// Samples in order; out[i] for in[i]. Processes min(sizes) samples and returns that count.
+  std::size_t update(std::span<const AhrsSample> in, std::span<AhrsOutput> out) noexcept;
+
+  /// The building blocks (body-frame inputs after the axes mapping and calibration; dt > 0):
+  void update_gyr(const Vec3& w_b, double dt) noexcept;
+  void update_acc(const Vec3& f_b, double dt) noexcept;
+  void update_mag(const Vec3& m_b, double dt) noexcept;
+  /// The output of the current state (flags of the last sample).
+  AhrsOutput output() const noexcept;
+
+  void set_declination_rad(double declination_rad) noexcept { declination_ = declination_rad; }
+  /// Replaces the reference norm (data unit, > 0) / dip (rad) from now on.
+  void set_reference(double field_norm, double dip_rad) noexcept;
+
+  const AhrsState& get_state() const noexcept { return state_; }
+  void set_state(const AhrsState& s) noexcept { state_ = s; }
+  const AhrsCoefficients& coefficients() const noexcept { return coeff_; }
+  const AhrsSettings& settings() const noexcept { return settings_; }
+  /// Back to the uninitialised state (the next sample initialises).
+  void reset() noexcept;
+
+ private:
+  void initialize(const Vec3& f_b, const Vec3* m_b) noexcept;
+  void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
+  void rest_update(const Vec3& w_b, double dt) noexcept;
+  void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
+
+  AhrsSettings settings_;
+  AhrsCoefficients coeff_{};
+  Mat3 mag_matrix_ = Mat3::Identity();  // C_b_s W^-1
+  Vec3 mag_offset_ = Vec3::Zero();      // b_m (sensor axes)
+  double declination_ = 0.0;
+  AhrsState state_;
+  std::uint32_t sample_flags_ = 0;
+};
+
+/// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording
+/// (gyro negated), and the two estimates combined sample by sample by their covariances (a two-filter smoother on
+/// the attitude and bias). out must have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats
+/// per sample. Flags: the forward filter's.
+void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);
+
+}  // namespace maghead

@@ -1,0 +1,74 @@
+// Two-filter smoother (ahrs.hpp, smooth_ahrs): forward filter, the same filter on the time-reversed recording, and
+// a covariance-weighted combination of the two attitude and bias estimates at each sample.
+#include <algorithm>
+#include <array>
+#include <vector>
+
+#include "ahrs_internal.hpp"
+#include "maghead/ahrs.hpp"
+
+namespace maghead {
+
+namespace {
+// What the combination needs of the forward pass beyond its output: the attitude and bias covariances (upper
+// triangles, float: their square roots are used to ~1e-4 relative, far below any tuning).
+struct ForwardCov {
+  std::array<float, 6> P_tt;
+  std::array<float, 6> P_bb;
+};
+std::array<float, 6> pack(const Mat3& m) {
+  return {float(m(0, 0)), float(m(0, 1)), float(m(0, 2)), float(m(1, 1)), float(m(1, 2)), float(m(2, 2))};
+}
+Mat3 unpack(const std::array<float, 6>& a) {
+  Mat3 m;
+  m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
+  return m;
+}
+}  // namespace
+
+void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out) {
+  const std::size_t n = std::min(in.size(), out.size());
+  if (n == 0) return;
+  std::vector<ForwardCov> cov(n);
+  {
+    AhrsFilter f(settings);
+    for (std::size_t i = 0; i < n; ++i) {
+      out[i] = f.update(in[i]);
+      const auto& P = f.get_state().P;
+      cov[i] = {pack(P.topLeftCorner<3, 3>()), pack(P.block<3, 3>(3, 3))};
+    }
+  }
+  AhrsFilter b(settings);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = n - 1 - j;
+    // Backwards from sample i + 1 to i: the inverse of the forward step, which used sample i + 1's rate and dt.
+    AhrsSample s = in[i];
+    if (i + 1 < n) {
+      s.gyr_s = -in[i + 1].gyr_s;
+      s.dt_s = in[i + 1].dt_s;
+    } else {
+      s.gyr_s = -in[i].gyr_s;
+    }
+    const AhrsOutput ob = b.update(s);
+    const auto& Pb = b.get_state().P;
+    const Mat3 Pf_tt = unpack(cov[i].P_tt), Pf_bb = unpack(cov[i].P_bb);
+    const Mat3 Pb_tt = Pb.topLeftCorner<3, 3>(), Pb_bb = Pb.block<3, 3>(3, 3);
+    // Attitude: delta = log(q_b q_f^-1) in NED; q_s = exp(K delta) q_f, K = P_f (P_f + P_b)^-1.
+    const Quat qf = out[i].q_n_b;
+    Quat d = ob.q_n_b * qf.conjugate();
+    if (d.w() < 0) d.coeffs() = -d.coeffs();
+    const Eigen::AngleAxisd aa(d);
+    const Vec3 delta = aa.angle() * aa.axis();
+    const Mat3 K = Pf_tt * (Pf_tt + Pb_tt).inverse();
+    const Vec3 ds = K * delta;
+    const Quat qs =
+        (Eigen::AngleAxisd(ds.norm(), ds.norm() > 0 ? Vec3(ds.normalized()) : Vec3::UnitZ()) * qf).normalized();
+    const Mat3 Ps = Pf_tt - K * Pf_tt;
+    // Bias: the reversed gyro reads -w - b_g, so the backward filter estimates -b_g.
+    const Mat3 Kb = Pf_bb * (Pf_bb + Pb_bb).inverse();
+    const Vec3 bs = out[i].gyro_bias_b + Kb * (-ob.gyro_bias_b - out[i].gyro_bias_b);
+    out[i] = detail::ahrs_output(qs, Mat3(0.5 * (Ps + Ps.transpose())), bs, out[i].declination_rad, out[i].flags);
+  }
+}
+
+}  // namespace maghead

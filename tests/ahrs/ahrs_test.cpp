@@ -1,0 +1,345 @@
+// The AHRS on synthetic recordings with known truth (ahrs_sim.hpp): convergence, bias, disturbances, consistency.
+#include "maghead/ahrs.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "ahrs_sim.hpp"
+#include "maghead/conventions.hpp"
+#include "maghead/error.hpp"
+
+namespace maghead {
+namespace {
+
+using test::attitude_error_n;
+using test::quat_from_euler;
+using test::SimConfig;
+using test::simulate;
+
+std::vector<AhrsOutput> run(const AhrsSettings& s, const std::vector<AhrsSample>& in) {
+  std::vector<AhrsOutput> out(in.size());
+  AhrsFilter f(s);
+  f.update(in, out);
+  return out;
+}
+
+// Settings whose noise model matches the simulation exactly (white noise, no low-pass, no correlation inflation):
+// the filter is then near-optimal and its covariance can be tested for consistency.
+AhrsSettings matched(const SimConfig& c) {
+  AhrsSettings s;
+  s.params.gyro_noise_rad_s_sqrt_hz = c.gyro_noise;
+  s.params.gyro_bias_rw_rad_s2_sqrt_hz = 1e-7;
+  s.params.gyro_scale_sigma = 0.0;
+  s.params.acc_tau_s = 0.0;
+  s.params.acc_sigma_rad = c.acc_noise / 9.80665;
+  s.params.acc_lin_gain = 0.0;
+  s.params.acc_rate_gain_s = 0.0;
+  const double H = c.F_uT * std::cos(c.dip_rad);
+  s.params.mag_heading_sigma_rad = c.mag_noise / H;
+  s.params.mag_corr_time_s = 0.0;
+  s.params.mag_vector_sigma_rel = c.mag_noise / c.F_uT;
+  s.declination_rad = c.declination_rad;
+  return s;
+}
+
+// A rotating and tilting body: heading turns at 20 deg/s, roll and pitch oscillate by 20 and 15 deg (coning).
+Quat coning(double t) { return quat_from_euler(0.35 * std::sin(0.9 * t), 0.26 * std::cos(0.7 * t), 0.35 * t); }
+
+double heading_error_deg(const Quat& est, const Quat& truth) {
+  return rad_to_deg(std::abs(attitude_error_n(est, truth).z()));
+}
+double tilt_error_deg(const Quat& est, const Quat& truth) {
+  return rad_to_deg(attitude_error_n(est, truth).head<2>().norm());
+}
+
+TEST(Ahrs, StaticLevelConvergesAndLearnsBiasAtRest) {
+  SimConfig c;
+  c.duration_s = 20.0;
+  c.bias_b = Vec3(0.01, -0.006, 0.004);  // 0.6 deg/s: a MEMS turn-on bias
+  const auto d = simulate(c, [](double) { return quat_from_euler(0.05, -0.1, 1.0); });
+  AhrsSettings s;
+  const auto out = run(s, d.samples);
+  // At rest the gyro measures its bias: after T = 20 - 1.5 s of rest, sigma = N_g / sqrt(T) ~ 2.3e-5 rad/s;
+  // 5 sigma plus the 1.7e-4 rad/s floor the filter assumes for residual motion (sqrt(3e-8)).
+  constexpr double kBiasTol_rad_s = 5 * 2.3e-5 + 1.7e-4;
+  EXPECT_NEAR(out.back().gyro_bias_b.x(), c.bias_b.x(), kBiasTol_rad_s);
+  EXPECT_NEAR(out.back().gyro_bias_b.y(), c.bias_b.y(), kBiasTol_rad_s);
+  EXPECT_NEAR(out.back().gyro_bias_b.z(), c.bias_b.z(), kBiasTol_rad_s);
+  EXPECT_TRUE(out.back().flags & kAhrsRest);
+  // Tilt: acc noise 0.03 m/s^2 averaged over seconds; heading: 0.2 uT on H = 22 uT (0.5 deg per sample) averaged.
+  constexpr double kTiltTol_deg = 0.2, kHeadingTol_deg = 0.5;
+  EXPECT_LT(tilt_error_deg(out.back().q_n_b, d.truth.back()), kTiltTol_deg);
+  EXPECT_LT(heading_error_deg(out.back().q_n_b, d.truth.back()), kHeadingTol_deg);
+}
+
+TEST(Ahrs, InitialisesFromLevellingAndCompassWithinSeconds) {
+  SimConfig c;
+  c.duration_s = 3.0;
+  const Quat q0 = quat_from_euler(-0.3, 0.4, 4.0);
+  const auto d = simulate(c, [&](double) { return q0; });
+  const auto out = run(AhrsSettings{}, d.samples);
+  // First sample: levelling and compass of one noisy sample: 0.03/9.8 rad tilt, 0.2/22 rad heading, times ~3
+  // for the tilt-to-heading coupling at 63 deg dip; after 3 s the filter has averaged them.
+  EXPECT_LT(tilt_error_deg(out.front().q_n_b, q0), 1.0);
+  EXPECT_LT(heading_error_deg(out.front().q_n_b, q0), 3.0);
+  EXPECT_TRUE(out.front().flags & kAhrsInit);
+  EXPECT_LT(tilt_error_deg(out.back().q_n_b, q0), 0.3);
+  EXPECT_LT(heading_error_deg(out.back().q_n_b, q0), 0.7);
+}
+
+TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.008, -0.005, 0.006);
+  const auto d = simulate(c, coning);
+  const auto out = run(AhrsSettings{}, d.samples);
+  // No rest at all: the bias comes from the accelerometer and magnetometer through the motion. Bound: a fifth of
+  // the bias (0.11 deg/s), against the 0.6 deg/s it started from.
+  constexpr double kBiasTol_rad_s = 2e-3;
+  EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), kBiasTol_rad_s);
+  double max_tilt = 0, max_heading = 0;
+  for (std::size_t i = 3000; i < out.size(); ++i) {
+    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
+    max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
+  }
+  // Default (field) tuning on clean data: 1 deg tilt, 2 deg heading (the defaults trust the sensors less than the
+  // simulation deserves: BROAD's correlated errors).
+  EXPECT_LT(max_tilt, 1.0);
+  EXPECT_LT(max_heading, 2.0);
+}
+
+TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {
+  SimConfig c;
+  c.duration_s = 60.0;
+  // Back-and-forth bursts of 3 m/s^2 (0.3 g) along north for 2 s every 10 s: a compass would tilt by 17 deg.
+  c.lin_acc_n = [](double t) {
+    const double ph = std::fmod(t, 10.0);
+    return ph > 5.0 && ph < 7.0 ? Vec3(3.0 * std::sin(kPi * (ph - 5.0)), 0, 0) : Vec3::Zero();
+  };
+  const auto d = simulate(c, coning);
+  const auto out = run(AhrsSettings{}, d.samples);
+  double max_tilt = 0;
+  for (std::size_t i = 1000; i < out.size(); ++i)
+    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
+  // The low-pass in the gyro-held frame averages the +/- 3 m/s^2 swing (zero mean per burst) to well below
+  // 0.1 g: bound 1.5 deg, a tenth of the compass's error.
+  EXPECT_LT(max_tilt, 1.5);
+  std::size_t flagged = 0;
+  for (const auto& o : out) flagged += (o.flags & kAhrsLinAcc) != 0;
+  EXPECT_GT(flagged, 100u);
+}
+
+TEST(Ahrs, EnvironmentalDisturbanceIsFlaggedRejectedAndLeavesRollPitch) {
+  SimConfig c;
+  c.duration_s = 60.0;
+  c.bias_b = Vec3(0.003, 0.002, -0.004);
+  SimConfig cd = c;
+  // An anomaly of (0, 8, 12) uT from 30 s to 40 s: followed blindly it turns the heading by atan(8 / 21.8) = 20 deg;
+  // it raises |m| by 24 % (norm check).
+  cd.anomaly_n = [](double t) { return t > 30.0 && t < 40.0 ? Vec3(0, 8.0, 12.0) : Vec3::Zero(); };
+  const auto d0 = simulate(c, coning), d1 = simulate(cd, coning);
+  const auto o0 = run(AhrsSettings{}, d0.samples), o1 = run(AhrsSettings{}, d1.samples);
+  std::size_t in_window = 0, rejected = 0, flagged = 0;
+  double max_heading = 0, max_rp_diff = 0;
+  for (std::size_t i = 0; i < o1.size(); ++i) {
+    const double t = double(i) / c.rate_hz;
+    if (t > 30.1 && t < 39.9) {
+      ++in_window;
+      rejected += (o1[i].flags & kAhrsMagRejected) != 0;
+      flagged += (o1[i].flags & (kAhrsMagRejected | kAhrsMagNorm | kAhrsMagDip | kAhrsIronUnobs)) != 0;
+    }
+    if (t > 5.0) max_heading = std::max(max_heading, heading_error_deg(o1[i].q_n_b, d1.truth[i]));
+    max_rp_diff =
+        std::max({max_rp_diff, std::abs(o1[i].roll_rad - o0[i].roll_rad), std::abs(o1[i].pitch_rad - o0[i].pitch_rad)});
+  }
+  // Flagged and rejected for the heading except where the body-fixed hypothesis was tried (d_m opened after 1 s,
+  // trusted after 0.5 rad of consistent rotation, then contradicted as the body turns on).
+  EXPECT_GT(double(flagged), 0.75 * double(in_window));
+  EXPECT_GT(double(rejected), 0.75 * double(in_window));
+  // Gyro-only for 10 s with the bias known to ~1e-4 rad/s: ~0.1 deg of drift, plus the undisturbed error.
+  EXPECT_LT(max_heading, 3.0);
+  // Roll and pitch: the same as without the anomaly up to the covariance differences of the two runs (the
+  // magnetometer's own gain on them is zero: HeadingOnlyUpdateNeverTilts); an anomaly fused into the tilt would
+  // move them by degrees.
+  EXPECT_LT(rad_to_deg(max_rp_diff), 0.1);
+}
+
+TEST(Ahrs, HeadingOnlyUpdateNeverTilts) {
+  AhrsSettings s;
+  AhrsFilter f(s);
+  AhrsSample a;
+  a.acc_s = Vec3(0, 0, -9.80665);
+  a.mag_s = Vec3(20, 0, 40);
+  f.update(a);
+  AhrsState st = f.get_state();
+  st.P.topLeftCorner<3, 3>() << 1e-3, 4e-4, 3e-4, 4e-4, 1e-3, 5e-4, 3e-4, 5e-4, 1e-2;  // correlated tilt/heading
+  f.set_state(st);
+  const auto before = f.output();
+  // A field 30 deg off in heading and 20 deg off in dip (norm kept: accepted until the reference is known).
+  const Vec3 m_b = Eigen::AngleAxisd(0.5, Vec3::UnitZ()) * Eigen::AngleAxisd(0.35, Vec3::UnitY()) * Vec3(20, 0, 40);
+  f.update_mag(m_b, 0.01);
+  const auto after = f.output();
+  EXPECT_NEAR(after.roll_rad, before.roll_rad, 1e-12);
+  EXPECT_NEAR(after.pitch_rad, before.pitch_rad, 1e-12);
+  EXPECT_GT(std::abs(wrap_difference_rad(after.true_heading_rad - before.true_heading_rad)), 1e-3);
+  // Covariance stays symmetric positive semi-definite (Joseph form with the modified gain).
+  const auto& P = f.get_state().P;
+  EXPECT_LT((P - P.transpose()).cwiseAbs().maxCoeff(), 1e-15);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> es(P);
+  EXPECT_GT(es.eigenvalues().minCoeff(), -1e-15);
+}
+
+TEST(Ahrs, BodyFixedHardIronChangeIsLearnedThroughRotation) {
+  SimConfig c;
+  c.duration_s = 90.0;
+  c.bias_b = Vec3(0.002, -0.003, 0.001);
+  const Vec3 b_m(1.0, -0.5, -8.0);  // an attached magnet: (1, -0.5, -8) uT in body axes from 30 s on
+  c.iron_b = [&](double t) { return t > 30.0 ? b_m : Vec3::Zero(); };
+  const auto d = simulate(c, coning);
+  const auto out = run(AhrsSettings{}, d.samples);
+  AhrsFilter f(AhrsSettings{});
+  for (const auto& s : d.samples) f.update(s);
+  // Learned to the magnetometer noise averaged over the rotation plus the attitude uncertainty times F:
+  // 0.5 uT bound (6 % of the offset).
+  constexpr double kIronTol_uT = 0.5;
+  EXPECT_LT((f.get_state().iron_b - b_m).norm(), kIronTol_uT);
+  std::size_t flagged = 0;
+  double max_heading = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double t = double(i) / c.rate_hz;
+    if (t > 31 && t < 60) flagged += (out[i].flags & kAhrsHardIron) != 0;
+    if (t > 5) max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
+  }
+  EXPECT_GT(flagged, 2000u);
+  // Followed blindly, 8 uT of vertical offset through a tilt of 20 deg moves heading by atan(8 sin 20 / 22) ~ 7 deg.
+  EXPECT_LT(max_heading, 2.5);
+}
+
+TEST(Ahrs, CovarianceIsConsistentOverMonteCarloRuns) {
+  // NEES of the attitude (3 dof) with the filter's noise model matching the simulation; N = 8 runs, every 50th
+  // sample after 10 s. For a consistent filter the mean NEES is 3; with ~8 x 20 effectively independent samples
+  // its 99 % interval is about [2.3, 3.8]; bounds [1.5, 6] allow for the linearisation.
+  double nees = 0;
+  std::size_t n = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    SimConfig c;
+    c.duration_s = 40.0;
+    c.seed = seed;
+    c.bias_b = Vec3(0.002, -0.001, 0.003);
+    const auto d = simulate(c, coning);
+    AhrsFilter f(matched(c));
+    for (std::size_t i = 0; i < d.samples.size(); ++i) {
+      f.update(d.samples[i]);
+      if (i >= 1000 && i % 50 == 0) {
+        const Vec3 e = attitude_error_n(f.get_state().q_n_b, d.truth[i]);
+        const Mat3 P = f.get_state().P.topLeftCorner<3, 3>();
+        nees += e.dot(P.ldlt().solve(e));
+        ++n;
+      }
+    }
+  }
+  nees /= double(n);
+  EXPECT_GT(nees, 1.5);
+  EXPECT_LT(nees, 6.0);
+}
+
+TEST(Ahrs, CausalPrefixOutputEqualsOutputPrefix) {
+  SimConfig c;
+  c.duration_s = 20.0;
+  const auto d = simulate(c, coning);
+  const auto full = run(AhrsSettings{}, d.samples);
+  std::vector<AhrsSample> prefix(d.samples.begin(), d.samples.begin() + 1234);
+  const auto part = run(AhrsSettings{}, prefix);
+  for (std::size_t i = 0; i < part.size(); ++i) {
+    ASSERT_EQ(part[i].q_n_b.coeffs(), full[i].q_n_b.coeffs()) << i;
+    ASSERT_EQ(part[i].heading_sigma_rad, full[i].heading_sigma_rad) << i;
+    ASSERT_EQ(part[i].flags, full[i].flags) << i;
+  }
+}
+
+TEST(Ahrs, HeldMagnetometerValuesAreNotFusedTwice) {
+  SimConfig c;
+  c.duration_s = 10.0;
+  auto d = simulate(c, coning);
+  auto held = d.samples, absent = d.samples;
+  for (std::size_t i = 0; i < held.size(); ++i)
+    if (i % 5) {
+      held[i].mag_s = held[i - i % 5].mag_s;  // a 20 Hz magnetometer held in a 100 Hz stream
+      absent[i].has_mag = false;
+    }
+  const auto oh = run(AhrsSettings{}, held), oa = run(AhrsSettings{}, absent);
+  for (std::size_t i = 0; i < oh.size(); ++i) ASSERT_EQ(oh[i].q_n_b.coeffs(), oa[i].q_n_b.coeffs()) << i;
+  EXPECT_TRUE(oh[1].flags & kAhrsMagHeld);
+  EXPECT_TRUE(oa[1].flags & kAhrsNoMag);
+}
+
+TEST(Ahrs, TimeGoingBackwardsAndGapsAreFlagged) {
+  SimConfig c;
+  c.duration_s = 5.0;
+  auto d = simulate(c, coning);
+  AhrsFilter f(AhrsSettings{});
+  for (std::size_t i = 0; i < 300; ++i) f.update(d.samples[i]);
+  const AhrsState before = f.get_state();
+  AhrsSample bad = d.samples[300];
+  bad.dt_s = -0.01;
+  const auto o = f.update(bad);
+  EXPECT_TRUE(o.flags & kAhrsTime);
+  EXPECT_EQ(f.get_state().q_n_b.coeffs(), before.q_n_b.coeffs());
+  bad.dt_s = std::nan("");
+  EXPECT_TRUE(f.update(bad).flags & kAhrsTime);
+  const double sigma = f.output().heading_sigma_rad;
+  AhrsSample gap = d.samples[300];
+  gap.dt_s = 2.0;
+  const auto og = f.update(gap);
+  EXPECT_TRUE(og.flags & kAhrsGap);
+  EXPECT_GT(og.heading_sigma_rad, sigma);
+  EXPECT_TRUE(std::isfinite(og.true_heading_rad));
+}
+
+TEST(Ahrs, SmootherIsAtLeastAsGoodAsTheFilterAndMoreCertain) {
+  SimConfig c;
+  c.duration_s = 60.0;
+  c.bias_b = Vec3(0.006, -0.004, 0.005);
+  const auto d = simulate(c, coning);
+  const auto rt = run(AhrsSettings{}, d.samples);
+  std::vector<AhrsOutput> sm(d.samples.size());
+  smooth_ahrs(AhrsSettings{}, d.samples, sm);
+  double e_rt = 0, e_sm = 0, s_rt = 0, s_sm = 0;
+  for (std::size_t i = 0; i < rt.size(); ++i) {
+    e_rt += std::pow(heading_error_deg(rt[i].q_n_b, d.truth[i]), 2);
+    e_sm += std::pow(heading_error_deg(sm[i].q_n_b, d.truth[i]), 2);
+    s_rt += rt[i].heading_sigma_rad;
+    s_sm += sm[i].heading_sigma_rad;
+  }
+  EXPECT_LT(e_sm, e_rt);
+  EXPECT_LT(s_sm, s_rt);
+  // The start no longer needs convergence: the first sample is as good as the rest.
+  EXPECT_LT(heading_error_deg(sm.front().q_n_b, d.truth.front()), 1.0);
+}
+
+TEST(Ahrs, RejectsInvalidSettings) {
+  AhrsSettings s;
+  s.params.gyro_noise_rad_s_sqrt_hz = -1;
+  EXPECT_THROW(AhrsFilter{s}, InputError);
+  s = AhrsSettings{};
+  s.params.acc_tau_s = std::nan("");
+  EXPECT_THROW(AhrsFilter{s}, InputError);
+  s = AhrsSettings{};
+  s.calibration.W = Mat3::Zero();
+  EXPECT_THROW(AhrsFilter{s}, InputError);
+}
+
+TEST(Ahrs, FlagNames) {
+  char buf[kMaxAhrsFlagsText];
+  EXPECT_EQ(format_ahrs_flags(kAhrsRest | kAhrsMagRejected, buf), std::string("rest|mag_rejected").size());
+  EXPECT_STREQ(buf, "rest|mag_rejected");
+  const std::size_t n = format_ahrs_flags(0xffffffffu, buf);
+  EXPECT_EQ(n, std::string_view(buf).size());
+  EXPECT_LT(std::string_view(buf).size(), kMaxAhrsFlagsText);
+  EXPECT_STREQ(ahrs_flag_name(kAhrsFlagCount), "");
+}
+
+}  // namespace
+}  // namespace maghead

@@ -1,0 +1,374 @@
+// Real-data validation of the AHRS on the 11 BROAD trials in ../shared/data/broad (CC BY 4.0, Laidig et al. 2021).
+//
+// For each trial: the AHRS in real time (causal) and smoothed, and the per-sample compass (HeadingPipeline, the
+// `maghead heading` defaults), scored with BROAD's metric (orientation_error.hpp) over the movement samples:
+// heading and inclination RMSE per trial, group means (undisturbed 02-18, disturbed 24-36), and the consistency of
+// the AHRS heading sigma (fraction of errors within 1 and 2 sigma, median sigma, mean |error| in the tenth of
+// samples with the smallest and the largest sigma).
+//
+// Frames: BROAD's q_ref rotates sensor vectors into ENU whose north is the IMU's MAGNETIC north (declination 0).
+// Sensor axes: z up at rest (the accelerometer reads +g on z), x taken as forward: FLU, spec `x,-y,-z`. The
+// reference is converted once to maghead's q_n_b (body FRD to NED), nav_from_body_from_enu_sensor().
+//
+// Modes: (none) the tables; --check: exit 1 when a figure leaves its regression bound (below), 77 without the
+// data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md).
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "maghead/ahrs.hpp"
+#include "maghead/conventions.hpp"
+#include "maghead/csv.hpp"
+#include "maghead/orientation_error.hpp"
+#include "maghead/pipeline.hpp"
+
+namespace {
+
+using maghead::Quat;
+using maghead::Vec3;
+
+constexpr int kExitSkipped = 77;  // CTest SKIP_RETURN_CODE
+
+const char* const kTrials[] = {"02_undisturbed_slow_rotation_B",
+                               "05_undisturbed_slow_rotation_with_breaks_B",
+                               "07_undisturbed_fast_rotation_B",
+                               "10_undisturbed_slow_translation_A",
+                               "15_undisturbed_fast_translation_A",
+                               "18_undisturbed_fast_translation_with_breaks_B",
+                               "24_disturbed_tapping_A",
+                               "27_disturbed_phone_vibration_B",
+                               "30_disturbed_stationary_magnet_C",
+                               "33_disturbed_attached_magnet_2cm",
+                               "36_disturbed_attached_magnet_5cm"};
+constexpr std::size_t kTrialCount = std::size(kTrials);
+constexpr std::size_t kUndisturbed = 6;  // the first six
+
+struct Trial {
+  std::string name;
+  std::vector<maghead::AhrsSample> samples;
+  std::vector<Quat> ref;  // q_n_b of the reference; w = NaN where lost
+  std::vector<char> movement;
+};
+
+Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s) {
+  Trial t;
+  t.name = name;
+  const std::string path = dir + name + ".csv";
+  std::ifstream in(path, std::ios::binary);
+  maghead::CsvReader csv(in, path);
+  const char* cols[] = {"t_s",        "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2",
+                        "acc_y_m_s2", "acc_z_m_s2",  "mag_x_uT",    "mag_y_uT",    "mag_z_uT",
+                        "opt_qw",     "opt_qx",      "opt_qy",      "opt_qz",      "movement"};
+  std::array<std::size_t, 15> c{};
+  for (std::size_t i = 0; i < c.size(); ++i) c[i] = csv.require(cols[i]);
+  std::array<double, 15> v{};
+  double t_prev = 0.0;
+  bool first = true;
+  while (csv.next()) {
+    for (std::size_t i = 0; i < c.size(); ++i)
+      if (maghead::parse_number(csv.field(c[i]), v[i]) != maghead::NumberStatus::ok) v[i] = std::nan("");
+    maghead::AhrsSample s;
+    s.gyr_s = Vec3(v[1], v[2], v[3]);
+    s.acc_s = Vec3(v[4], v[5], v[6]);
+    s.mag_s = Vec3(v[7], v[8], v[9]);
+    s.has_mag = s.mag_s.allFinite();
+    s.dt_s = first ? 0.0 : v[0] - t_prev;
+    t_prev = v[0];
+    first = false;
+    t.samples.push_back(s);
+    const Quat q_ref(v[10], v[11], v[12], v[13]);
+    t.ref.push_back(std::isnan(v[10]) ? Quat(std::nan(""), 0, 0, 0)
+                                      : maghead::nav_from_body_from_enu_sensor(q_ref, C_b_s));
+    t.movement.push_back(v[14] != 0.0);
+  }
+  return t;
+}
+
+struct Score {
+  double heading_rmse_deg = 0, incl_rmse_deg = 0;
+  double within1 = 0, within2 = 0, median_sigma_deg = 0, err_low_tenth_deg = 0, err_high_tenth_deg = 0;
+};
+
+Score score(const Trial& t, const std::vector<maghead::AhrsOutput>& out, bool sigma) {
+  double sh = 0, si = 0;
+  std::size_t n = 0, in1 = 0, in2 = 0;
+  std::vector<std::pair<double, double>> sig_err;  // (sigma, |heading error|), deg
+  for (std::size_t i = 0; i < t.samples.size(); ++i) {
+    if (!t.movement[i] || std::isnan(t.ref[i].w())) continue;
+    const auto e = maghead::orientation_error(out[i].q_n_b, t.ref[i]);
+    sh += e.heading_rad * e.heading_rad;
+    si += e.inclination_rad * e.inclination_rad;
+    ++n;
+    const double s = out[i].heading_sigma_rad;
+    in1 += e.heading_rad <= s;
+    in2 += e.heading_rad <= 2 * s;
+    if (sigma) sig_err.emplace_back(maghead::rad_to_deg(s), maghead::rad_to_deg(e.heading_rad));
+  }
+  Score r;
+  if (n == 0) return r;
+  r.heading_rmse_deg = maghead::rad_to_deg(std::sqrt(sh / double(n)));
+  r.incl_rmse_deg = maghead::rad_to_deg(std::sqrt(si / double(n)));
+  r.within1 = double(in1) / double(n);
+  r.within2 = double(in2) / double(n);
+  if (sigma) {
+    std::sort(sig_err.begin(), sig_err.end());
+    r.median_sigma_deg = sig_err[sig_err.size() / 2].first;
+    const std::size_t tenth = std::max<std::size_t>(1, sig_err.size() / 10);
+    double lo = 0, hi = 0;
+    for (std::size_t i = 0; i < tenth; ++i) {
+      lo += sig_err[i].second;
+      hi += sig_err[sig_err.size() - 1 - i].second;
+    }
+    r.err_low_tenth_deg = lo / double(tenth);
+    r.err_high_tenth_deg = hi / double(tenth);
+  }
+  return r;
+}
+
+std::vector<maghead::AhrsOutput> run_ahrs(const Trial& t, const maghead::AhrsSettings& s, bool smooth) {
+  std::vector<maghead::AhrsOutput> out(t.samples.size());
+  if (smooth) {
+    maghead::smooth_ahrs(s, t.samples, out);
+  } else {
+    maghead::AhrsFilter f(s);
+    f.update(t.samples, out);
+  }
+  return out;
+}
+
+// The compass: accelerometer levelling and eq. (6.6) per sample, as an attitude quaternion for the metric.
+std::vector<maghead::AhrsOutput> run_compass(const Trial& t, const maghead::SensorAxes& axes) {
+  maghead::PipelineSettings ps;
+  ps.axes = axes;
+  maghead::HeadingPipeline p(ps);
+  std::vector<maghead::AhrsOutput> out(t.samples.size());
+  for (std::size_t i = 0; i < t.samples.size(); ++i) {
+    const auto& s = t.samples[i];
+    if (!s.has_mag) {
+      if (i) out[i] = out[i - 1];
+      continue;
+    }
+    const auto r = p.process(s.mag_s, s.acc_s);
+    out[i].q_n_b = Eigen::AngleAxisd(r.true_heading_rad, Vec3::UnitZ()) *
+                   Eigen::AngleAxisd(r.pitch_rad, Vec3::UnitY()) * Eigen::AngleAxisd(r.roll_rad, Vec3::UnitX());
+  }
+  return out;
+}
+
+struct Figures {
+  std::array<Score, kTrialCount> rt, sm, compass;
+};
+
+double mean(const std::array<Score, kTrialCount>& s, bool undisturbed, double Score::*m) {
+  double a = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < kTrialCount; ++i)
+    if ((i < kUndisturbed) == undisturbed) {
+      a += s[i].*m;
+      ++n;
+    }
+  return a / double(n);
+}
+
+}  // namespace
+
+// `--set name=value`: a parameter for exploring (the reported figures use the defaults).
+bool set_param(maghead::AhrsParams& p, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string k = kv.substr(0, eq);
+  const double v = std::stod(kv.substr(eq + 1));
+  struct Entry {
+    const char* name;
+    double maghead::AhrsParams::*m;
+  };
+  static const Entry entries[] = {
+      {"gyro_noise", &maghead::AhrsParams::gyro_noise_rad_s_sqrt_hz},
+      {"gyro_bias_rw", &maghead::AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
+      {"gyro_scale", &maghead::AhrsParams::gyro_scale_sigma},
+      {"gyro_scale_tau", &maghead::AhrsParams::gyro_scale_tau_s},
+      {"acc_tau", &maghead::AhrsParams::acc_tau_s},
+      {"acc_sigma", &maghead::AhrsParams::acc_sigma_rad},
+      {"acc_lin_gain", &maghead::AhrsParams::acc_lin_gain},
+      {"acc_rate_gain", &maghead::AhrsParams::acc_rate_gain_s},
+      {"mag_sigma", &maghead::AhrsParams::mag_heading_sigma_rad},
+      {"mag_corr", &maghead::AhrsParams::mag_corr_time_s},
+      {"mag_vec", &maghead::AhrsParams::mag_vector_sigma_rel},
+      {"mag_norm_tol", &maghead::AhrsParams::mag_norm_tol},
+      {"mag_dip_tol", &maghead::AhrsParams::mag_dip_tol_rad},
+      {"mag_new", &maghead::AhrsParams::mag_new_field_s},
+      {"iron_rw", &maghead::AhrsParams::mag_iron_rw_rel},
+      {"iron_open", &maghead::AhrsParams::mag_iron_open_rel},
+      {"iron_obs", &maghead::AhrsParams::mag_iron_observable_rel},
+      {"iron_after", &maghead::AhrsParams::mag_iron_open_after_s},
+      {"mag_lag", &maghead::AhrsParams::mag_lag_s},
+      {"iron_rot", &maghead::AhrsParams::mag_iron_rotation_rad},
+      {"mag_bias_gain", &maghead::AhrsParams::mag_bias_gain},
+  };
+  for (const auto& e : entries)
+    if (k == e.name) {
+      p.*e.m = v;
+      return true;
+    }
+  return false;
+}
+
+int main(int argc, char** argv) {
+  const std::string mode = argc > 1 ? argv[1] : "";
+  const bool check = mode == "--check";
+  const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad/";
+  for (const char* name : kTrials)
+    if (!std::filesystem::exists(dir + name + ".csv")) {
+      std::cout << "validate_ahrs: skipped (" << dir << name << ".csv absent)\n";
+      return check ? kExitSkipped : 0;
+    }
+  const maghead::SensorAxes axes = maghead::parse_sensor_axes("x,-y,-z");
+  std::vector<Trial> trials;
+  for (const char* name : kTrials) trials.push_back(load(dir, name, axes.C_b_s));
+  maghead::AhrsSettings settings;
+  settings.axes = axes;
+  for (int a = 1; a + 1 < argc; ++a)
+    if (std::string(argv[a]) == "--set" && !set_param(settings.params, argv[a + 1])) {
+      std::cerr << "validate_ahrs: unknown --set " << argv[a + 1] << '\n';
+      return 2;
+    }
+  const bool diag = mode == "--diag";
+
+  if (mode == "--loo") {
+    // Leave-one-out over a grid of three physical parameters: for each trial, the grid point with the lowest mean
+    // real-time heading RMSE over the other ten, scored on the held-out trial.
+    const double acc_tau[] = {1.5, 3.0, 6.0};
+    const double mag_sigma[] = {0.025, 0.05, 0.1};
+    const double mag_corr[] = {0.3, 1.0, 3.0};
+    struct Point {
+      double a, s, c;
+      std::array<double, kTrialCount> h;
+    };
+    std::vector<Point> grid;
+    for (double a : acc_tau)
+      for (double s : mag_sigma)
+        for (double c : mag_corr) {
+          Point p{a, s, c, {}};
+          auto st = settings;
+          st.params.acc_tau_s = a;
+          st.params.mag_heading_sigma_rad = s;
+          st.params.mag_corr_time_s = c;
+          for (std::size_t i = 0; i < kTrialCount; ++i)
+            p.h[i] = score(trials[i], run_ahrs(trials[i], st, false), false).heading_rmse_deg;
+          fmt::print("acc_tau {:.1f} s, mag_sigma {:.3f} rad, mag_corr {:.1f} s:", a, s, c);
+          for (double h : p.h) fmt::print(" {:.2f}", h);
+          fmt::print("\n");
+          grid.push_back(p);
+        }
+    double loo_u = 0, loo_d = 0;
+    for (std::size_t k = 0; k < kTrialCount; ++k) {
+      const Point* best = nullptr;
+      double best_m = 1e300;
+      for (const auto& p : grid) {
+        double m = 0;
+        for (std::size_t i = 0; i < kTrialCount; ++i)
+          if (i != k) m += p.h[i];
+        if (m < best_m) {
+          best_m = m;
+          best = &p;
+        }
+      }
+      fmt::print(
+          "held out {}: best on the others acc_tau {:.1f} s, mag_sigma {:.3f}, mag_corr {:.1f} s -> {:.2f} deg\n",
+          trials[k].name, best->a, best->s, best->c, best->h[k]);
+      (k < kUndisturbed ? loo_u : loo_d) += best->h[k];
+    }
+    fmt::print("leave-one-out heading RMSE mean: undisturbed {:.2f} deg, disturbed {:.2f} deg\n",
+               loo_u / double(kUndisturbed), loo_d / double(kTrialCount - kUndisturbed));
+    return 0;
+  }
+
+  if (mode == "--trace") {  // --trace K: every 0.5 s of trial K (index 0-10)
+    const std::size_t k = std::stoul(argv[2]);
+    const auto out = run_ahrs(trials[k], settings, false);
+    for (std::size_t i = 0; i < out.size(); i += 143) {
+      const auto e = maghead::orientation_error(out[i].q_n_b, trials[k].ref[i]);
+      char fl[maghead::kMaxAhrsFlagsText];
+      maghead::format_ahrs_flags(out[i].flags, fl);
+      fmt::print("{:7.2f} {} h {:6.2f} i {:5.2f} sig {:5.2f} hdg {:6.1f} bias {:+.4f} {:+.4f} {:+.4f} {}\n",
+                 double(i) / 285.714, trials[k].movement[i] ? 'M' : '-', maghead::rad_to_deg(e.heading_rad),
+                 maghead::rad_to_deg(e.inclination_rad), maghead::rad_to_deg(out[i].heading_sigma_rad),
+                 maghead::rad_to_deg(out[i].true_heading_rad), out[i].gyro_bias_b.x(), out[i].gyro_bias_b.y(),
+                 out[i].gyro_bias_b.z(), fl);
+    }
+    return 0;
+  }
+  if (diag) {
+    for (std::size_t i = 0; i < kTrialCount; ++i) {
+      const auto out = run_ahrs(trials[i], settings, false);
+      std::array<std::size_t, maghead::kAhrsFlagCount> cnt{};
+      std::size_t n = 0;
+      for (std::size_t k = 0; k < out.size(); ++k) {
+        if (!trials[i].movement[k]) continue;
+        ++n;
+        for (int b = 0; b < maghead::kAhrsFlagCount; ++b) cnt[b] += (out[k].flags >> b) & 1u;
+      }
+      const auto sc = score(trials[i], out, true);
+      fmt::print("{} h {:.2f} i {:.2f}:", trials[i].name.substr(0, 2), sc.heading_rmse_deg, sc.incl_rmse_deg);
+      for (int b = 0; b < maghead::kAhrsFlagCount; ++b)
+        if (cnt[b]) fmt::print(" {} {:.0f}%", maghead::ahrs_flag_name(b), 100.0 * double(cnt[b]) / double(n));
+      fmt::print("\n");
+    }
+    return 0;
+  }
+  Figures f;
+  for (std::size_t i = 0; i < kTrialCount; ++i) {
+    f.rt[i] = score(trials[i], run_ahrs(trials[i], settings, false), true);
+    f.sm[i] = score(trials[i], run_ahrs(trials[i], settings, true), true);
+    f.compass[i] = score(trials[i], run_compass(trials[i], axes), false);
+  }
+  fmt::print(
+      "BROAD metric over the movement samples (deg): AHRS real-time, AHRS smoothed (--smooth), compass (heading)\n\n"
+      "| trial | AHRS heading | AHRS incl. | smoothed heading | smoothed incl. | compass heading | compass incl. | "
+      "within 1 sigma | within 2 sigma | median sigma | mean err, 10 % smallest sigma | 10 % largest |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (std::size_t i = 0; i < kTrialCount; ++i) {
+    const auto &r = f.rt[i], &s = f.sm[i], &c = f.compass[i];
+    fmt::print(
+        "| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | {:.2f} "
+        "|\n",
+        trials[i].name.substr(0, 2), r.heading_rmse_deg, r.incl_rmse_deg, s.heading_rmse_deg, s.incl_rmse_deg,
+        c.heading_rmse_deg, c.incl_rmse_deg, 100 * r.within1, 100 * r.within2, r.median_sigma_deg, r.err_low_tenth_deg,
+        r.err_high_tenth_deg);
+  }
+  for (bool u : {true, false})
+    fmt::print("| {} mean | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | | |\n",
+               u ? "undisturbed" : "disturbed", mean(f.rt, u, &Score::heading_rmse_deg),
+               mean(f.rt, u, &Score::incl_rmse_deg), mean(f.sm, u, &Score::heading_rmse_deg),
+               mean(f.sm, u, &Score::incl_rmse_deg), mean(f.compass, u, &Score::heading_rmse_deg),
+               mean(f.compass, u, &Score::incl_rmse_deg), 100 * mean(f.rt, u, &Score::within1),
+               100 * mean(f.rt, u, &Score::within2), mean(f.rt, u, &Score::median_sigma_deg));
+  if (!check) return 0;
+  // Regression bounds (loose; from physics, not from this program's output): the AHRS must stay several times
+  // better than the compass, whose error is the linear acceleration through the dip (~2.6x tilt into heading);
+  // heading within 3 deg undisturbed and 6 deg disturbed, inclination within 1.5 deg (a quarter of the 0.05 g
+  // tilt limit of the compass, 2.9 deg, halved).
+  bool ok = true;
+  const auto bound = [&](bool cond, const std::string& what) {
+    if (!cond) {
+      std::cerr << "validate_ahrs: " << what << '\n';
+      ok = false;
+    }
+  };
+  bound(mean(f.rt, true, &Score::heading_rmse_deg) < 3.0, "real-time undisturbed heading RMSE >= 3 deg");
+  bound(mean(f.rt, false, &Score::heading_rmse_deg) < 6.0, "real-time disturbed heading RMSE >= 6 deg");
+  bound(mean(f.rt, true, &Score::incl_rmse_deg) < 1.5, "real-time undisturbed inclination RMSE >= 1.5 deg");
+  bound(mean(f.sm, true, &Score::heading_rmse_deg) < 3.0, "smoothed undisturbed heading RMSE >= 3 deg");
+  for (std::size_t i = 0; i < kTrialCount; ++i)
+    bound(f.rt[i].heading_rmse_deg < 0.5 * f.compass[i].heading_rmse_deg,
+          trials[i].name + ": AHRS heading not better than half the compass's");
+  bound(mean(f.rt, true, &Score::within2) > 0.7, "fewer than 70 % of the heading errors within 2 sigma");
+  return ok ? 0 : 1;
+}
