@@ -4,8 +4,8 @@
 // (Mahony, Hamel & Pflimlin 2008, "Nonlinear complementary filters on the special orthogonal group", eq. 32-33),
 // on the same samples in the same run.
 //
-// Input: 10 s of a synthetic coning motion at 100 Hz (1000 samples, every sample with gyro, accelerometer and a new
-// magnetometer reading), replayed; the filter state keeps running so that every update is a full one.
+// Input: 10 s of a synthetic periodic coning motion at 100 Hz (1000 samples, every sample with gyro, accelerometer
+// and a new magnetometer reading), replayed; the filter state keeps running so that every update is a full one.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -25,13 +25,18 @@ std::vector<maghead::AhrsSample> make_samples() {
   std::normal_distribution<double> N(0.0, 1.0);
   const double dt = 0.01;
   const Vec3 m_n(20.0, 1.0, 45.0);
-  Quat q_prev = Quat::Identity();
+  // Periodic over the 10 s, so that the replay continues the motion without a jump.
+  const double w = 2 * 3.14159265358979323846 / 10.0;
+  const auto attitude = [&](double t) {
+    return Quat(Eigen::AngleAxisd(w * t, Vec3::UnitZ()) * Eigen::AngleAxisd(0.26 * std::cos(2 * w * t), Vec3::UnitY()) *
+                Eigen::AngleAxisd(0.35 * std::sin(w * t), Vec3::UnitX()));
+  };
   for (int k = 0; k < 1000; ++k) {
     const double t = k * dt;
-    const Quat q(Eigen::AngleAxisd(0.35 * t, Vec3::UnitZ()) *
-                 Eigen::AngleAxisd(0.26 * std::cos(0.7 * t), Vec3::UnitY()) *
-                 Eigen::AngleAxisd(0.35 * std::sin(0.9 * t), Vec3::UnitX()));
-    const Eigen::AngleAxisd aa(q_prev.conjugate() * q);
+    const Quat q = attitude(t);
+    Quat dq = attitude(t - dt).conjugate() * q;
+    if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
+    const Eigen::AngleAxisd aa(dq);
     maghead::AhrsSample s;
     s.dt_s = dt;
     s.gyr_s = aa.angle() * aa.axis() / dt + Vec3(0.01, -0.005, 0.003) + 1e-3 * Vec3(N(rng), N(rng), N(rng));
@@ -39,7 +44,6 @@ std::vector<maghead::AhrsSample> make_samples() {
     s.acc_s = C_b_n * Vec3(0, 0, -9.80665) + 0.03 * Vec3(N(rng), N(rng), N(rng));
     s.mag_s = C_b_n * m_n + 0.2 * Vec3(N(rng), N(rng), N(rng));
     v.push_back(s);
-    q_prev = q;
   }
   return v;
 }

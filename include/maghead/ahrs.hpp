@@ -28,6 +28,7 @@
 /// Nothing is allocated per sample.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -215,8 +216,18 @@ class AhrsFilter {
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
+  // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).
+  struct Alphas {
+    double dt = -1.0, acc = 0.0, rest = 0.0;
+  };
+  const Alphas& alphas(double dt) noexcept;
+  double mag_alpha(double dt) noexcept;  // tau 1 s, for the magnetometer's own sampling interval
+
   AhrsSettings settings_;
   AhrsCoefficients coeff_{};
+  Alphas alphas_;
+  double mag_alpha_dt_ = -1.0, mag_alpha_ = 0.0;
+  double dip_bounds_ref_ = std::numeric_limits<double>::quiet_NaN(), tan_dip_lo_ = 0.0, tan_dip_hi_ = 0.0;
   Mat3 mag_matrix_ = Mat3::Identity();  // C_b_s W^-1
   Vec3 mag_offset_ = Vec3::Zero();      // b_m (sensor axes)
   double declination_ = 0.0;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "maghead/conventions.hpp"
@@ -22,19 +23,29 @@ constexpr const char* kFlagNames[kAhrsFlagCount] = {
     "mag_held", "no_mag", "hard_iron", "iron_unobservable", "gap",          "time",     "bad_row"};
 
 // Quaternion of the rotation vector v (rad).
+// Per-sample increments are small (|v| < 0.05 rad up to 14 rad/s at 285 Hz): there the series of cos(a/2) and
+// sin(a/2)/a to a^4 is exact to a^6/46080 < 4e-13, and costs no library call.
 Quat quat_exp(const Vec3& v) noexcept {
   const double a2 = v.squaredNorm();
-  if (a2 < 1e-16) return Quat(1.0, 0.5 * v.x(), 0.5 * v.y(), 0.5 * v.z()).normalized();
+  if (a2 < 0.0025) {
+    const double c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0, s = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0;
+    return Quat(c, s * v.x(), s * v.y(), s * v.z());
+  }
   const double a = std::sqrt(a2), s = std::sin(0.5 * a) / a;
   return Quat(std::cos(0.5 * a), s * v.x(), s * v.y(), s * v.z());
 }
 
 // Scalar Kalman update with gain k (any gain: Joseph form), h = P H^T, s = H P H^T + R.
 // P' = (I - k H) P (I - k H)^T + k R k^T = P - k h^T - h k^T + s k k^T.
+// P -= a b^T, column by column (Eigen's generic outer product is slower for this fixed size).
+inline void sub_outer(Mat9& P, const Vec9& a, const Vec9& b) noexcept {
+  for (int j = 0; j < 9; ++j) P.col(j) -= a * b(j);
+}
+
+// With v = h - (s / 2) k this is P - k v^T - v k^T: two rank-one updates.
 void joseph_update(Mat9& P, const Vec9& k, const Vec9& h, double s) noexcept {
-  P.noalias() -= k * h.transpose();
-  P.noalias() -= h * k.transpose();
-  P.noalias() += (s * k) * k.transpose();
+  const Vec9 v = h - (0.5 * s) * k;
+  for (int j = 0; j < 9; ++j) P.col(j) -= k * v(j) + v * k(j);
 }
 
 double lowpass_alpha(double dt, double tau) noexcept { return tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0; }
@@ -52,6 +63,22 @@ void require_nonnegative(double v, const char* name) {
 }
 
 }  // namespace
+
+const AhrsFilter::Alphas& AhrsFilter::alphas(double dt) noexcept {
+  if (dt != alphas_.dt) {
+    const AhrsParams& p = settings_.params;
+    alphas_ = {dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s)};
+  }
+  return alphas_;
+}
+
+double AhrsFilter::mag_alpha(double dt) noexcept {
+  if (dt != mag_alpha_dt_) {
+    mag_alpha_dt_ = dt;
+    mag_alpha_ = lowpass_alpha(dt, 1.0);
+  }
+  return mag_alpha_;
+}
 
 const char* ahrs_flag_name(int index) noexcept { return index >= 0 && index < kAhrsFlagCount ? kFlagNames[index] : ""; }
 
@@ -205,7 +232,7 @@ void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
     P(i + 3, i + 3) += q_b;
     P(i + 6, i + 6) += q_d;
   }
-  const double a = lowpass_alpha(dt, settings_.params.acc_tau_s);
+  const double a = alphas(dt).acc;
   state_.rate_lp += a * (w.norm() - state_.rate_lp);
   if (state_.iron_open) state_.iron_rotation_rad += w.norm() * dt;
   state_.time_s += dt;
@@ -218,7 +245,7 @@ void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
   // Linear acceleration as the estimate sees it: |f_n - (0, 0, -g)| (horizontal accelerations included).
   const double lin = std::sqrt(f_n.x() * f_n.x() + f_n.y() * f_n.y() + (f_n.z() + g) * (f_n.z() + g));
   if (lin > 0.05 * g) sample_flags_ |= kAhrsLinAcc;
-  const double a = lowpass_alpha(dt, p.acc_tau_s);
+  const double a = alphas(dt).acc;
   state_.lin_acc_lp += a * (lin - state_.lin_acc_lp);
   // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do); a sample
   // far from 1 g (free fall, impact) only skips the update.
@@ -243,14 +270,14 @@ void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
     const double s = h(1) + R;
     const Vec9 k = h / s;
     dx += k * (u.x() - dx(1));
-    P.noalias() -= k * h.transpose();
+    sub_outer(P, k, h);
   }
   {
     const Vec9 h = -P.col(0);
     const double s = -h(0) + R;
     const Vec9 k = h / s;
     dx += k * (u.y() + dx(0));
-    P.noalias() -= k * h.transpose();
+    sub_outer(P, k, h);
   }
   correct(dx);
 }
@@ -267,7 +294,7 @@ void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
     const double s = h(3 + i) + R;
     const Vec9 k = h / s;
     dx += k * (z(i) - dx(3 + i));
-    P.noalias() -= k * h.transpose();
+    sub_outer(P, k, h);
   }
   correct(dx);
 }
@@ -290,18 +317,21 @@ void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noex
     Eigen::Matrix<double, 1, 9> H = Eigen::Matrix<double, 1, 9>::Zero();
     H.head<3>() = Ht.row(i);
     H(6 + i) = 1.0;
-    const Vec9 h = P * H.transpose();
+    const Vec9 h = P.leftCols<3>() * Ht.row(i).transpose() + P.col(6 + i);  // P H^T, H sparse
     const double s = H.dot(h) + R;
     const double yi = y(i) - H.dot(dx);
     nis += yi * yi / s;
-    Vec9 k = Vec9::Zero();
-    k.tail<3>() = h.tail<3>() / s;
-    dx += k * yi;
-    joseph_update(P, k, h, s);
+    // Gain on d only: the Joseph update P - k v^T - v k^T touches only the d rows and columns.
+    const Vec3 k3 = h.tail<3>() / s;
+    dx.tail<3>() += k3 * yi;
+    Vec9 v = h;
+    v.tail<3>() -= (0.5 * s) * k3;
+    P.bottomRows<3>().noalias() -= k3 * v.transpose();
+    P.rightCols<3>().noalias() -= v * k3.transpose();
   }
   correct(dx);
   // Consistency of the body-fixed hypothesis: the normalised innovation squared (3 dof), low-passed over 1 s.
-  state_.iron_nis_lp += lowpass_alpha(dt, 1.0) * (nis - state_.iron_nis_lp);
+  state_.iron_nis_lp += mag_alpha(dt) * (nis - state_.iron_nis_lp);
 }
 
 void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
@@ -311,9 +341,10 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
   const Vec3 m_n = C_n_b * m_c;
   const double H2 = m_n.x() * m_n.x() + m_n.y() * m_n.y();
   const double Hh = std::sqrt(H2), norm = m_c.norm();
-  const double dip = std::atan2(m_n.z(), Hh);
+  double dip = 0.0;  // atan2(V, H), computed only where needed (the check compares V / H with tangent bounds)
   std::uint32_t flags = 0;
   if (!state_.ref_known) {  // learn the references from the (assumed undisturbed) start
+    dip = std::atan2(m_n.z(), Hh);
     state_.ref_sum_norm += norm * dt;
     state_.ref_sum_dip += dip * dt;
     state_.ref_time_s += dt;
@@ -327,10 +358,19 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
   if (state_.ref_known) {
     const double F = state_.field_ref;
     const bool bad_norm = std::abs(norm - F) > p.mag_norm_tol * F;
-    const bool bad_dip = std::abs(dip - state_.dip_ref) > p.mag_dip_tol_rad;
+    if (state_.dip_ref != dip_bounds_ref_) {
+      dip_bounds_ref_ = state_.dip_ref;
+      const double lo = state_.dip_ref - p.mag_dip_tol_rad, hi = state_.dip_ref + p.mag_dip_tol_rad;
+      const double inf = std::numeric_limits<double>::infinity();
+      tan_dip_lo_ = lo <= -kPi / 2 ? -inf : std::tan(lo);
+      tan_dip_hi_ = hi >= kPi / 2 ? inf : std::tan(hi);
+    }
+    // |dip - dip_ref| > tol  <=>  V / H outside [tan(dip_ref - tol), tan(dip_ref + tol)]  (H >= 0).
+    const bool bad_dip = m_n.z() < Hh * tan_dip_lo_ || m_n.z() > Hh * tan_dip_hi_;
     if (bad_norm) flags |= kAhrsMagNorm;
     if (bad_dip) flags |= kAhrsMagDip;
     if (bad_norm || bad_dip) {
+      dip = std::atan2(m_n.z(), Hh);
       fuse = false;
       flags |= kAhrsMagRejected;
       if (state_.disturbed_s == 0.0) {
@@ -354,7 +394,7 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
         state_.new_dip = dip;
       } else {
         state_.disturbed_s += dt;
-        const double a = lowpass_alpha(dt, 1.0);
+        const double a = mag_alpha(dt);
         state_.new_norm += a * (norm - state_.new_norm);
         state_.new_dip += a * (dip - state_.new_dip);
       }
@@ -388,7 +428,7 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
     H(2) = -1.0;
     const Vec3 g_n(-m_n.y() / H2, m_n.x() / H2, 0.0);
     H.tail<3>() = (C_n_b.transpose() * g_n).transpose();
-    const Vec9 h = P * H.transpose();
+    const Vec9 h = P.leftCols<3>() * H.head<3>().transpose() + P.rightCols<3>() * H.tail<3>().transpose();
     const double corr = std::max(1.0, 2.0 * p.mag_corr_time_s / dt);
     // Reading noise (correlated over mag_corr_time_s) and the timing mismatch with the gyro under rotation.
     const double lag = p.mag_lag_s * state_.rate_lp;
@@ -493,7 +533,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
   update_acc(f_b, dt);
   // Rest detection on the low-passed deviations.
   {
-    const double a = lowpass_alpha(dt, p.rest_filter_tau_s);
+    const double a = alphas(dt).rest;
     state_.rest_acc_lp += a * (f_b - state_.rest_acc_lp);
     state_.rest_gyro_dev2 += a * ((w_b - state_.bias_b).squaredNorm() - state_.rest_gyro_dev2);
     state_.rest_acc_dev2 += a * ((f_b - state_.rest_acc_lp).squaredNorm() - state_.rest_acc_dev2);

@@ -305,6 +305,25 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
+  if (mode == "--backward") {  // the filter on the time-reversed trials alone (what the smoother combines)
+    for (std::size_t k = 0; k < kTrialCount; ++k) {
+      const auto& in = trials[k].samples;
+      const std::size_t n = in.size();
+      std::vector<maghead::AhrsOutput> out(n);
+      maghead::AhrsFilter b(settings);
+      for (std::size_t j = 0; j < n; ++j) {
+        const std::size_t i = n - 1 - j;
+        maghead::AhrsSample s = in[i];
+        s.gyr_s = -in[std::min(i + 1, n - 1)].gyr_s;
+        s.dt_s = i + 1 < n ? in[i + 1].dt_s : 0.0;
+        out[i] = b.update(s);
+      }
+      const auto sc = score(trials[k], out, true);
+      fmt::print("{} backward h {:.2f} i {:.2f} within1 {:.0f} % median sigma {:.2f}\n", trials[k].name.substr(0, 2),
+                 sc.heading_rmse_deg, sc.incl_rmse_deg, 100 * sc.within1, sc.median_sigma_deg);
+    }
+    return 0;
+  }
   if (diag) {
     for (std::size_t i = 0; i < kTrialCount; ++i) {
       const auto out = run_ahrs(trials[i], settings, false);
