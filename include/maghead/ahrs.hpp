@@ -105,6 +105,8 @@ struct AhrsParams {
   double init_heading_sigma_rad = 0.17;  ///< 10 deg
   double init_time_s = 3.0;              ///< `init` flag at least this long
   double max_dt_s = 0.1;                 ///< dt above this is a gap
+  double update_interval_s = 0.02;       ///< measurement epoch: accelerometer, rest and magnetometer updates at most
+                                         ///< this often (every sample with 0); the strapdown runs every sample
 };
 
 /// Constants derived once from the params (and the reference field when known).
@@ -153,7 +155,15 @@ struct AhrsState {
   Vec3 m_prev_s = Vec3::Zero();
   bool has_prev_mag = false;
   bool initialized = false;
-  double time_s = 0.0;          ///< time since initialisation
+  double time_s = 0.0;         ///< time since initialisation
+  Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation
+  double prop_q_theta = 0.0, prop_dt = 0.0;
+  double epoch_s = 0.0;               ///< time since the last measurement epoch
+  bool acc_usable = false;            ///< an accelerometer sample usable for gravity since the last epoch
+  Vec3 rest_gyro_sum = Vec3::Zero();  ///< integral of the gyro at rest since the last epoch
+  double rest_sum_s = 0.0;
+  Vec3 mag_pending = Vec3::Zero();  ///< the newest magnetometer sample (body axes, calibrated) not yet fused
+  bool has_mag_pending = false;
   double mag_elapsed_s = 0.0;   ///< time since the last magnetometer sample that was fused
   std::uint32_t mag_flags = 0;  ///< flags of the last magnetometer decision (held until the next sample)
 };
@@ -212,6 +222,10 @@ class AhrsFilter {
 
  private:
   void initialize(const Vec3& f_b, const Vec3* m_b) noexcept;
+  void strapdown(const Vec3& w_b, double dt) noexcept;
+  void flush_propagation() noexcept;
+  void acc_prefilter(const Vec3& f_b, double dt) noexcept;
+  void acc_measurement(double dt) noexcept;
   void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;

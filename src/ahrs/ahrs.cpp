@@ -129,6 +129,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_positive(p.init_heading_sigma_rad, "init_heading_sigma_rad");
   require_nonnegative(p.init_time_s, "init_time_s");
   require_positive(p.max_dt_s, "max_dt_s");
+  require_nonnegative(p.update_interval_s, "update_interval_s");
   require_finite(settings_.declination_rad, "declination_rad");
   if (settings_.reference.field_norm) require_positive(*settings_.reference.field_norm, "reference field_norm");
   if (settings_.reference.dip_rad) {
@@ -210,35 +211,51 @@ void AhrsFilter::correct(const Vec9& dx) noexcept {
   state_.iron_b += dx.tail<3>();
 }
 
-void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
+void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
   const Vec3 w = w_b - state_.bias_b;
-  const Mat3 C_n_b = state_.q_n_b.toRotationMatrix();
+  // Error propagation: d(delta_theta)/dt = -C_n_b delta_b_g (+ noise); bias and iron are random walks. Each step is
+  // F_k = I + N_k with N_k = [[0, -A_k, 0], 0, 0], A_k = C_n_b dt; N_j N_k = 0, so the product over an epoch is
+  // exactly I + sum N_k: the sum of A_k and of the noise is applied to P once per epoch (flush_propagation).
+  state_.prop_A += state_.q_n_b.toRotationMatrix() * dt;
+  const double w2 = w.squaredNorm();
+  state_.prop_q_theta += (coeff_.q_theta_white + coeff_.q_theta_rate * w2) * dt;
+  state_.prop_dt += dt;
   state_.q_n_b = (state_.q_n_b * quat_exp(w * dt)).normalized();
-  // Error propagation: d(delta_theta)/dt = -C_n_b delta_b_g (+ noise); bias and iron are random walks.
-  // F = I + [[0, -A, 0], [0, 0, 0], [0, 0, 0]], A = C_n_b dt: only the theta rows/columns change.
+  const double a = alphas(dt).acc, wn = std::sqrt(w2);
+  state_.rate_lp += a * (wn - state_.rate_lp);
+  if (state_.iron_open) state_.iron_rotation_rad += wn * dt;
+  state_.time_s += dt;
+}
+
+void AhrsFilter::flush_propagation() noexcept {
+  if (!(state_.prop_dt > 0.0)) return;
   Mat9& P = state_.P;
-  const Mat3 A = C_n_b * dt;
+  const Mat3& A = state_.prop_A;
   const Eigen::Matrix<double, 3, 9> AP = A * P.middleRows<3>(3);  // A * [P_bt P_bb P_bd]
   P.topRows<3>() -= AP;
   P.leftCols<3>() -= AP.transpose();
   P.topLeftCorner<3, 3>() += AP.middleCols<3>(3) * A.transpose();
-  const double q_t = (coeff_.q_theta_white + coeff_.q_theta_rate * w.squaredNorm()) * dt;
+  const double dt = state_.prop_dt;
   const double q_b = coeff_.q_bias * dt;
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
   const double q_d =
       state_.iron_open ? settings_.params.mag_iron_rw_rel * settings_.params.mag_iron_rw_rel * Fd * Fd * dt : 0.0;
   for (int i = 0; i < 3; ++i) {
-    P(i, i) += q_t;
+    P(i, i) += state_.prop_q_theta;
     P(i + 3, i + 3) += q_b;
     P(i + 6, i + 6) += q_d;
   }
-  const double a = alphas(dt).acc;
-  state_.rate_lp += a * (w.norm() - state_.rate_lp);
-  if (state_.iron_open) state_.iron_rotation_rad += w.norm() * dt;
-  state_.time_s += dt;
+  state_.prop_A.setZero();
+  state_.prop_q_theta = 0.0;
+  state_.prop_dt = 0.0;
 }
 
-void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
+void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
+  strapdown(w_b, dt);
+  flush_propagation();
+}
+
+void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const AhrsParams& p = settings_.params;
   const double g = p.gravity_m_s2;
   const Vec3 f_n = state_.q_n_b * f_b;
@@ -252,8 +269,17 @@ void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
   state_.acc_lp_n += a * (f_n - state_.acc_lp_n);
   if (std::abs(f_b.norm() - g) > p.acc_reject_rel * g) {
     sample_flags_ |= kAhrsAccRejected;
-    return;
+  } else {
+    state_.acc_usable = true;
   }
+}
+
+void AhrsFilter::acc_measurement(double dt) noexcept {
+  // dt: the time since the previous accelerometer measurement update (the epoch).
+  const AhrsParams& p = settings_.params;
+  const double g = p.gravity_m_s2;
+  if (!state_.acc_usable) return;
+  state_.acc_usable = false;
   const double n = state_.acc_lp_n.norm();
   if (!(n > 0.1 * g)) return;
   const Vec3 u = state_.acc_lp_n / n;  // estimate-frame direction of the specific force, ideally (0, 0, -1)
@@ -282,9 +308,15 @@ void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
   correct(dx);
 }
 
+void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
+  flush_propagation();
+  acc_prefilter(f_b, dt);
+  acc_measurement(dt);
+}
+
 void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
-  // At rest the gyro reads its bias: z = w_b - b_g = delta_b_g + noise, variance N_g^2 / dt per axis (plus a floor
-  // for residual motion of 0.01 deg/s).
+  // At rest the gyro reads its bias: z = w_b - b_g = delta_b_g + noise, w_b the mean rate over dt, variance
+  // N_g^2 / dt per axis (plus a floor of (1.7e-4 rad/s)^2 for residual motion, 0.01 deg/s).
   const double R = coeff_.q_theta_white / dt + 3e-8;
   Mat9& P = state_.P;
   Vec9 dx = Vec9::Zero();
@@ -335,6 +367,7 @@ void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noex
 }
 
 void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
+  flush_propagation();
   const AhrsParams& p = settings_.params;
   const Vec3 m_c = m_b - state_.iron_b;
   const Mat3 C_n_b = state_.q_n_b.toRotationMatrix();
@@ -467,7 +500,10 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
 }
 
 AhrsOutput AhrsFilter::output() const noexcept {
-  return detail::ahrs_output(state_.q_n_b, state_.P.topLeftCorner<3, 3>(), state_.bias_b, declination_, sample_flags_);
+  // The attitude covariance including the propagation not yet applied (first order: the noise of this epoch).
+  Mat3 P_tt = state_.P.topLeftCorner<3, 3>();
+  P_tt.diagonal().array() += state_.prop_q_theta;
+  return detail::ahrs_output(state_.q_n_b, P_tt, state_.bias_b, declination_, sample_flags_);
 }
 
 namespace detail {
@@ -529,8 +565,8 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     const double extra = (w_b - state_.bias_b).norm() * dt + 0.01 * dt;
     for (int i = 0; i < 3; ++i) state_.P(i, i) += extra * extra;
   }
-  update_gyr(w_b, dt);
-  update_acc(f_b, dt);
+  strapdown(w_b, dt);
+  acc_prefilter(f_b, dt);
   // Rest detection on the low-passed deviations.
   {
     const double a = alphas(dt).rest;
@@ -542,13 +578,32 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     state_.rest_time_s = still ? state_.rest_time_s + dt : 0.0;
     if (state_.rest_time_s >= p.rest_time_s) {
       sample_flags_ |= kAhrsRest;
-      rest_update(w_b, dt);
+      state_.rest_gyro_sum += w_b * dt;
+      state_.rest_sum_s += dt;
     }
   }
   state_.mag_elapsed_s += dt;
   if (mag_new) {
-    update_mag(m_b, state_.mag_elapsed_s);
-    state_.mag_elapsed_s = 0.0;
+    state_.mag_pending = m_b;
+    state_.has_mag_pending = true;
+  }
+  // Measurement updates once per epoch (update_interval_s): the low-passed gravity and the correlated
+  // magnetometer errors carry no more information at a higher rate (their variances are scaled to the epoch).
+  state_.epoch_s += dt;
+  if (state_.epoch_s >= p.update_interval_s) {
+    flush_propagation();
+    acc_measurement(state_.epoch_s);
+    if (state_.rest_sum_s > 0.0) {
+      rest_update(state_.rest_gyro_sum / state_.rest_sum_s, state_.rest_sum_s);
+      state_.rest_gyro_sum.setZero();
+      state_.rest_sum_s = 0.0;
+    }
+    if (state_.has_mag_pending) {
+      update_mag(state_.mag_pending, state_.mag_elapsed_s);
+      state_.mag_elapsed_s = 0.0;
+      state_.has_mag_pending = false;
+    }
+    state_.epoch_s = 0.0;
   }
   sample_flags_ |= state_.mag_flags;
   if (state_.time_s < p.init_time_s) sample_flags_ |= kAhrsInit;

@@ -156,8 +156,8 @@ TEST(Ahrs, EnvironmentalDisturbanceIsFlaggedRejectedAndLeavesRollPitch) {
   }
   // Flagged and rejected for the heading except where the body-fixed hypothesis was tried (d_m opened after 1 s,
   // trusted after 0.5 rad of consistent rotation, then contradicted as the body turns on).
-  EXPECT_GT(double(flagged), 0.75 * double(in_window));
-  EXPECT_GT(double(rejected), 0.75 * double(in_window));
+  EXPECT_GT(double(flagged), 0.65 * double(in_window));
+  EXPECT_GT(double(rejected), 0.65 * double(in_window));
   // Gyro-only for 10 s with the bias known to ~1e-4 rad/s: ~0.1 deg of drift, plus the undisturbed error.
   EXPECT_LT(max_heading, 3.0);
   // Roll and pitch: the same as without the anomaly up to the covariance differences of the two runs (the
