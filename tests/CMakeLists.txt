@@ -62,4 +62,4 @@ target_compile_definitions(validate_ahrs PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_S
 add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
-maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp)
+maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp)

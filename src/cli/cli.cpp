@@ -22,6 +22,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     register_heading_command(app, ctx);
     register_budget_command(app, ctx);
     register_calibrate_command(app, ctx);
+    register_ahrs_command(app, ctx);
 
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments in reverse order
     try {

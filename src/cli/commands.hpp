@@ -23,5 +23,7 @@ void register_budget_command(CLI::App& app, Context& ctx);
 void register_calibrate_command(CLI::App& app, Context& ctx);
 /// Registers `field` and `grid`.
 void register_field_commands(CLI::App& app, Context& ctx);
+/// Registers `ahrs`.
+void register_ahrs_command(CLI::App& app, Context& ctx);
 
 }  // namespace maghead::cli
