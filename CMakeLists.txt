@@ -34,7 +34,7 @@ elseif(MAGHEAD_SANITIZE)
   target_link_options(maghead_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
-add_subdirectory(src)
+add_subdirectory(src)  # the layer libraries and the maghead umbrella (docs/architecture.md)
 
 if(MAGHEAD_BUILD_APPS)
   find_package(CLI11 REQUIRED)
@@ -59,7 +59,7 @@ endif()
 
 # ---- install and export: find_package(maghead) gives maghead::maghead ----
 install(DIRECTORY include/maghead DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS maghead EXPORT magheadTargets
+install(TARGETS maghead ${MAGHEAD_LAYER_TARGETS} EXPORT magheadTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

@@ -9,6 +9,7 @@
 #include "maghead/error.hpp"
 #include "maghead/json_input.hpp"
 #include "maghead/scenario.hpp"
+#include "maghead/scenario_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -155,10 +155,8 @@ struct BudgetInput {
   std::optional<BudgetSigma> sigma;
 };
 
-/// Parses the budget schema: the scenario keys plus `sigma` {roll_deg, pitch_deg, declination_deg (number or
-/// "model"), anomaly_uT, hard_iron_uT, soft_iron, noise_uT}, all optional, each >= 0. Throws InputError naming
-/// `source` and the key (unknown key, negative sigma, "model" without a model-based earth_field).
-BudgetInput budget_input_from_json(const nlohmann::json& j, const std::string& source);
+/// Reads a budget file (the schema of budget_input_from_json, maghead/budget_io.hpp). Throws InputError naming the
+/// file and the key.
 BudgetInput load_budget_file(const std::string& path);
 
 /// The geomagnetic model's 1-sigma declination uncertainty (rad) at the query's position and date. Throws

@@ -17,7 +17,6 @@
 /// Units: the field values in any one consistent unit (uT, nT, counts); every field-valued output is in that unit.
 /// Poor data never throws: the result carries status, reason and a suggestion of a simpler model.
 #include <cstddef>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -133,8 +132,6 @@ CalibrationResult calibrate_with_attitude(std::span<const Vec3> m_m_b, std::span
 /// longitude) that the directions of the vectors hit. Zero vectors are ignored.
 double direction_coverage(std::span<const Vec3> v);
 
-/// The calibration file / `--json` object: the required keys of calibration_io.hpp when status is ok, and the
-/// informative keys (method, status, quality figures, notes; reason and suggested_model when refused).
-nlohmann::json calibration_result_json(const CalibrationResult& r);
+/// The result as JSON (the calibration file): calibration_result_json in maghead/calibration_json.hpp.
 
 }  // namespace maghead

@@ -36,6 +36,11 @@ inline constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 constexpr double deg_to_rad(double deg) noexcept { return deg * kRadPerDeg; }
 constexpr double rad_to_deg(double rad) noexcept { return rad * kDegPerRad; }
 
+/// Nanotesla (the geomagnetic models' unit) per microtesla (the scenario and calibration unit).
+inline constexpr double kNanoteslaPerMicrotesla = 1000.0;
+/// nT to uT: one correctly rounded division (the only conversion used by maghead).
+constexpr double nT_to_uT(double nT) noexcept { return nT / kNanoteslaPerMicrotesla; }
+
 /// Wraps an angle into the heading range [0, 2 pi). Returns +0 for -0 and for inputs that round to 2 pi.
 double wrap_heading_rad(double angle_rad) noexcept;
 /// Wraps an angle into the heading range [0, 360).

@@ -13,6 +13,12 @@
 #include <string>
 #include <string_view>
 
+#include "maghead/error.hpp"
+
+namespace maghead {
+struct ModelFieldQuery;  // maghead/scenario.hpp
+}
+
 namespace maghead::geomag {
 
 /// 1-sigma uncertainty of each element from the model's published error model (WMM/WMMHR); for models without
@@ -52,13 +58,55 @@ inline constexpr std::string_view kDefaultModel = "wmm2025";
 /// Throws InputError prefixed with `where` for anything else.
 double parse_date(std::string_view text, const std::string& where);
 
+/// A date outside a model's validity without `extrapolate` (check_query). The message says what is wrong; the
+/// caller says how to change it (the CLI: --extrapolate; a scenario file: "extrapolate": true).
+class OutsideValidity : public InputError {
+ public:
+  using InputError::InputError;
+};
+
 /// Validity of a query: latitude in [-90, 90], finite longitude, height in [-10, 1000] km, and the date inside the
-/// model's validity unless `extrapolate`. Throws InputError prefixed with `where`, giving the valid range.
+/// model's validity unless `extrapolate`. Throws InputError prefixed with `where`, giving the valid range
+/// (OutsideValidity for the date).
 void check_query(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year,
                  bool extrapolate, const std::string& where);
 
 /// Evaluates the model (no checks: call check_query first for user input).
 FieldPoint evaluate(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year);
+
+/// One evaluation of a model for user input: the model, the date as a decimal year and the elements.
+struct Lookup {
+  std::shared_ptr<const Model> model;
+  double decimal_year = 0.0;
+  FieldPoint point;
+};
+
+/// The model lookup: resolve_model(model), parse_date(date), check_query, evaluate. Throws InputError prefixed
+/// with `where` (OutsideValidity for a date outside the model's validity without `extrapolate`).
+Lookup lookup(const std::string& model, double lat_deg, double lon_deg, double height_km, std::string_view date,
+              bool extrapolate, const std::string& where);
+/// The same with an already resolved model.
+Lookup lookup(std::shared_ptr<const Model> model, double lat_deg, double lon_deg, double height_km,
+              std::string_view date, bool extrapolate, const std::string& where);
+
+}  // namespace maghead::geomag
+
+namespace maghead {
+
+/// A scenario's model-based Earth field in the scenario's units: B_E in uT, declination and dip in radians.
+struct ModelElements {
+  double F_uT = 0.0;
+  double declination_rad = 0.0;
+  double dip_rad = 0.0;
+};
+
+/// Evaluates the model of a scenario's `earth_field: {"model": ...}` block (geomag::lookup). Throws InputError
+/// prefixed with `where`.
+ModelElements evaluate_scenario_model(const ModelFieldQuery& q, const std::string& where);
+
+}  // namespace maghead
+
+namespace maghead::geomag {
 
 /// The model's name and validity (for messages and JSON output).
 std::string model_name(const Model& m);

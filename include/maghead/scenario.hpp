@@ -6,7 +6,6 @@
 ///
 /// Units: angles in radians, fields in microtesla (any consistent unit works in the library; the JSON schema and
 /// the CLI use uT).
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 
@@ -68,15 +67,6 @@ struct ScenarioResult {
 /// Runs the chain. Never throws; check heading_defined.
 ScenarioResult run_scenario(const Scenario& s) noexcept;
 
-/// Parses the scenario schema (docs/scenario.md). Throws InputError naming `source` and the key.
-/// A model-based `earth_field` is evaluated with the built-in geomagnetic models.
-Scenario scenario_from_json(const nlohmann::json& j, const std::string& source);
-/// Reads the scenario keys of `o` without rejecting the others (for schemas that extend the scenario, such as the
-/// budget's `sigma` block); the caller reads its own keys and then calls o.finish().
-Scenario scenario_from_object(class JsonObject& o);
-Scenario load_scenario_file(const std::string& path);
-
-/// The result as the JSON object of `maghead scenario --json` (keys in docs/scenario.md).
-nlohmann::json scenario_result_json(const ScenarioResult& r);
+/// The JSON side (scenario_from_json, load_scenario_file, scenario_result_json) is maghead/scenario_io.hpp.
 
 }  // namespace maghead

@@ -1,7 +1,9 @@
 // The budget schema: a scenario file with an optional `sigma` block.
 #include "maghead/budget.hpp"
+#include "maghead/budget_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/json_input.hpp"
+#include "maghead/scenario_io.hpp"
 
 namespace maghead {
 

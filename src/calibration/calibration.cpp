@@ -1,5 +1,6 @@
 // Magnetometer-only calibration (sphere, diagonal, ellipsoid), coverage, names and the result JSON.
 #include "maghead/calibration.hpp"
+#include "maghead/calibration_json.hpp"
 
 #include <fmt/format.h>
 

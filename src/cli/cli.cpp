@@ -5,12 +5,42 @@
 #include <ostream>
 
 #include "commands.hpp"
+#include "io.hpp"
 #include "maghead/error.hpp"
+#include "maghead/geomag.hpp"
 
 namespace maghead::cli {
 
+namespace {
+
+// The exit code once standard output is flushed: a failed write of any byte is exit 2 with the OS reason, whatever
+// the command returned (it never exits 0 unless all its output was written).
+int flushed(std::ostream& out, std::ostream& err, int code) {
+  try {
+    check_written(out, kStdoutName);
+  } catch (const InputError& e) {
+    err << "maghead: error: " << e.what() << '\n';
+    return kExitBadInput;
+  }
+  return code;
+}
+
+int run_unflushed(const std::vector<std::string>& args, Context& ctx);
+
+}  // namespace
+
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   Context ctx{out, err};
+  const int code = run_unflushed(args, ctx);
+  if (ctx.write_error_reported) return code;
+  return flushed(out, err, code);
+}
+
+namespace {
+
+int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
+  std::ostream& out = ctx.out;
+  std::ostream& err = ctx.err;
   try {
     CLI::App app{"maghead: magnetometer and accelerometer readings to true heading, with the error to expect",
                  "maghead"};
@@ -43,6 +73,13 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
       return kExitBadInput;
     }
     return ctx.exit_code;
+  } catch (const WriteError& e) {
+    err << "maghead: error: " << e.what() << '\n';
+    ctx.write_error_reported = true;
+    return kExitBadInput;
+  } catch (const geomag::OutsideValidity& e) {
+    err << "maghead: error: " << e.what() << " (--extrapolate evaluates it anyway)\n";
+    return kExitBadInput;
   } catch (const InputError& e) {
     err << "maghead: error: " << e.what() << '\n';
     return kExitBadInput;
@@ -51,5 +88,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     return kExitInternal;
   }
 }
+
+}  // namespace
 
 }  // namespace maghead::cli

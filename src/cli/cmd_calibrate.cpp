@@ -2,17 +2,18 @@
 // calibrate_with_attitude, calibration.hpp), written as the calibration file of calibration_io.hpp.
 #include <fmt/format.h>
 
-#include <fstream>
 #include <memory>
 #include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
 
-#include "columns.hpp"
 #include "commands.hpp"
+#include "io.hpp"
+#include "log_input.hpp"
 #include "maghead/attitude.hpp"
 #include "maghead/calibration.hpp"
+#include "maghead/calibration_json.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
 #include "maghead/error.hpp"
@@ -25,8 +26,6 @@ namespace {
 
 // Bad-row messages printed before the rest are only counted.
 constexpr std::size_t kMaxRowMessages = 10;
-// The geomagnetic model gives nT; the data are assumed to be in uT.
-constexpr double kNanoteslaPerMicrotesla = 1000.0;
 
 struct CalibrateOptions {
   std::string input, output, columns, model_name = "ellipsoid", loss = "cauchy", field_ned, date;
@@ -65,40 +64,33 @@ RobustLoss parse_loss(const std::string& name) {
   throw InputError("--robust: '" + name + "' is not one of cauchy, huber, none");
 }
 
-// Reads the columns `names` of the current row into out; on a bad field prints a message (up to the limit) and
-// returns false.
-bool read_fields(const CsvReader& csv, const std::vector<std::size_t>& cols, const std::vector<const char*>& names,
-                 double* out, Recording& rec, std::ostream& err) {
-  std::string reason;
-  if (!csv.row_error().empty()) reason = csv.row_error();
-  for (std::size_t k = 0; reason.empty() && k < cols.size(); ++k) {
-    if (cols[k] >= csv.size()) {
-      reason = fmt::format("column '{}': missing field", names[k]);
-    } else if (const NumberStatus s = parse_number(csv.field(cols[k]), out[k]); s != NumberStatus::ok) {
-      reason = fmt::format("column '{}': {}", names[k], describe(s));
-    }
-  }
-  if (reason.empty()) return true;
-  if (rec.bad_rows++ < kMaxRowMessages) err << "maghead: " << csv.where() << reason << "; row skipped\n";
-  return false;
-}
+// The columns --columns may name in this command.
+constexpr std::string_view kRoles[] = {"mx", "my", "mz", "roll_deg", "pitch_deg", "yaw_deg"};
 
-Recording read_recording(const CalibrateOptions& o, bool with_attitude, std::ostream& err) {
-  std::ifstream in(o.input, std::ios::binary);
-  if (!in) throw InputError(o.input + ": cannot open");
-  CsvReader csv(in, o.input);
-  const ColumnMap map = parse_column_map(o.columns);
+Recording read_recording(const CalibrateOptions& o, bool with_attitude, BadRows& bad, LogInput& in) {
   std::vector<const char*> names = {"mx", "my", "mz"};
   if (with_attitude) names.insert(names.end(), {"roll_deg", "pitch_deg", "yaw_deg"});
   std::vector<std::size_t> cols;
   cols.reserve(names.size());
-  for (const char* n : names) cols.push_back(require_column(csv, map, n));
+  for (const char* n : names) cols.push_back(in.require(n));
 
   Recording rec;
   double v[6] = {};
-  while (csv.next()) {
+  std::string reason;
+  while (in.next()) {
     ++rec.rows;
-    if (!read_fields(csv, cols, names, v, rec, err)) continue;
+    bool good = in.complete();
+    if (!good) reason = in.problem();
+    for (std::size_t k = 0; good && k < cols.size(); ++k) good = in.number(cols[k], names[k], v[k], reason);
+    if (good && !within_sensor_range(Vec3(v[0], v[1], v[2]))) {
+      good = false;
+      reason = kTooLarge;
+    }
+    if (!good) {
+      ++rec.bad_rows;
+      bad.add(in.line(), reason);
+      continue;
+    }
     const Vec3 m(v[0], v[1], v[2]);
     // A magnetometer slower than the log repeats its last value: keep each update once.
     if (!o.keep_repeated && !rec.m_m_b.empty() && m == rec.m_m_b.back()) {
@@ -108,8 +100,6 @@ Recording read_recording(const CalibrateOptions& o, bool with_attitude, std::ost
     rec.m_m_b.push_back(m);
     if (with_attitude) rec.C_b_n.push_back(dcm_body_from_nav({deg_to_rad(v[3]), deg_to_rad(v[4]), deg_to_rad(v[5])}));
   }
-  if (rec.bad_rows > kMaxRowMessages)
-    err << "maghead: " << o.input << ": " << rec.bad_rows - kMaxRowMessages << " more bad rows skipped\n";
   return rec;
 }
 
@@ -138,13 +128,12 @@ Reference reference_field(const CalibrateOptions& o) {
   } else if (point) {
     if (!o.lat_opt->count() || !o.lon_opt->count() || !o.date_opt->count())
       throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
-    const auto model = geomag::resolve_model(o.geomag_model);
-    const double year = geomag::parse_date(o.date, "--date: ");
-    geomag::check_query(*model, o.lat_deg, o.lon_deg, o.height_km, year, o.extrapolate, "--lat/--lon/--date: ");
-    const geomag::FieldPoint fp = geomag::evaluate(*model, o.lat_deg, o.lon_deg, o.height_km, year);
-    r.m_n = Vec3(fp.X_nT, fp.Y_nT, fp.Z_nT) / kNanoteslaPerMicrotesla;
-    r.magnitude = fp.F_nT / kNanoteslaPerMicrotesla;
-    r.source = fmt::format("{} at {}, {}, {} km, {} (uT assumed)", geomag::model_name(*model), round_trip(o.lat_deg),
+    const geomag::Lookup l =
+        geomag::lookup(o.geomag_model, o.lat_deg, o.lon_deg, o.height_km, o.date, o.extrapolate, "--lat/--lon/--date");
+    const geomag::FieldPoint& fp = l.point;
+    r.m_n = Vec3(nT_to_uT(fp.X_nT), nT_to_uT(fp.Y_nT), nT_to_uT(fp.Z_nT));
+    r.magnitude = nT_to_uT(fp.F_nT);
+    r.source = fmt::format("{} at {}, {}, {} km, {} (uT assumed)", geomag::model_name(*l.model), round_trip(o.lat_deg),
                            round_trip(o.lon_deg), round_trip(o.height_km), o.date);
   }
   return r;
@@ -188,9 +177,13 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   opt.field_magnitude = ref.magnitude;
   if (ref.m_n) opt.horizontal_field = std::hypot(ref.m_n->x(), ref.m_n->y());
 
-  const Recording rec = read_recording(o, aided, ctx.err);
+  refuse_same_file(o.input, o.output);
+  LogInput in(o.input, o.columns, kRoles);
+  BadRows bad(ctx.err, in.name(), kMaxRowMessages, "row skipped");
+  const Recording rec = read_recording(o, aided, bad, in);
+  bad.finish(rec.rows, "skipped");
   ctx.err << fmt::format(
-      "maghead: {}: {} rows, {} bad rows skipped, {} repeated magnetometer rows removed, {} samples\n", o.input,
+      "maghead: {}: {} rows, {} bad rows skipped, {} repeated magnetometer rows removed, {} samples\n", in.name(),
       rec.rows, rec.bad_rows, rec.repeated_rows, rec.m_m_b.size());
   const CalibrationResult r =
       aided ? calibrate_with_attitude(rec.m_m_b, rec.C_b_n, *ref.m_n, opt) : calibrate_magnetometer(rec.m_m_b, opt);
@@ -204,17 +197,16 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
     return kExitUndetermined;
   }
   if (!o.output.empty()) {
-    std::ofstream f(o.output, std::ios::binary);
-    if (!f) throw InputError("--output " + o.output + ": cannot write");
-    write_json(f, j);
-    if (!f) throw InputError("--output " + o.output + ": write failed");
+    Output f(o.output, ctx.out);
+    write_json(*f.stream(), j);
+    f.finish();
   }
   if (o.json) {
     write_json(ctx.out, j);
   } else {
     print_table(ctx.out, o, r, ref);
   }
-  return kExitOk;
+  return rec.bad_rows > 0 ? kExitBadInput : kExitOk;  // the result is written; the bad rows make it exit 2
 }
 
 }  // namespace
@@ -222,11 +214,12 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
 void register_calibrate_command(CLI::App& app, Context& ctx) {
   auto o = std::make_shared<CalibrateOptions>();
   CLI::App* c = app.add_subcommand("calibrate", "Estimate hard iron and soft iron from a magnetometer recording");
-  c->add_option("--input", o->input, "CSV with columns mx,my,mz (any one unit), optionally roll_deg,pitch_deg,yaw_deg")
+  c->add_option("--input", o->input,
+                "CSV ('-': standard input) with columns mx,my,mz (any one unit), optionally roll_deg,pitch_deg,yaw_deg")
       ->required();
   o->model_opt =
       c->add_option("--model", o->model_name, "sphere | diagonal | ellipsoid | attitude-aided")->capture_default_str();
-  o->magnitude_opt = c->add_option("--field-magnitude", o->field_magnitude,
+  o->magnitude_opt = c->add_option("--field-norm,--field-magnitude", o->field_magnitude,
                                    "Reference field magnitude F, in the unit of the data (else det W = 1)");
   o->ned_opt = c->add_option("--field-ned", o->field_ned, "Nav-frame field N,E,D in the unit of the data");
   o->lat_opt = c->add_option("--lat", o->lat_deg, "Latitude for the geomagnetic reference magnitude, deg (data in uT)");
@@ -239,7 +232,8 @@ void register_calibrate_command(CLI::App& app, Context& ctx) {
   c->add_option("--robust", o->loss, "Robust loss of the refinement: cauchy | huber | none")->capture_default_str();
   c->add_flag("--keep-repeated", o->keep_repeated, "Keep rows that repeat the previous magnetometer value");
   c->add_flag("--json", o->json, "Print the calibration JSON instead of the table");
-  c->add_option("--output", o->output, "Write the calibration JSON file (for maghead heading --calibration)");
+  c->add_option("--output", o->output,
+                "Write the calibration JSON file (for maghead heading --calibration; '-': standard output)");
   c->callback([&ctx, o] { ctx.exit_code = run_calibrate(ctx, *o); });
 }
 

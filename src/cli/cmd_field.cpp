@@ -6,7 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <fstream>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -14,8 +14,10 @@
 #include <thread>
 #include <vector>
 
-#include "columns.hpp"
 #include "commands.hpp"
+#include "csv_writer.hpp"
+#include "io.hpp"
+#include "log_input.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
 #include "maghead/error.hpp"
@@ -77,13 +79,6 @@ std::string element_key(const std::string& name) {
   throw InputError("--element: unknown element '" + name + "' (one of " + keys + ")");
 }
 
-std::string csv_escape(std::string_view s) {
-  if (s.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(s);
-  std::string out = "\"";
-  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
 std::string join_csv(const std::vector<std::string>& v) {
   std::string s;
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + v[i];
@@ -127,7 +122,7 @@ void warn_zone(std::ostream& err, const FieldPoint& p) {
 struct FieldOptions {
   std::optional<double> lat_deg, lon_deg;
   double height_km = 0.0;
-  std::string date, model{geomag::kDefaultModel}, input, columns;
+  std::string date, model{geomag::kDefaultModel}, input, output, columns;
   bool json = false, extrapolate = false;
 };
 
@@ -197,56 +192,65 @@ int run_point(Context& ctx, const FieldOptions& o) {
 
 // ---- maghead field --input: a CSV of points ----
 
+constexpr std::string_view kBatchRoles[] = {"date", "lat_deg", "lon_deg", "height_km"};
+
+// Bad rows get an empty result row (the input's fields, empty elements), so that output rows line up with input
+// rows; they are reported and make the command exit 2 at the end.
 int run_batch(Context& ctx, const FieldOptions& o) {
   if (o.lat_deg || o.lon_deg || !o.date.empty())
     throw InputError("field: --input takes the position and date from its columns: drop --lat/--lon/--date");
   if (o.json) throw InputError("field: --json is for one point; --input writes CSV");
+  refuse_same_file(o.input, o.output);
   const auto model = geomag::resolve_model(o.model);
-  std::ifstream in(o.input, std::ios::binary);
-  if (!in) throw InputError(o.input + ": cannot open");
-  CsvReader csv(in, o.input);
-  const ColumnMap map = parse_column_map(o.columns);
-  const std::size_t c_date = require_column(csv, map, "date"), c_lat = require_column(csv, map, "lat_deg"),
-                    c_lon = require_column(csv, map, "lon_deg"), c_h = require_column(csv, map, "height_km");
-  std::vector<std::string> header;
-  for (const auto& h : csv.header()) header.push_back(csv_escape(h));
+  LogInput in(o.input, o.columns, kBatchRoles);
+  const std::size_t c_date = in.require("date"), c_lat = in.require("lat_deg"), c_lon = in.require("lon_deg"),
+                    c_h = in.require("height_km");
+  Output output(o.output, ctx.out);
+  CsvWriter out(output.stream(), output.name(), in.live());
   const std::vector<std::string> keys = all_element_keys();
+  std::vector<std::string> header = in.header();
   header.insert(header.end(), keys.begin(), keys.end());
-  ctx.out << join_csv(header) << '\n';
-  std::size_t bad = 0;
+  out.header(header);
+  BadRows bad(ctx.err, in.name(), std::numeric_limits<std::size_t>::max(), "empty result row");
   ZoneCount zones;
-  auto number = [&](std::size_t col, const char* name) {
-    double v = 0;
-    const NumberStatus st = parse_number(csv.field(col), v);
-    if (st != NumberStatus::ok) throw InputError(fmt::format("{}column '{}': {}", csv.where(), name, describe(st)));
-    return v;
-  };
-  while (csv.next()) {
-    try {
-      if (!csv.row_error().empty()) throw InputError(csv.where() + csv.row_error());
-      if (csv.size() != csv.header().size())
-        throw InputError(fmt::format("{}{} fields, the header has {}", csv.where(), csv.size(), csv.header().size()));
-      const double lat = number(c_lat, "lat_deg"), lon = number(c_lon, "lon_deg"), h = number(c_h, "height_km");
-      const std::string where = csv.where();
-      const double year = geomag::parse_date(csv.field(c_date), where.substr(0, where.size() - 2));
-      geomag::check_query(*model, lat, lon, h, year, o.extrapolate, where.substr(0, where.size() - 2));
-      const FieldPoint p = geomag::evaluate(*model, lat, lon, h, year);
-      zones.add(p.zone, where.substr(0, where.size() - 2));
-      std::string line;
-      for (std::size_t i = 0; i < csv.size(); ++i) line += (i ? "," : "") + csv_escape(csv.field(i));
-      for (const std::string& k : keys) line += "," + element_text(p, k);
-      ctx.out << line << '\n';
-    } catch (const InputError& e) {
-      ++bad;
-      ctx.err << "maghead: error: " << e.what() << '\n';
+  std::size_t rows = 0;
+  std::string reason;
+  while (in.next()) {
+    ++rows;
+    const std::string where = in.name() + ":" + std::to_string(in.line());
+    std::optional<FieldPoint> p;
+    double lat = 0, lon = 0, h = 0;
+    if (!in.complete()) {
+      reason = in.problem();
+    } else if (in.number(c_lat, "lat_deg", lat, reason) && in.number(c_lon, "lon_deg", lon, reason) &&
+               in.number(c_h, "height_km", h, reason)) {
+      try {
+        p = geomag::lookup(model, lat, lon, h, in.field(c_date), o.extrapolate, where).point;
+      } catch (const InputError& e) {
+        reason = std::string(e.what()).substr(where.size() + 2);  // the message without its "FILE:LINE: "
+      }
     }
+    for (std::size_t i = 0; i < in.header().size(); ++i) {
+      if (i) out.comma();
+      if (i < in.size()) out.field(in.field(i));
+    }
+    if (p) {
+      zones.add(p->zone, where);
+      for (const std::string& k : keys) {
+        out.comma();
+        out.text() += element_text(*p, k);
+      }
+    } else {
+      bad.add(in.line(), reason);
+      out.text().append(keys.size(), ',');
+    }
+    out.end_row();
   }
+  out.flush();
+  output.finish();
   zones.warn(ctx.err);
-  if (bad > 0) {
-    ctx.err << fmt::format("maghead: {} bad row(s) in {} skipped; the other rows were written\n", bad, o.input);
-    return kExitBadInput;
-  }
-  return kExitOk;
+  bad.finish(rows, "written as empty result rows");
+  return bad.count() > 0 ? kExitBadInput : kExitOk;
 }
 
 // ---- maghead grid ----
@@ -342,8 +346,11 @@ void register_field_commands(CLI::App& app, Context& ctx) {
   f->add_option("--lon", o->lon_deg, "Longitude, deg, positive east");
   f->add_option("--height-km", o->height_km, "Height above the WGS84 ellipsoid, km (default 0; -10 to 1000)");
   f->add_option("--date", o->date, "Decimal year (2025.5) or YYYY-MM-DD (default: today, UTC)");
-  f->add_option("--model", o->model, "wmm2025 (default), wmmhr2025, igrf14, or a .COF / igrfNNcoeffs.txt file");
-  f->add_option("--input", o->input, "CSV with columns date,lat_deg,lon_deg,height_km (others passed through)");
+  f->add_option("--geomag-model,--model", o->model,
+                "wmm2025 (default), wmmhr2025, igrf14, or a .COF / igrfNNcoeffs.txt file");
+  f->add_option("--input", o->input,
+                "CSV ('-': standard input) with columns date,lat_deg,lon_deg,height_km (others passed through)");
+  f->add_option("--output", o->output, "Output CSV for --input (default or '-': standard output)");
   f->add_option("--columns", o->columns, "Column names for --input: canonical=Header Name,...");
   f->add_flag("--json", o->json, "Print one JSON object");
   f->add_flag("--extrapolate", o->extrapolate, "Evaluate outside the model's validity");
@@ -355,7 +362,7 @@ void register_field_commands(CLI::App& app, Context& ctx) {
   gr->add_option("--lon-range", g->lon_range, "A:B:STEP longitudes, deg (B included)")->required();
   gr->add_option("--height-km", g->height_km, "Height above the WGS84 ellipsoid, km (default 0)");
   gr->add_option("--date", g->date, "Decimal year or YYYY-MM-DD (default: today, UTC)");
-  gr->add_option("--model", g->model, "wmm2025 (default), wmmhr2025, igrf14, or a coefficient file");
+  gr->add_option("--geomag-model,--model", g->model, "wmm2025 (default), wmmhr2025, igrf14, or a coefficient file");
   gr->add_option("--element", g->element, "One element only (D, I, F, H, X, Y, Z, GV, Ddot, ... or a JSON key)");
   gr->add_flag("--extrapolate", g->extrapolate, "Evaluate outside the model's validity");
   gr->callback([&ctx, g] { ctx.exit_code = run_grid(ctx, *g); });

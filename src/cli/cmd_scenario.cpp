@@ -8,6 +8,7 @@
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/scenario.hpp"
+#include "maghead/scenario_io.hpp"
 #include "output.hpp"
 
 namespace maghead::cli {

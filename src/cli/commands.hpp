@@ -11,6 +11,7 @@ struct Context {
   std::ostream& out;
   std::ostream& err;
   int exit_code = 0;
+  bool write_error_reported = false;  ///< a WriteError was reported (cli::run does not report it twice)
 };
 
 /// Registers `example` and `scenario`.

@@ -94,10 +94,9 @@ void check_query(const Model& m, double lat_deg, double lon_deg, double height_k
         fmt::format("{}: height {} km outside [{}, {}] km", where, height_km, kMinHeight_km, kMaxHeight_km));
   if (!std::isfinite(decimal_year)) throw InputError(fmt::format("{}: date {} is not finite", where, decimal_year));
   if (!extrapolate && !(decimal_year >= m.valid_from_yr() && decimal_year <= m.valid_to_yr()))
-    throw InputError(fmt::format(
-        "{}: date {} outside the validity of {} ({:.1f} to {:.1f}); use --extrapolate (scenario: \"extrapolate\": "
-        "true) to evaluate anyway",
-        where, decimal_year, m.name(), m.valid_from_yr(), m.valid_to_yr()));
+    throw OutsideValidity(
+        fmt::format("{}: date {} outside the validity of {} ({:.1f} to {:.1f}); extrapolation not allowed", where,
+                    decimal_year, m.name(), m.valid_from_yr(), m.valid_to_yr()));
 }
 
 FieldPoint evaluate(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year) {

@@ -1,10 +1,20 @@
-# The per-sample heading pipeline (axis mapping, calibration, levelling, tilt compensation, declination, flags).
-target_sources(maghead PRIVATE
-  axes.cpp
-  pipeline.cpp
+# pipeline: the per-sample heading pipeline (axis mapping, calibration, levelling, tilt compensation, declination,
+# flags) and the reference policy. Uses core, geomag and calibration.
+maghead_layer(pipeline
+  SOURCES
+    axes.cpp
+    pipeline.cpp
+    heading_stats.cpp
+    reference_policy.cpp
+  HEADERS
+    axes.hpp
+    pipeline.hpp
+    heading_stats.hpp
+    reference_policy.hpp
+  USES core geomag calibration
 )
 # The block kernel (pipeline.cpp) is written with selects instead of branches so that GCC vectorises it; two flags
 # let it: -fno-math-errno (the square roots never see a negative argument, and nothing reads errno) and
 # -fno-trapping-math (both sides of a select may be evaluated; nothing reads the floating-point exception flags).
 # Neither changes a result: no reassociation, no contraction, IEEE rounding as before.
-set_source_files_properties(pipeline.cpp TARGET_DIRECTORY maghead PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(pipeline.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

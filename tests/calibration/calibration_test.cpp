@@ -5,6 +5,7 @@
 
 #include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
+#include "maghead/calibration_json.hpp"
 #include "maghead/field.hpp"
 #include "maghead/scenario.hpp"
 #include "simulate.hpp"

@@ -108,14 +108,17 @@ TEST(CliCalibrate, ColumnsMapping) {
   EXPECT_EQ(r.code, 0) << r.err;
 }
 
-TEST(CliCalibrate, BadRowsAreReportedWithTheirLineAndSkipped) {
+// One bad-row policy for every command (issue 14 item 7): reported FILE:LINE: reason, counted, the result of the
+// good rows written, exit 2 at the end.
+TEST(CliCalibrate, BadRowsAreReportedWithTheirLineSkippedAndExit2AfterTheResult) {
   std::string csv = recording_csv(uniform_recording(300));
-  csv += "9,1,2,abc,3,4,5\n9,1,2,3\n";  // line 302: not a number; line 303: missing field
+  csv += "9,1,2,abc,3,4,5\n9,1,2,3\n";  // line 302: not a number; line 303: missing fields
   TempFile in(csv, "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--json"});
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("rec.csv:302: column 'my': not a number; row skipped"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("rec.csv:303: column 'mx': missing field"), std::string::npos) << r.err;
+  ASSERT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["status"], "ok");  // the result of the good rows is written
+  EXPECT_NE(r.err.find("rec.csv:302: column 'my': not a number ('abc') (row skipped)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rec.csv:303: expected 7 fields, got 4 (row skipped)"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("2 bad rows skipped"), std::string::npos) << r.err;
 }
 

@@ -164,8 +164,16 @@ TEST(CliFieldBatch, KeepsGoodRowsReportsBadOnesAndAgreesWithThePointPath) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find(in.path() + ":3: latitude 95"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find(in.path() + ":5: date 2035"), std::string::npos) << r.err;
-  const auto rows = parse_csv(r.out);
-  ASSERT_EQ(rows.size(), 2u);
+  // One output row per input row (issue 15/14: alignment): the bad rows b and d have empty results.
+  const auto all_rows = parse_csv(r.out);
+  ASSERT_EQ(all_rows.size(), 4u);
+  EXPECT_EQ(all_rows[1].at("id"), "b");
+  EXPECT_EQ(all_rows[3].at("id"), "d");
+  for (const char* k : kElementKeys) {
+    EXPECT_TRUE(all_rows[1].at(k).empty()) << k;
+    EXPECT_TRUE(all_rows[3].at(k).empty()) << k;
+  }
+  const std::vector<std::map<std::string, std::string>> rows = {all_rows[0], all_rows[2]};
   EXPECT_EQ(rows[0].at("id"), "a");
   EXPECT_EQ(rows[1].at("id"), "c,1");
   EXPECT_TRUE(rows[0].at("GV_deg").empty());

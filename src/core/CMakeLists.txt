@@ -1,0 +1,27 @@
+# core: conventions, attitude, field, sensor model, heading, scenario chain, calibration file, JSON and CSV input.
+# Uses no other layer.
+maghead_layer(core
+  SOURCES
+    conventions.cpp
+    attitude.cpp
+    field.cpp
+    sensor_model.cpp
+    heading.cpp
+    calibration_io.cpp
+    json_input.cpp
+    csv.cpp
+    scenario.cpp
+  HEADERS
+    types.hpp
+    error.hpp
+    conventions.hpp
+    attitude.hpp
+    field.hpp
+    sensor_model.hpp
+    heading.hpp
+    calibration_io.hpp
+    json_input.hpp
+    csv.hpp
+    scenario.hpp
+)
+target_link_libraries(maghead_core PUBLIC nlohmann_json::nlohmann_json)
