@@ -2,9 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <fcntl.h>
+#include <unistd.h>
 #include <algorithm>
+
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <iostream>
+#include <streambuf>
 
 #include "io.hpp"
 #include "maghead/error.hpp"
@@ -27,11 +33,58 @@ void check_roles(const ColumnMap& map, std::span<const std::string_view> roles) 
         throw InputError("--columns: '" + a->second + "' is mapped to both '" + a->first + "' and '" + b->first + "'");
 }
 
+// A live input (pipe, FIFO, terminal) read as data arrives: a read returns as soon as it holds a whole line (or
+// the input ended), one read(2) at a time, so that each row is processed when it arrives rather than when 64 KiB
+// have. CsvReader takes a short read for the end of its current chunk and the stream's failbit with it;
+// LogInput::next() clears the state before each row, so the next read waits for the next line.
+class LiveInBuf : public std::streambuf {
+ public:
+  explicit LiveInBuf(int fd) : fd_(fd) {}
+  ~LiveInBuf() override {
+    if (fd_ > STDERR_FILENO) ::close(fd_);
+  }
+  LiveInBuf(const LiveInBuf&) = delete;
+  LiveInBuf& operator=(const LiveInBuf&) = delete;
+
+ protected:
+  std::streamsize xsgetn(char* s, std::streamsize n) override {
+    std::streamsize got = 0;
+    while (got < n) {
+      const ssize_t r = ::read(fd_, s + got, static_cast<std::size_t>(n - got));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0) throw std::ios_base::failure(std::strerror(errno));  // badbit: a read error, not the end
+      if (r == 0) break;
+      const bool line_end = std::memchr(s + got, '\n', static_cast<std::size_t>(r)) != nullptr;
+      got += r;
+      if (line_end) break;
+    }
+    return got;
+  }
+  int_type underflow() override {
+    const ssize_t r = ::read(fd_, &one_, 1);
+    if (r <= 0) return traits_type::eof();
+    setg(&one_, &one_, &one_ + 1);
+    return traits_type::to_int_type(one_);
+  }
+
+ private:
+  int fd_;
+  char one_ = 0;
+};
+
 }  // namespace
 
 LogInput::LogInput(const std::string& path, const std::string& columns, std::span<const std::string_view> roles)
     : name_(path == "-" ? kStdinName : path), live_(is_live_input(path)), map_(parse_column_map(columns)) {
   check_roles(map_, roles);
+  if (live_) {
+    const int fd = path == "-" ? STDIN_FILENO : ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw InputError(path + ": cannot open");
+    live_buf_ = std::make_unique<LiveInBuf>(fd);
+    file_ = std::make_unique<std::istream>(live_buf_.get());
+    csv_ = std::make_unique<CsvReader>(*file_, name_);
+    return;
+  }
   if (path == "-") {
     csv_ = std::make_unique<CsvReader>(std::cin, name_);
     return;

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <streambuf>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -53,7 +54,10 @@ class LogInput {
 
   /// The next row (blank lines skipped); false at the end. A read error is InputError (the rows before it were
   /// returned).
-  bool next() { return csv_->next(); }
+  bool next() {
+    if (live_) file_->clear();  // a short read (a live input's line) is not the end
+    return csv_->next();
+  }
   std::size_t line() const { return csv_->line_number(); }
   /// True when the row split and has as many fields as the header; else problem() says why.
   bool complete() const { return csv_->row_error().empty() && csv_->size() == csv_->header().size(); }
@@ -67,6 +71,7 @@ class LogInput {
   std::string name_;
   bool live_ = false;
   std::vector<char> buffer_;
+  std::unique_ptr<std::streambuf> live_buf_;
   std::unique_ptr<std::istream> file_;
   std::unique_ptr<CsvReader> csv_;
   ColumnMap map_;
