@@ -61,3 +61,14 @@ target_include_directories(cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)
 target_compile_definitions(cli_tests PRIVATE MAGHEAD_BINARY="$<TARGET_FILE:maghead_app>"
                                              MAGHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(cli_tests maghead_app)
+
+# The layering holds at compile time: a core source cannot include a geomag header (docs/architecture.md).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp "#include \"maghead/geomag.hpp\"\nint main() { return 0; }\n")
+add_test(NAME layers.core_cannot_include_geomag
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
+                 ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
+set_tests_properties(layers.core_cannot_include_geomag PROPERTIES WILL_FAIL TRUE)
+# ... while the same include from the geomag layer compiles (the test above fails for the right reason).
+add_test(NAME layers.geomag_includes_geomag
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
+                 -I${PROJECT_BINARY_DIR}/layers/geomag/include ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
