@@ -23,14 +23,17 @@ constexpr std::size_t kFileBuffer = std::size_t{1} << 20;  // larger reads than 
 
 void check_roles(const ColumnMap& map, std::span<const std::string_view> roles) {
   std::string valid;
-  for (const auto r : roles) valid += (valid.empty() ? "" : ", ") + std::string(r);
+  for (const auto r : roles) {
+    if (!valid.empty()) valid += ", ";
+    valid += r;
+  }
   for (const auto& [role, header] : map)
     if (std::find(roles.begin(), roles.end(), role) == roles.end())
-      throw InputError("--columns: unknown role '" + role + "' (this command reads: " + valid + ")");
+      throw InputError(fmt::format("--columns: unknown role '{}' (this command reads: {})", role, valid));
   for (auto a = map.begin(); a != map.end(); ++a)
     for (auto b = std::next(a); b != map.end(); ++b)
       if (a->second == b->second)
-        throw InputError("--columns: '" + a->second + "' is mapped to both '" + a->first + "' and '" + b->first + "'");
+        throw InputError(fmt::format("--columns: '{}' is mapped to both '{}' and '{}'", a->second, a->first, b->first));
 }
 
 // A live input (pipe, FIFO, terminal) read as data arrives: a read returns as soon as it holds a whole line (or
