@@ -2,10 +2,10 @@
 // heading with 1-sigma and flags, through maghead::AhrsFilter (causal, row by row) or maghead::smooth_ahrs
 // (--smooth, the whole recording). Options and wiring only; the estimator is the library's (ahrs.hpp).
 //
-// Reading uses the CLI's shared pieces (CsvReader, the --columns map of columns.hpp, put_fixed of output.hpp);
-// bad rows are reported "maghead: warning: FILE:LINE: REASON (row skipped)", skipped, and make the exit code 2.
+// Reading, writing and bad rows go through the CLI's shared modules: LogInput (--input, '-' = stdin, --columns
+// roles, pass-through, values), BadRows ("maghead: warning: FILE:LINE: REASON (row skipped)", exit 2 at the end),
+// Output + CsvWriter (--output, checked writes; each row written as soon as it is computed when the input is live).
 #include <fmt/format.h>
-#include <sys/stat.h>
 
 #include <array>
 #include <cmath>
@@ -16,12 +16,13 @@
 #include <string>
 #include <vector>
 
-#include "columns.hpp"
 #include "commands.hpp"
+#include "csv_writer.hpp"
+#include "io.hpp"
+#include "log_input.hpp"
 #include "maghead/ahrs.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
-#include "maghead/csv.hpp"
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
 #include "output.hpp"
@@ -58,22 +59,7 @@ constexpr std::array<const char*, 15> kOutputColumns = {"roll_deg",
 
 // Rates beyond 2000 deg/s (the largest full scale of MEMS gyros) are not rad/s readings of a real motion.
 constexpr double kMaxPlausibleRate_rad_s = 2000.0 * kRadPerDeg;
-// Values beyond this are rejected before they reach the filter (their squares would overflow).
-constexpr double kMaxValue = 1e150;
 constexpr double kStandardGravity = 9.80665;
-
-void append_field(std::string& out, std::string_view s) {
-  if (s.find_first_of(",\"\r\n") == std::string_view::npos) {
-    out.append(s);
-    return;
-  }
-  out.push_back('"');
-  for (const char c : s) {
-    if (c == '"') out.push_back('"');
-    out.push_back(c);
-  }
-  out.push_back('"');
-}
 
 struct Layout {
   std::optional<std::size_t> t;
@@ -83,33 +69,31 @@ struct Layout {
   std::vector<std::string> pass_names;
 };
 
-Layout find_layout(const CsvReader& csv, const ColumnMap& map) {
+constexpr std::array<std::string_view, 10> kRoles = {"t_s", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"};
+
+Layout find_layout(const LogInput& in) {
   Layout L;
-  L.t = find_column(csv, map, "t_s");
+  L.t = in.find("t_s");
   const char* g[] = {"gx", "gy", "gz"};
   const char* a[] = {"ax", "ay", "az"};
   for (int i = 0; i < 3; ++i) {
-    L.g[i] = require_column(csv, map, g[i]);
-    L.a[i] = require_column(csv, map, a[i]);
+    L.g[i] = in.require(g[i]);
+    L.a[i] = in.require(a[i]);
   }
-  const auto mx = find_column(csv, map, "mx"), my = find_column(csv, map, "my"), mz = find_column(csv, map, "mz");
-  if (mx || my || mz)
-    L.m = std::array<std::size_t, 3>{require_column(csv, map, "mx"), require_column(csv, map, "my"),
-                                     require_column(csv, map, "mz")};
-  std::vector<bool> used(csv.header().size(), false);
-  if (L.t) used[*L.t] = true;
+  if (in.find("mx") || in.find("my") || in.find("mz"))
+    L.m = std::array<std::size_t, 3>{in.require("mx"), in.require("my"), in.require("mz")};
+  std::vector<std::size_t> used;
+  if (L.t) used.push_back(*L.t);
   for (int i = 0; i < 3; ++i) {
-    used[L.g[i]] = used[L.a[i]] = true;
-    if (L.m) used[(*L.m)[i]] = true;
+    used.push_back(L.g[i]);
+    used.push_back(L.a[i]);
+    if (L.m) used.push_back((*L.m)[i]);
   }
-  for (std::size_t i = 0; i < used.size(); ++i)
-    if (!used[i]) {
-      L.pass.push_back(i);
-      std::string name = csv.header()[i];
-      for (const char* o : kOutputColumns)
-        if (name == o) name = "input_" + name;
-      L.pass_names.push_back(name);
-    }
+  std::vector<std::string_view> outputs(kOutputColumns.begin(), kOutputColumns.end());
+  if (L.t) outputs.push_back(in.header()[*L.t]);
+  const Passthrough p = in.passthrough(used, outputs);
+  L.pass = p.columns;
+  L.pass_names = p.names;
   return L;
 }
 
@@ -126,18 +110,12 @@ class AhrsRun {
   int run();
 
  private:
-  Row read_row(const CsvReader& csv, const Layout& L);
-  void write_row(const std::vector<std::string_view>& fields, const Layout& L, const std::string& t_text,
-                 const AhrsOutput& r);
-  void flush(bool force);
-  void bad_row(const std::string& where, const std::string& reason);
+  Row read_row(const LogInput& in, const Layout& L);
+  void write_row(CsvWriter& w, const std::string& prefix, const AhrsOutput& r);
 
   const AhrsOptions& o_;
   Context& ctx_;
-  std::ostream* out_ = nullptr;
-  bool live_ = false;
-  std::string buf_;
-  std::size_t rows_ = 0, bad_rows_ = 0;
+  std::size_t rows_ = 0;
   std::array<std::size_t, kAhrsFlagCount> per_flag_{};
   double gyro_scale_ = 1.0, acc_scale_ = 0.0;  // acc_scale_ 0: not yet detected
   std::optional<double> t_prev_;
@@ -147,29 +125,17 @@ class AhrsRun {
   bool calibration_checked_ = false;
 };
 
-void AhrsRun::bad_row(const std::string& where, const std::string& reason) {
-  ++bad_rows_;
-  if (bad_rows_ <= o_.max_messages) ctx_.err << "maghead: warning: " << where << reason << " (row skipped)\n";
-}
-
-Row AhrsRun::read_row(const CsvReader& csv, const Layout& L) {
+Row AhrsRun::read_row(const LogInput& in, const Layout& L) {
   Row r;
-  if (!csv.row_error().empty()) {
-    r.reason = csv.row_error();
+  if (!in.complete()) {
+    r.reason = in.problem();
     return r;
   }
-  if (csv.size() != csv.header().size()) {
-    r.reason = fmt::format("{} fields, the header has {}", csv.size(), csv.header().size());
-    return r;
-  }
+  const auto where = [&] { return fmt::format("{}:{}: ", in.name(), in.line()); };
   const auto number = [&](std::size_t col, const char* role, double& v) {
-    const NumberStatus st = parse_number(csv.field(col), v);
-    if (st != NumberStatus::ok) {
-      r.reason = fmt::format("{} ('{}'): {}", role, csv.header()[col], describe(st));
-      return false;
-    }
-    if (std::abs(v) > kMaxValue) {
-      r.reason = fmt::format("{} ('{}'): value too large", role, csv.header()[col]);
+    if (!in.number(col, role, v, r.reason)) return false;
+    if (std::abs(v) > kMaxSensorValue) {
+      r.reason = fmt::format("column '{}': {}", role, kTooLarge);
       return false;
     }
     return true;
@@ -182,7 +148,7 @@ Row AhrsRun::read_row(const CsvReader& csv, const Layout& L) {
   r.sample.gyr_s *= gyro_scale_;
   if (L.m) {
     int empty = 0;
-    for (int i = 0; i < 3; ++i) empty += csv.field((*L.m)[i]).find_first_not_of(" \t") == std::string_view::npos;
+    for (int i = 0; i < 3; ++i) empty += in.field((*L.m)[i]).find_first_not_of(" \t") == std::string_view::npos;
     if (empty == 3) {
       r.sample.has_mag = false;
     } else {
@@ -204,7 +170,7 @@ Row AhrsRun::read_row(const CsvReader& csv, const Layout& L) {
   const double rate = r.sample.gyr_s.cwiseAbs().maxCoeff();
   if (rate > kMaxPlausibleRate_rad_s)
     throw InputError(fmt::format(
-        "{}gyro rate {} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", csv.where(), round_trip(rate),
+        "{}gyro rate {} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", where(), round_trip(rate),
         o_.gyro_unit == "rad/s" ? "is the gyro in deg/s? use --gyro-unit deg/s" : "check the gyro columns and unit"));
   if (acc_scale_ == 0.0) acc_scale_ = r.sample.acc_s.norm() > 3.0 ? 1.0 : kStandardGravity;  // m/s^2 or g
   r.sample.acc_s *= acc_scale_;
@@ -215,30 +181,21 @@ Row AhrsRun::read_row(const CsvReader& csv, const Layout& L) {
       throw InputError(
           fmt::format("{}the calibration does not fit the data: calibrated |m| = {} against its field_magnitude {} "
                       "(another sensor, unit or file?)",
-                      csv.where(), fixed(n, 3), fixed(*calibration_F_, 3)));
+                      where(), fixed(n, 3), fixed(*calibration_F_, 3)));
   }
   r.sample.dt_s = t_prev_ ? r.t_s - *t_prev_ : 0.0;
   t_prev_ = r.t_s;
   return r;
 }
 
-void AhrsRun::write_row(const std::vector<std::string_view>& fields, const Layout& L, const std::string& t_text,
-                        const AhrsOutput& r) {
+void AhrsRun::write_row(CsvWriter& w, const std::string& prefix, const AhrsOutput& r) {
   for (int b = 0; b < kAhrsFlagCount; ++b) per_flag_[b] += (r.flags >> b) & 1u;
-  if (!out_) return;
-  char num[420];
+  if (!w.enabled()) return;
+  w.text() += prefix;  // t_s and the passed-through fields, escaped
   const auto put = [&](double x, int decimals) {
-    buf_.append(num, put_fixed(num, x, decimals));
-    buf_.push_back(',');
+    w.fixed(x, decimals);
+    w.comma();
   };
-  if (L.t) {
-    buf_ += t_text;
-    buf_.push_back(',');
-  }
-  for (std::size_t i = 0; i < L.pass.size(); ++i) {
-    append_field(buf_, fields[L.pass[i]]);
-    buf_.push_back(',');
-  }
   put(rad_to_deg(r.roll_rad), 6);
   put(rad_to_deg(r.pitch_rad), 6);
   put(rad_to_deg(r.magnetic_heading_rad), 6);
@@ -254,17 +211,8 @@ void AhrsRun::write_row(const std::vector<std::string_view>& fields, const Layou
   put(r.gyro_bias_b.y(), 9);
   put(r.gyro_bias_b.z(), 9);
   char flags[kMaxAhrsFlagsText];
-  buf_.append(flags, format_ahrs_flags(r.flags, flags));
-  buf_.push_back('\n');
-  flush(false);
-}
-
-void AhrsRun::flush(bool force) {
-  if (!out_ || (!force && !live_ && buf_.size() < (1u << 16))) return;
-  out_->write(buf_.data(), static_cast<std::streamsize>(buf_.size()));
-  if (live_ || force) out_->flush();
-  if (!*out_) throw InputError((o_.output.empty() ? std::string("<stdout>") : o_.output) + ": cannot write");
-  buf_.clear();
+  w.text().append(flags, format_ahrs_flags(r.flags, flags));
+  w.end_row();
 }
 
 int AhrsRun::run() {
@@ -290,11 +238,16 @@ int AhrsRun::run() {
   } else if (o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count()) {
     if (!(o_.lat_opt->count() && o_.lon_opt->count() && o_.date_opt->count()))
       throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
-    const auto model = geomag::resolve_model(o_.model);
-    const std::string where = "--lat/--lon/--height-km/--date: ";
-    const double year = geomag::parse_date(o_.date, where);
-    geomag::check_query(*model, o_.lat_deg, o_.lon_deg, o_.height_km, year, o_.extrapolate, where);
-    const geomag::FieldPoint fp = geomag::evaluate(*model, o_.lat_deg, o_.lon_deg, o_.height_km, year);
+    const geomag::Lookup look = [&] {
+      try {
+        return geomag::lookup(o_.model, o_.lat_deg, o_.lon_deg, o_.height_km, o_.date, o_.extrapolate,
+                              "--lat/--lon/--height-km/--date: ");
+      } catch (const geomag::OutsideValidity& e) {
+        throw InputError(std::string(e.what()) + " (--extrapolate evaluates it anyway)");
+      }
+    }();
+    const geomag::FieldPoint& fp = look.point;
+    const auto& model = look.model;
     s.declination_rad = deg_to_rad(fp.D_deg);
     s.reference.dip_rad = deg_to_rad(fp.I_deg);
     declination_source = "model " + geomag::model_name(*model) + " at --lat/--lon/--date";
@@ -307,104 +260,68 @@ int AhrsRun::run() {
   if (o_.rate_opt->count() && !(o_.rate_hz > 0.0 && std::isfinite(o_.rate_hz)))
     throw InputError("--rate-hz: must be a positive number");
 
-  std::ifstream file_in;
-  std::istream* in = &std::cin;
-  std::string name = "<stdin>";
-  if (o_.input != "-") {
-    file_in.open(o_.input, std::ios::binary);
-    if (!file_in) throw InputError(o_.input + ": cannot open");
-    in = &file_in;
-    name = o_.input;
-  } else {
-    struct stat st {};
-    live_ = fstat(0, &st) != 0 || !S_ISREG(st.st_mode);  // a pipe or terminal: rows go out as computed
+  refuse_same_file(o_.input, o_.output);
+  LogInput in(o_.input, o_.columns, kRoles);
+  const Layout L = find_layout(in);
+  if (!L.t && !o_.rate_opt->count())
+    throw InputError(in.name() + ": no t_s column: give the sample rate with --rate-hz");
+  if (!L.m) ctx_.err << "maghead: note: " << in.name() << ": no mx,my,mz columns: the heading is not referenced\n";
+  AhrsFilter filter(s);  // validates the settings before any output
+  Output out(o_.output, ctx_.out, !o_.json_summary);
+  CsvWriter w(out.stream(), out.name(), in.live());
+  {
+    std::vector<std::string> names;
+    if (L.t) names.push_back(in.header()[*L.t]);
+    names.insert(names.end(), L.pass_names.begin(), L.pass_names.end());
+    names.insert(names.end(), kOutputColumns.begin(), kOutputColumns.end());
+    w.header(names);
   }
-  CsvReader csv(*in, name);
-  const Layout L = find_layout(csv, parse_column_map(o_.columns));
-  if (!L.t && !o_.rate_opt->count()) throw InputError(name + ": no t_s column: give the sample rate with --rate-hz");
-  if (!L.m) ctx_.err << "maghead: note: " << name << ": no mx,my,mz columns: the heading is not referenced\n";
-  const AhrsFilter probe(s);  // validates the settings before any output
-
-  std::ofstream file_out;
-  if (!o_.output.empty()) {
-    file_out.open(o_.output, std::ios::binary);
-    if (!file_out) throw InputError(o_.output + ": cannot write");
-    out_ = &file_out;
-  } else if (!o_.json_summary) {
-    out_ = &ctx_.out;
-  }
-  if (out_) {
-    if (L.t) {
-      append_field(buf_, csv.header()[*L.t]);
-      buf_.push_back(',');
-    }
-    for (const auto& n : L.pass_names) {
-      append_field(buf_, n);
-      buf_.push_back(',');
-    }
-    for (std::size_t i = 0; i < kOutputColumns.size(); ++i) {
-      if (i) buf_.push_back(',');
-      buf_ += kOutputColumns[i];
-    }
-    buf_.push_back('\n');
-    flush(live_);
-  }
-
-  AhrsFilter filter(s);
-  // --smooth keeps the good rows (sample, time text, passed-through text) until the end.
+  BadRows bad(ctx_.err, in.name(), o_.max_messages, "row skipped");
+  // --smooth keeps the good rows (sample, and the text before the results) until the end.
   std::vector<AhrsSample> samples;
-  std::vector<std::string> kept_text;  // t_s and pass-through fields of each kept row, already CSV-escaped
-  while (csv.next()) {
+  std::vector<std::string> kept_text;
+  std::string prefix;
+  while (in.next()) {
     ++rows_;
-    const Row r = read_row(csv, L);
+    const Row r = read_row(in, L);
     ++index_;
     if (!r.reason.empty()) {
-      bad_row(csv.where(), r.reason);
+      bad.add(in.line(), r.reason);
       continue;
     }
-    const std::string t_text = L.t ? std::string(csv.field(*L.t)) : std::string();
+    prefix.clear();
+    if (L.t) {
+      append_csv_field(prefix, in.field(*L.t));
+      prefix.push_back(',');
+    }
+    for (const std::size_t c : L.pass) {
+      append_csv_field(prefix, in.field(c));
+      prefix.push_back(',');
+    }
     if (o_.smooth) {
       samples.push_back(r.sample);
-      std::string text;
-      if (L.t) text += t_text + ",";
-      for (const std::size_t c : L.pass) {
-        append_field(text, csv.field(c));
-        text.push_back(',');
-      }
-      kept_text.push_back(std::move(text));
+      kept_text.push_back(prefix);
       continue;
     }
-    write_row(csv.fields(), L, t_text, filter.update(r.sample));
+    write_row(w, prefix, filter.update(r.sample));
   }
   AhrsOutput last = filter.output();
   if (o_.smooth && !samples.empty()) {
-    std::vector<AhrsOutput> out(samples.size());
-    smooth_ahrs(s, samples, out);
-    const Layout none{};  // the kept text already holds t_s and the passed-through fields
-    const std::vector<std::string_view> no_fields;
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      buf_ += kept_text[i];
-      write_row(no_fields, none, std::string(), out[i]);
-    }
-    last = out.back();
+    std::vector<AhrsOutput> res(samples.size());
+    smooth_ahrs(s, samples, res);
+    for (std::size_t i = 0; i < res.size(); ++i) write_row(w, kept_text[i], res[i]);
+    last = res.back();
   }
-  flush(true);
-  if (file_out.is_open()) {
-    file_out.close();
-    if (!file_out) throw InputError(o_.output + ": write failed");
-  }
-  if (bad_rows_ > o_.max_messages)
-    ctx_.err << "maghead: warning: " << bad_rows_ - o_.max_messages << " more bad rows not listed\n";
-  if (bad_rows_ > 0)
-    ctx_.err << "maghead: warning: " << name << ": " << bad_rows_ << " of " << rows_
-             << " rows could not be read (skipped)\n";
+  w.flush();
+  out.finish();
+  bad.finish(rows_, "skipped");
   if (o_.json_summary) {
     nlohmann::json flags = nlohmann::json::object();
     for (int b = 0; b < kAhrsFlagCount; ++b) flags[ahrs_flag_name(b)] = per_flag_[b];
     const AhrsState& st = filter.get_state();
     nlohmann::json j = {
         {"rows", rows_},
-        {"bad_rows", bad_rows_},
+        {"bad_rows", bad.count()},
         {"flags", flags},
         {"mode", o_.smooth ? "smoothed" : "real-time"},
         {"final",
@@ -423,7 +340,7 @@ int AhrsRun::run() {
           {"reference_dip_deg", rad_to_deg(st.dip_ref)}}}};
     write_json(ctx_.out, j);
   }
-  return bad_rows_ > 0 ? kExitBadInput : kExitOk;
+  return bad.count() > 0 ? kExitBadInput : kExitOk;
 }
 
 }  // namespace
