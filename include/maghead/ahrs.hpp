@@ -145,27 +145,27 @@ struct AhrsState {
   double rate_lp = 0.0;                                            ///< low-passed |w|, rad/s
   double field_ref = 0.0, dip_ref = 0.0;                           ///< references (0 until known)
   double ref_sum_norm = 0.0, ref_sum_dip = 0.0, ref_time_s = 0.0;  ///< learning the references
-  bool ref_known = false;
   double disturbed_s = 0.0;              ///< time the field has been continuously disturbed (and steady)
   double bad_time_s = 0.0;               ///< disturbed time, counted down while undisturbed (opens d_m)
   double new_norm = 0.0, new_dip = 0.0;  ///< running mean of the disturbed field (new-field acceptance)
-  bool iron_open = false;                ///< d_m re-opened by a disturbance and not yet learned
   double iron_rotation_rad = 0.0;        ///< rotation angle turned since d_m was opened
   double iron_nis_lp = 0.0;              ///< low-passed normalised innovation squared of the d_m update (3 dof)
   Vec3 m_prev_s = Vec3::Zero();
-  bool has_prev_mag = false;
-  bool initialized = false;
   double time_s = 0.0;         ///< time since initialisation
   Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation
   double prop_q_theta = 0.0, prop_dt = 0.0;
   double epoch_s = 0.0;               ///< time since the last measurement epoch
-  bool acc_usable = false;            ///< an accelerometer sample usable for gravity since the last epoch
   Vec3 rest_gyro_sum = Vec3::Zero();  ///< integral of the gyro at rest since the last epoch
   double rest_sum_s = 0.0;
   Vec3 mag_pending = Vec3::Zero();  ///< the newest magnetometer sample (body axes, calibrated) not yet fused
+  double mag_elapsed_s = 0.0;       ///< time since the last magnetometer sample that was fused
+  std::uint32_t mag_flags = 0;      ///< flags of the last magnetometer decision (held until the next sample)
+  bool ref_known = false;
+  bool iron_open = false;  ///< d_m re-opened by a disturbance and not yet learned
+  bool has_prev_mag = false;
+  bool initialized = false;
+  bool acc_usable = false;  ///< an accelerometer sample usable for gravity since the last epoch
   bool has_mag_pending = false;
-  double mag_elapsed_s = 0.0;   ///< time since the last magnetometer sample that was fused
-  std::uint32_t mag_flags = 0;  ///< flags of the last magnetometer decision (held until the next sample)
 };
 
 /// One sample's output.
