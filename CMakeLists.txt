@@ -5,6 +5,7 @@ option(MAGHEAD_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(MAGHEAD_BUILD_APPS "Build the maghead command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(MAGHEAD_BUILD_BENCHMARKS "Build the Google Benchmark programs (needs libbenchmark-dev, libgeographiclib-dev)" OFF)
 option(MAGHEAD_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+option(MAGHEAD_BUILD_PYTHON "Build the Python package (needs Python 3 development files and pybind11; skipped when missing)" ${PROJECT_IS_TOP_LEVEL})
 option(MAGHEAD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -46,6 +47,12 @@ if(MAGHEAD_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+
+# The Python package: built when Python and pybind11 are found (python/CMakeLists.txt returns early otherwise).
+# Not with the sanitizers: the extension would need the sanitizer runtime preloaded into the interpreter.
+if(MAGHEAD_BUILD_PYTHON AND NOT MAGHEAD_SANITIZE AND NOT MAGHEAD_BUILD_FUZZERS)
+  add_subdirectory(python)
 endif()
 
 if(MAGHEAD_BUILD_FUZZERS)

@@ -1,0 +1,612 @@
+"""maghead: magnetometer (and accelerometer) readings to an accurate true heading, on numpy arrays.
+
+Conventions (as the C++ library and the CLI): NED navigation frame (x north, y east, z down), body frame
+forward-right-down, angles in degrees at this interface (radians inside), headings in [0, 360) clockwise from
+north, declination positive east, dip positive down. Geomagnetic fields in nT; magnetometer data in any one unit
+(the outputs that are fields are in that unit).
+
+Bad input raises :class:`InputError` (a ``ValueError``) with the message the CLI prints; a calibration that the
+data cannot determine raises :class:`CalibrationRefused`; a heading that does not exist (horizontal field zero,
+pitch +/-90 deg) raises :class:`HeadingUndefined`. Long calls release the GIL.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json as _json
+import os as _os
+
+import numpy as _np
+
+from . import _maghead as _core
+
+__all__ = [
+    "__version__", "InputError", "CalibrationRefused", "HeadingUndefined", "FLAGS", "flag_names",
+    "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
+    "budget_samples", "decimal_year",
+]
+
+__version__: str = _core.__version__
+
+InputError = _core.InputError
+InputError.__doc__ = ("Malformed input (an argument, a file, a JSON key): a ValueError whose message names the "
+                      "argument, file, line or key, as the CLI prints it.")
+
+#: Flag bits of :func:`heading`'s ``flags`` array, by name (as in the CLI's ``flags`` column).
+FLAGS: dict = dict(_core.FLAGS)
+_ZONES = _np.array(_core.ZONE_NAMES)
+
+
+class CalibrationRefused(Exception):
+    """The data cannot determine the calibration's parameters (the CLI's exit code 3).
+
+    Attributes: ``reason`` (one line, as the ``reason`` key of the calibration JSON), ``reason_code`` (the
+    category: "too few samples", "rotation about one axis only", "coverage too low", "not an ellipsoid",
+    "ill-conditioned"), ``suggested_model`` (the most complete simpler model the data support, or None) and
+    ``result`` (the calibration JSON object, with ``coverage`` and ``samples_used``).
+    """
+
+    def __init__(self, reason: str, reason_code: str, suggested_model, result: dict):
+        msg = "calibration refused: " + reason
+        if suggested_model:
+            msg += f"; the data support model='{suggested_model}'"
+        super().__init__(msg)
+        self.reason = reason
+        self.reason_code = reason_code
+        self.suggested_model = suggested_model
+        self.result = result
+
+
+class HeadingUndefined(ArithmeticError):
+    """No heading exists for the inputs (horizontal field zero, or pitch +/-90 deg): the CLI's exit code 3."""
+
+
+def flag_names(flags) -> list:
+    """Names of the bits set in one ``flags`` value (e.g. ``['norm', 'dip']``), in bit order."""
+    f = int(flags)
+    return [name for name, bit in FLAGS.items() if f & bit]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# argument conversion
+
+def _array(name: str, x, ndim=None, cols=None) -> _np.ndarray:
+    """x as a float64 C-contiguous array (no copy when it already is one); InputError naming `name` otherwise."""
+    if type(x) is _np.ndarray and x.dtype == _np.float64 and x.flags.c_contiguous:
+        a = x
+    else:
+        try:
+            a = _np.asarray(x, dtype=_np.float64, order="C")
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{name}: not an array of numbers ({e})") from None
+    if ndim is not None and a.ndim != ndim:
+        want = "(N, 3)" if cols == 3 else "(N,)" if ndim == 1 else f"{ndim} dimensions"
+        raise InputError(f"{name}: expected an array of shape {want}, got shape {a.shape}")
+    if cols is not None and a.shape[-1] != cols:
+        raise InputError(f"{name}: expected an array of shape (N, {cols}), got shape {a.shape}")
+    return a
+
+
+def _scalar(name: str, x, positive=False) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected a number, got {x!r}") from None
+    if not _np.isfinite(v) or (positive and not v > 0):
+        raise InputError(f"{name}: must be a finite number{' > 0' if positive else ''}, got {x!r}")
+    return v
+
+
+def _check_kwargs(func: str, given: dict, allowed) -> None:
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise InputError(f"{func}: unknown keyword argument(s) {', '.join(unknown)} "
+                         f"(expected one of {', '.join(sorted(allowed))})")
+
+
+def _day_fraction_year(year: int, day_of_year0: float) -> float:
+    days = 366 if (year % 4 == 0 and (year % 100 != 0 or year % 400 == 0)) else 365
+    return year + day_of_year0 / days
+
+
+def decimal_year(date, name: str = "date"):
+    """A date as a decimal year (NOAA: year + (day_of_year - 1) / days_in_year; the time of day adds its fraction).
+
+    Accepts a number (decimal year), a ``"YYYY-MM-DD"`` or ``"2025.5"`` string, a ``datetime.date`` /
+    ``datetime.datetime``, a ``numpy.datetime64``, or an array of any of these. Returns a float or a float64 array.
+    """
+    if isinstance(date, (int, float, _np.integer, _np.floating)) and not isinstance(date, bool):
+        return float(date)
+    if isinstance(date, str):
+        return _core.parse_date(date, name)
+    if isinstance(date, _dt.datetime):
+        start = _dt.datetime(date.year, 1, 1, tzinfo=date.tzinfo)
+        return _day_fraction_year(date.year, (date - start).total_seconds() / 86400.0)
+    if isinstance(date, _dt.date):
+        return _day_fraction_year(date.year, date.timetuple().tm_yday - 1)
+    a = _np.asarray(date)
+    if a.dtype.kind == "M":
+        years = a.astype("datetime64[Y]")
+        y = years.astype(_np.int64) + 1970
+        start = years.astype("datetime64[s]")
+        secs = (a.astype("datetime64[s]") - start).astype(_np.float64)
+        leap = (y % 4 == 0) & ((y % 100 != 0) | (y % 400 == 0))
+        out = y + secs / (86400.0 * _np.where(leap, 366.0, 365.0))
+        return out if a.ndim else float(out)
+    if a.dtype.kind in "iuf":
+        return a.astype(_np.float64)
+    if a.dtype.kind in "UOS":
+        flat = a.ravel()
+        uniq, inv = _np.unique(flat.astype(str), return_inverse=True)
+        vals = _np.array([decimal_year(u if not _is_number_text(u) else float(u), name) for u in uniq])
+        return vals[inv].reshape(a.shape)
+    raise InputError(f"{name}: expected a decimal year, 'YYYY-MM-DD', datetime.date or numpy.datetime64, "
+                     f"got {type(date).__name__}")
+
+
+def _is_number_text(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def _today() -> float:
+    return decimal_year(_dt.datetime.now(_dt.timezone.utc).date())
+
+
+def _json_default(o):
+    if isinstance(o, _np.ndarray):
+        return o.tolist()
+    if isinstance(o, (_np.integer, _np.floating, _np.bool_)):
+        return o.item()
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")
+
+
+def _document(x, what: str):
+    """(JSON text or None, source name) of a dict or a file path."""
+    if isinstance(x, dict):
+        try:
+            return _json.dumps(x, default=_json_default, allow_nan=False), what
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{what}: cannot be written as JSON ({e})") from None
+    if isinstance(x, (str, _os.PathLike)):
+        return None, _os.fspath(x)
+    raise InputError(f"{what}: expected a dict or a file path, got {type(x).__name__}")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# scenario and budget
+
+def _scenario_out(t):
+    defined, reason, result = t
+    if not defined:
+        raise HeadingUndefined(reason)
+    return result
+
+
+def example_6_1() -> dict:
+    """Groves Example 6.1 step by step: the object of ``maghead example --json`` (angles in deg and rad, uT)."""
+    return _scenario_out(_core.example_6_1())
+
+
+def scenario(s) -> dict:
+    """The Example 6.1 chain on a scenario (a dict with the keys of docs/scenario.md, or a JSON file path).
+
+    Returns the object of ``maghead scenario --json``. Raises InputError (bad key or value, naming it) or
+    HeadingUndefined.
+    """
+    text, source = _document(s, "scenario")
+    return _scenario_out(_core.scenario_text(text, source) if text is not None else _core.scenario_file(source))
+
+
+def budget(scenario, monte_carlo=None, seed=None, sweep=None, **unknown) -> dict:
+    """Heading error budget of a scenario (dict or path) with an optional ``sigma`` block: the object of
+    ``maghead budget --json`` (contributions_deg, interaction_deg, sensitivities, monte_carlo, sweep), plus
+    ``linearised_std`` (total_deg, per_source_deg) when a sigma block is given.
+
+    monte_carlo: number of trials (needs ``sigma``); seed: its seed (default 0; results depend on it only);
+    sweep: "yaw", "dip" or "latitude" (a yaw sweep adds the fitted deviation curve A..E).
+    """
+    if unknown:
+        _check_kwargs("budget", unknown, ("monte_carlo", "seed", "sweep"))
+    text, source = _document(scenario, "scenario")
+    n = -1
+    if monte_carlo is not None:
+        if isinstance(monte_carlo, bool) or not isinstance(monte_carlo, (int, _np.integer)):
+            raise InputError(f"monte_carlo: expected a number of trials, got {monte_carlo!r}")
+        n = int(monte_carlo)
+        if n < 1:
+            raise InputError(f"monte_carlo: N must be at least 1, got {n}")
+    if seed is not None and monte_carlo is None:
+        raise InputError("seed: needs monte_carlo")
+    s = 0 if seed is None else int(seed)
+    if s < 0:
+        raise InputError(f"seed: must be >= 0, got {s}")
+    if sweep is not None and not isinstance(sweep, str):
+        raise InputError(f"sweep: expected yaw, dip or latitude, got {sweep!r}")
+    return _scenario_out(_core.budget(text, source, n, s, sweep or ""))
+
+
+def budget_samples(scenario, n: int = 10000, seed: int = 0) -> _np.ndarray:
+    """n heading errors (deg) of the scenario with random errors drawn from its ``sigma`` block (all sources at
+    once), for histograms. Same distribution as :func:`budget`'s Monte Carlo, not the same draws."""
+    text, source = _document(scenario, "scenario")
+    return _core.budget_samples(text, source, int(n), int(seed))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# geomagnetic field
+
+_FIELD_KEYS = ("X_nT", "Y_nT", "Z_nT", "H_nT", "F_nT", "I_deg", "D_deg", "GV_deg", "Xdot_nT_per_yr",
+               "Ydot_nT_per_yr", "Zdot_nT_per_yr", "Hdot_nT_per_yr", "Fdot_nT_per_yr", "Idot_deg_per_yr",
+               "Ddot_deg_per_yr")
+
+
+def field(lat_deg, lon_deg, height_km=0.0, date=None, model="wmm2025", extrapolate=False, **unknown) -> dict:
+    """The geomagnetic field of a model at WGS84 points.
+
+    lat_deg, lon_deg (deg), height_km (above the ellipsoid, km) and date broadcast together (NumPy rules); date is a
+    decimal year, a ``YYYY-MM-DD`` string, a ``datetime.date`` or a ``numpy.datetime64`` (default: today, UTC).
+    model: "wmm2025" (default), "wmmhr2025", "igrf14" or a coefficient file path.
+
+    Returns a dict with the keys of ``maghead field --json``: model, date_decimal_year, lat_deg, lon_deg, height_km,
+    X_nT, Y_nT, Z_nT (north, east, down: geodetic NED at the point), H_nT, F_nT, I_deg (dip, + down), D_deg
+    (declination, + east), GV_deg (grid variation, NaN where |lat| < 55 deg), the annual rates Xdot_nT_per_yr ...
+    Ddot_deg_per_yr, uncertainty (dict of 1-sigma arrays X_nT ... D_deg, or None for models without an error
+    model) and zone ("ok", "caution", "blackout"). Arrays have the broadcast shape (scalars for scalar input).
+    """
+    if unknown:
+        _check_kwargs("field", unknown, ("height_km", "date", "model", "extrapolate"))
+    if not isinstance(model, (str, _os.PathLike)):
+        raise InputError(f"model: expected a model name or a file path, got {model!r}")
+    year = decimal_year(_today() if date is None else date, "date")
+    parts = [_array("lat_deg", lat_deg), _array("lon_deg", lon_deg), _array("height_km", height_km),
+             _array("date", year)]
+    try:
+        b = _np.broadcast_arrays(*parts)
+    except ValueError:
+        raise InputError("field: lat_deg, lon_deg, height_km and date do not broadcast together (shapes "
+                         + ", ".join(str(p.shape) for p in parts) + ")") from None
+    shape = b[0].shape
+    flat = [_np.ascontiguousarray(x.reshape(-1)) for x in b]
+    r = _core.field_points(flat[0], flat[1], flat[2], flat[3], _os.fspath(model), bool(extrapolate))
+
+    def shaped(a):
+        a = a.reshape(shape)
+        return a[()] if not shape else a
+
+    out = {"model": r["model"], "date_decimal_year": shaped(flat[3]), "lat_deg": shaped(flat[0]),
+           "lon_deg": shaped(flat[1]), "height_km": shaped(flat[2])}
+    for k in _FIELD_KEYS:
+        out[k] = shaped(r[k])
+    u = r["uncertainty"]
+    out["uncertainty"] = None if u is None else {k: shaped(v) for k, v in u.items()}
+    zone = _ZONES[r["zone_code"]].reshape(shape)
+    out["zone"] = str(zone[()]) if not shape else zone
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# calibration
+
+_CAL_FIGURES = ("residual_rms", "raw_residual_rms", "fit_error_percent", "coverage", "condition_number",
+                "heading_error_deg", "samples_used", "outliers", "repeated_rows_removed")
+
+
+class Calibration:
+    """Hard and soft iron of a magnetometer (Groves eq. 6.9): m_m = b_m + W m, corrected m = W^-1 (m_m - b_m).
+
+    hard_iron: b_m (3,), unit of the data, sensor axes; soft_iron: W = I + M_m (3, 3); correction: W^-1 (3, 3)
+    (Fusion/Magneto: m_c = S (m - h), S = correction, h = hard_iron); field_magnitude: the norm of the corrected
+    field (reference F or fitted), unit of the data, or None. The quality figures (residual_rms, coverage, ...) are
+    those of ``maghead calibrate`` (None when unknown, e.g. a file without them). ``to_dict()`` / ``save()`` give
+    the CLI's calibration JSON; ``Calibration.load(path)`` reads one (as ``maghead heading --calibration``).
+    """
+
+    def __init__(self, hard_iron, soft_iron=None, field_magnitude=None, *, correction=None, info=None):
+        b = _array("hard_iron", hard_iron, 1)
+        if b.shape != (3,):
+            raise InputError(f"hard_iron: expected shape (3,), got {b.shape}")
+        if soft_iron is None and correction is None:
+            soft_iron = _np.eye(3)
+        if soft_iron is None:
+            c = _array("correction", correction, 2)
+            if c.shape != (3, 3):
+                raise InputError(f"correction: expected shape (3, 3), got {c.shape}")
+            W = _np.linalg.inv(c)
+        else:
+            W = _array("soft_iron", soft_iron, 2)
+            if W.shape != (3, 3):
+                raise InputError(f"soft_iron: expected shape (3, 3), got {W.shape}")
+        # The library's checks (finite, invertible, field_magnitude > 0), with its messages.
+        doc = {"hard_iron": b.tolist(), "soft_iron": W.tolist()}
+        if field_magnitude is not None:
+            doc["field_magnitude"] = _scalar("field_magnitude", field_magnitude)
+        b2, W2, F = _core.calibration_from_text(_json.dumps(doc, allow_nan=True), "calibration")
+        self.hard_iron = b2
+        self.soft_iron = W2
+        self.correction = _np.linalg.inv(W2)
+        self.field_magnitude = F
+        self._info = dict(info or {})
+
+    @classmethod
+    def load(cls, path) -> "Calibration":
+        """Reads a calibration file (``maghead calibrate --output``); InputError names the file and key."""
+        p = _os.fspath(path)
+        b, W, F = _core.read_calibration_file(p)
+        with open(p, encoding="utf-8") as f:
+            info = _json.load(f)
+        c = cls.__new__(cls)
+        c.hard_iron, c.soft_iron, c.correction, c.field_magnitude = b, W, _np.linalg.inv(W), F
+        c._info = info
+        return c
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "calibration") -> "Calibration":
+        """A calibration from the JSON object of a calibration file (same checks and messages)."""
+        text, _ = _document(d, source)
+        b, W, F = _core.calibration_from_text(text, source)
+        c = cls.__new__(cls)
+        c.hard_iron, c.soft_iron, c.correction, c.field_magnitude = b, W, _np.linalg.inv(W), F
+        c._info = dict(d)
+        return c
+
+    def apply(self, mag) -> _np.ndarray:
+        """Corrected samples W^-1 (m - b_m) of mag (N, 3) (or one (3,) sample), in the unit of the data."""
+        m = _array("mag", mag)
+        if m.shape[-1:] != (3,) or m.ndim > 2:
+            raise InputError(f"mag: expected shape (N, 3) or (3,), got {m.shape}")
+        return (m - self.hard_iron) @ self.correction.T
+
+    def to_dict(self) -> dict:
+        """The calibration file's JSON object (required keys and the informative ones)."""
+        d = dict(self._info)
+        d["hard_iron"] = self.hard_iron.tolist()
+        d["soft_iron"] = self.soft_iron.tolist()
+        d["correction"] = self.correction.tolist()
+        if self.field_magnitude is not None:
+            d["field_magnitude"] = self.field_magnitude
+        return d
+
+    def save(self, path) -> None:
+        """Writes the calibration file (the JSON of ``maghead calibrate --output``)."""
+        with open(_os.fspath(path), "w", encoding="utf-8") as f:
+            f.write(_json.dumps(self.to_dict(), indent=2, default=_json_default) + "\n")
+
+    @property
+    def model(self):
+        """The fitted model ("sphere", "diagonal", "ellipsoid", "attitude-aided"), or None."""
+        return self._info.get("method")
+
+    @property
+    def status(self):
+        return self._info.get("status")
+
+    @property
+    def notes(self) -> list:
+        return list(self._info.get("notes", []))
+
+    def __getattr__(self, name):
+        if name in _CAL_FIGURES:
+            return self.__dict__.get("_info", {}).get(name)
+        raise AttributeError(name)
+
+    def __repr__(self) -> str:
+        b = ", ".join(f"{x:.4g}" for x in self.hard_iron)
+        return f"Calibration(model={self.model!r}, hard_iron=[{b}], field_magnitude={self.field_magnitude!r})"
+
+
+def _drop_repeated(m: _np.ndarray):
+    """Rows kept when consecutive identical rows are dropped (a slow magnetometer's held value)."""
+    if len(m) < 2:
+        return _np.ones(len(m), bool)
+    keep = _np.ones(len(m), bool)
+    keep[1:] = _np.any(m[1:] != m[:-1], axis=1)
+    return keep
+
+
+def calibrate(mag, *, model="ellipsoid", field_magnitude=None, field_ned=None, attitude_deg=None, lat_deg=None,
+              lon_deg=None, height_km=0.0, date=None, robust="cauchy", geomag_model="wmm2025",
+              drop_repeated=True, **unknown) -> Calibration:
+    """Hard and soft iron from a recording ``mag`` (N, 3), any one unit (as ``maghead calibrate``).
+
+    model: "sphere", "diagonal", "ellipsoid" (default) or "attitude-aided" (needs attitude_deg (N, 3) roll, pitch,
+    yaw in deg and field_ned or a position). Reference field: field_magnitude (data unit), field_ned (N, E, D, data
+    unit) or lat_deg/lon_deg/date (the geomagnetic model, data assumed in uT); without one W has det 1 and F is
+    fitted. robust: "cauchy", "huber" or "none". drop_repeated: drop rows that repeat the previous sample (the CLI's
+    default). Raises CalibrationRefused when the data cannot determine the model (with the simpler model they
+    support), InputError for bad arguments.
+    """
+    if unknown:
+        _check_kwargs("calibrate", unknown, ("model", "field_magnitude", "field_ned", "attitude_deg", "lat_deg",
+                                             "lon_deg", "height_km", "date", "robust", "geomag_model",
+                                             "drop_repeated"))
+    m = _array("mag", mag, 2, 3)
+    att = None if attitude_deg is None else _array("attitude_deg", attitude_deg, 2, 3)
+    point = lat_deg is not None or lon_deg is not None or date is not None
+    if (field_magnitude is not None) + (field_ned is not None) + point > 1:
+        raise InputError("give only one of field_magnitude, field_ned and lat_deg/lon_deg/date")
+    F = H = None
+    ned = None
+    if field_magnitude is not None:
+        F = _scalar("field_magnitude", field_magnitude, positive=True)
+    elif field_ned is not None:
+        ned = _array("field_ned", field_ned, 1)
+        if ned.shape != (3,):
+            raise InputError(f"field_ned: expected three numbers N, E, D, got shape {ned.shape}")
+        if not (_np.all(_np.isfinite(ned)) and _np.linalg.norm(ned) > 0):
+            raise InputError("field_ned: the field vector must be finite and non-zero")
+        F = float(_np.linalg.norm(ned))
+    elif point:
+        if lat_deg is None or lon_deg is None or date is None:
+            raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
+        p = field(_scalar("lat_deg", lat_deg), _scalar("lon_deg", lon_deg), _scalar("height_km", height_km),
+                  date, model=geomag_model)
+        ned = _np.array([p["X_nT"], p["Y_nT"], p["Z_nT"]]) / 1000.0  # nT -> uT (the data are assumed in uT)
+        F = float(p["F_nT"]) / 1000.0
+    if ned is not None:
+        H = float(_np.hypot(ned[0], ned[1]))
+    if att is not None and len(att) != len(m):
+        raise InputError(f"attitude_deg: {len(att)} rows, mag has {len(m)}")
+    repeated = 0
+    if drop_repeated:
+        keep = _drop_repeated(m)
+        repeated = int(len(m) - keep.sum())
+        if repeated:
+            m = _np.ascontiguousarray(m[keep])
+            if att is not None:
+                att = _np.ascontiguousarray(att[keep])
+    if not isinstance(model, str):
+        raise InputError(f"model: expected a model name, got {model!r}")
+    result, status, reason_code, suggested = _core.calibrate(m, model, F, H, att, ned, str(robust))
+    result["repeated_rows_removed"] = repeated
+    if status != "ok":
+        raise CalibrationRefused(result.get("reason", reason_code), reason_code, suggested, result)
+    return Calibration.from_dict(result, "calibration")
+
+
+def _calibration_of(c):
+    if c is None or isinstance(c, Calibration):
+        return c
+    if isinstance(c, (str, _os.PathLike)):
+        return Calibration.load(c)
+    if isinstance(c, dict):
+        return Calibration.from_dict(c)
+    raise InputError(f"calibration: expected a Calibration, a dict or a file path, got {type(c).__name__}")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# heading
+
+class HeadingResult(dict):
+    """A dict of (N,) arrays named like the ``maghead heading`` CLI's columns (roll_deg, pitch_deg,
+    magnetic_heading_deg, true_heading_deg, declination_deg, horizontal_field, field_norm, dip_deg, flags; t_s when
+    given), with ``references``: the check references after the last sample (field_norm in the data's unit,
+    dip_deg, gravity in the accelerometer's unit) and where they came from."""
+
+    references: dict
+
+
+_HEADING_OPTIONS = {"norm_tol", "dip_tol_deg", "tilt_tol", "weak_h", "field_norm", "dip_deg", "gravity",
+                    "extrapolate", "t_s"}
+_DEFAULTS = dict(_core.DEFAULT_THRESHOLDS)
+_EYE3 = _np.eye(3)
+_ZERO3 = _np.zeros(3)
+_DEG = _np.pi / 180.0
+
+
+def _per_row_model(n, lat, lon, h, year, model, extrapolate):
+    """Declination, inclination and F (arrays of n) from the model, evaluated where the position or date changes
+    (the CLI's rule), or one value each when all are scalars."""
+    parts = [_array("lat_deg", lat), _array("lon_deg", lon), _array("height_km", h), _array("date", year)]
+    for name, p in zip(("lat_deg", "lon_deg", "height_km", "date"), parts):
+        if p.ndim > 1 or (p.ndim == 1 and len(p) not in (1, n)):
+            raise InputError(f"{name}: expected one value or {n} (one per sample), got shape {p.shape}")
+    if all(p.size == 1 for p in parts):
+        r = field(*(float(p.reshape(-1)[0]) for p in parts[:3]), float(parts[3].reshape(-1)[0]), model=model,
+                  extrapolate=extrapolate)
+        return (_np.array([r["D_deg"]]), _np.array([r["I_deg"]]), _np.array([r["F_nT"]]), False)
+    cols = [_np.broadcast_to(p.reshape(-1), (n,)) for p in parts]
+    change = _np.zeros(n, bool)
+    change[0] = True
+    for c in cols:
+        change[1:] |= c[1:] != c[:-1]
+    idx = _np.flatnonzero(change)
+    r = field(*(_np.ascontiguousarray(c[idx]) for c in cols), model=model, extrapolate=extrapolate)
+    run = _np.cumsum(change) - 1
+    return (_np.asarray(r["D_deg"])[run], _np.asarray(r["I_deg"])[run], _np.asarray(r["F_nT"])[run], True)
+
+
+def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, declination_deg=None, lat_deg=None,
+            lon_deg=None, height_km=0.0, date=None, model="wmm2025", sensor_axes="x,y,z",
+            **thresholds) -> HeadingResult:
+    """True heading, roll, pitch and disturbance flags for every sample (the ``maghead heading`` pipeline).
+
+    mag: (N, 3) raw magnetometer, sensor axes, any one unit; acc: (N, 3) specific force, sensor axes (m/s^2 or g)
+    for levelling, or roll_deg and pitch_deg (N,) given (body FRD relative to NED). calibration: a Calibration, a
+    calibration dict or file (sensor axes, the data's unit). sensor_axes: the sensor axis along body forward,
+    right, down (e.g. "x,-y,-z" for FLU/NWU sensors). Declination: declination_deg (deg, + east; one value or (N,)),
+    or lat_deg/lon_deg (deg), height_km and date (one value each or (N,) per sample) from ``model``.
+
+    Keyword options (as the CLI's): norm_tol (0.06), dip_tol_deg (4), tilt_tol (0.05), weak_h (0.15); references
+    field_norm (data unit; default the calibration's field_magnitude, scaled by the model's F along per-sample
+    positions, else a running estimate), dip_deg (default the model's inclination, else a running estimate),
+    gravity (1 g in accelerometer units; default from the data); extrapolate (dates outside the model); t_s (N,)
+    passed through. Returns a :class:`HeadingResult`; ``flags`` is uint32, bits named by :data:`FLAGS`.
+    """
+    if thresholds:
+        _check_kwargs("heading", thresholds, _HEADING_OPTIONS)
+    m = _array("mag", mag, 2, 3)
+    n = m.shape[0]
+    a = r = p = None
+    if acc is not None:
+        if roll_deg is not None or pitch_deg is not None:
+            raise InputError("heading: give acc (N, 3) or roll_deg and pitch_deg (N,), not both")
+        a = _array("acc", acc, 2, 3)
+    else:
+        if roll_deg is None or pitch_deg is None:
+            raise InputError("heading: give acc (N, 3), or roll_deg and pitch_deg (N,)")
+        r = _array("roll_deg", roll_deg, 1) * _DEG
+        p = _array("pitch_deg", pitch_deg, 1) * _DEG
+    cal = _calibration_of(calibration)
+    b, W = (_ZERO3, _EYE3) if cal is None else (cal.hard_iron, cal.soft_iron)
+    opt = _DEFAULTS
+    field_norm = dip = gravity = None
+    if thresholds:
+        opt = dict(_DEFAULTS)
+        for k in ("norm_tol", "dip_tol_deg", "tilt_tol", "weak_h"):
+            if k in thresholds:
+                opt[k] = _scalar(k, thresholds[k], positive=True)
+        if "field_norm" in thresholds:
+            field_norm = _scalar("field_norm", thresholds["field_norm"], positive=True)
+        if "dip_deg" in thresholds:
+            dip = _scalar("dip_deg", thresholds["dip_deg"])
+        if "gravity" in thresholds:
+            gravity = _scalar("gravity", thresholds["gravity"], positive=True)
+    point = lat_deg is not None or lon_deg is not None or date is not None
+    decl = dip_ref = norm_ref = None
+    sources = {"declination": "none (declination 0: true heading = magnetic heading)",
+               "field_norm": "running estimate", "dip": "running estimate"}
+    if declination_deg is not None:
+        if point:
+            raise InputError("declination_deg cannot be combined with lat_deg/lon_deg/date")
+        decl = _array("declination_deg", declination_deg).reshape(-1) * _DEG
+        sources["declination"] = "declination_deg"
+    elif point:
+        if lat_deg is None or lon_deg is None or date is None:
+            raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
+        D, I, Fm, per_row = _per_row_model(n, lat_deg, lon_deg, height_km, decimal_year(date, "date"),
+                                           model, bool(thresholds.get("extrapolate", False)))
+        decl = D * _DEG
+        sources["declination"] = "model per sample" if per_row else "model at lat_deg/lon_deg/date"
+        if dip is None:
+            dip_ref = I * _DEG
+            sources["dip"] = "model"
+        if field_norm is None and cal is not None and cal.field_magnitude is not None:
+            norm_ref = cal.field_magnitude * Fm / Fm[0]
+            sources["field_norm"] = "calibration field_magnitude" + (
+                ", scaled by the model's F along the positions" if per_row else "")
+    if field_norm is not None:
+        norm_ref = _np.array([field_norm])
+        sources["field_norm"] = "field_norm"
+    elif norm_ref is None and cal is not None and cal.field_magnitude is not None:
+        norm_ref = _np.array([cal.field_magnitude])
+        sources["field_norm"] = "calibration field_magnitude"
+    if dip is not None:
+        dip_ref = _np.array([dip * _DEG])
+        sources["dip"] = "dip_deg"
+    if not isinstance(sensor_axes, str):
+        raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
+    cols, refs = _core.heading_samples(m, a, r, p, b, W, sensor_axes, decl, dip_ref, norm_ref, gravity,
+                                       opt["norm_tol"], opt["dip_tol_deg"] * _DEG, opt["tilt_tol"], opt["weak_h"])
+    out = HeadingResult()
+    if thresholds and thresholds.get("t_s") is not None:
+        t = _array("t_s", thresholds["t_s"], 1)
+        if len(t) != n:
+            raise InputError(f"t_s: {len(t)} values, mag has {n} rows")
+        out["t_s"] = t
+    out.update(cols)
+    refs["sources"] = sources
+    out.references = refs
+    return out

@@ -1,0 +1,95 @@
+"""Type stub of the maghead package (units and frames: see the docstrings in maghead/__init__.py and docs/python.md).
+
+NED navigation frame, forward-right-down body frame, degrees at this interface, fields in nT (geomagnetic models)
+or the unit of the magnetometer data.
+"""
+import datetime
+import os
+from typing import Any, Literal, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = npt.ArrayLike
+F64 = npt.NDArray[np.float64]
+DateLike = Union[float, str, datetime.date, np.datetime64, npt.ArrayLike]
+PathLike = Union[str, os.PathLike]
+
+class InputError(ValueError):
+    """Malformed input; the message names the argument, file, line or key (as the CLI prints it)."""
+
+class CalibrationRefused(Exception):
+    reason: str
+    reason_code: str
+    suggested_model: Optional[str]
+    result: dict
+    def __init__(self, reason: str, reason_code: str, suggested_model: Optional[str], result: dict) -> None: ...
+
+class HeadingUndefined(ArithmeticError): ...
+
+FLAGS: dict[str, int]
+def flag_names(flags: int) -> list[str]: ...
+def decimal_year(date: DateLike, name: str = ...) -> Union[float, F64]: ...
+
+def example_6_1() -> dict[str, Any]: ...
+def scenario(s: Union[dict, PathLike]) -> dict[str, Any]: ...
+def budget(scenario: Union[dict, PathLike], monte_carlo: Optional[int] = ..., seed: Optional[int] = ...,
+           sweep: Optional[Literal["yaw", "dip", "latitude"]] = ...) -> dict[str, Any]: ...
+def budget_samples(scenario: Union[dict, PathLike], n: int = ..., seed: int = ...) -> F64: ...
+
+def field(lat_deg: ArrayLike, lon_deg: ArrayLike, height_km: ArrayLike = ..., date: Optional[DateLike] = ...,
+          model: Union[str, PathLike] = ..., extrapolate: bool = ...) -> dict[str, Any]:
+    """X_nT, Y_nT, Z_nT (geodetic NED at the point), H_nT, F_nT, I_deg, D_deg, GV_deg, rates, uncertainty, zone."""
+
+class Calibration:
+    hard_iron: F64
+    soft_iron: F64
+    correction: F64
+    field_magnitude: Optional[float]
+    residual_rms: Optional[float]
+    raw_residual_rms: Optional[float]
+    fit_error_percent: Optional[float]
+    coverage: Optional[float]
+    condition_number: Optional[float]
+    heading_error_deg: Optional[float]
+    samples_used: Optional[int]
+    outliers: Optional[int]
+    repeated_rows_removed: Optional[int]
+    def __init__(self, hard_iron: ArrayLike, soft_iron: Optional[ArrayLike] = ...,
+                 field_magnitude: Optional[float] = ..., *, correction: Optional[ArrayLike] = ...,
+                 info: Optional[dict] = ...) -> None: ...
+    @classmethod
+    def load(cls, path: PathLike) -> "Calibration": ...
+    @classmethod
+    def from_dict(cls, d: dict, source: str = ...) -> "Calibration": ...
+    def apply(self, mag: ArrayLike) -> F64: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def save(self, path: PathLike) -> None: ...
+    @property
+    def model(self) -> Optional[str]: ...
+    @property
+    def status(self) -> Optional[str]: ...
+    @property
+    def notes(self) -> list[str]: ...
+
+def calibrate(mag: ArrayLike, *, model: Literal["sphere", "diagonal", "ellipsoid", "attitude-aided"] = ...,
+              field_magnitude: Optional[float] = ..., field_ned: Optional[ArrayLike] = ...,
+              attitude_deg: Optional[ArrayLike] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
+              height_km: float = ..., date: Optional[DateLike] = ...,
+              robust: Literal["cauchy", "huber", "none"] = ..., geomag_model: str = ...,
+              drop_repeated: bool = ...) -> Calibration: ...
+
+class HeadingResult(dict[str, np.ndarray]):
+    references: dict[str, Any]
+
+def heading(mag: ArrayLike, acc: Optional[ArrayLike] = ..., *, roll_deg: Optional[ArrayLike] = ...,
+            pitch_deg: Optional[ArrayLike] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
+            declination_deg: Optional[ArrayLike] = ..., lat_deg: Optional[ArrayLike] = ...,
+            lon_deg: Optional[ArrayLike] = ..., height_km: ArrayLike = ..., date: Optional[DateLike] = ...,
+            model: str = ..., sensor_axes: str = ..., norm_tol: float = ..., dip_tol_deg: float = ...,
+            tilt_tol: float = ..., weak_h: float = ..., field_norm: float = ..., dip_deg: float = ...,
+            gravity: float = ..., extrapolate: bool = ..., t_s: Optional[ArrayLike] = ...) -> HeadingResult:
+    """(N,) arrays: roll_deg, pitch_deg, magnetic_heading_deg, true_heading_deg, declination_deg,
+    horizontal_field, field_norm, dip_deg (unit of mag), flags (uint32, bits in FLAGS)."""

@@ -1,0 +1,167 @@
+"""maghead.heading against a numpy re-derivation of levelling + eq. (6.6) and against data simulated from known
+attitudes (the heading must come back as the true yaw)."""
+import numpy as np
+import pytest
+
+import maghead
+from simulate import angle_diff_deg, body_readings, field_ned, numpy_heading_deg, random_attitudes
+
+# The pipeline's trigonometry is accurate to 1e-11 rad (fast_trig); with float rounding of the chain a heading is
+# within 1e-8 deg (1.7e-10 rad, 15x margin) of the double-precision numpy expression.
+HEADING_TOL_deg = 1e-8
+F_uT, D_deg, I_deg = 48.0, 2.0, 64.0
+
+
+@pytest.fixture
+def level_data():
+    rng = np.random.default_rng(12)
+    roll, pitch, yaw = random_attitudes(5000, rng)
+    m_b, f_b = body_readings(roll, pitch, yaw, field_ned(F_uT, D_deg, I_deg))
+    return roll, pitch, yaw, m_b, f_b
+
+
+def test_matches_the_numpy_expression_on_random_data():
+    rng = np.random.default_rng(3)
+    m = rng.normal(0, 30, (20000, 3))
+    f = rng.normal(0, 1, (20000, 3)) + [0, 0, -9.8]
+    r = maghead.heading(m, f)
+    assert set(r) >= {"roll_deg", "pitch_deg", "magnetic_heading_deg", "true_heading_deg", "declination_deg",
+                      "horizontal_field", "field_norm", "dip_deg", "flags"}
+    assert r["flags"].dtype == np.uint32 and r["true_heading_deg"].shape == (20000,)
+    assert np.max(np.abs(angle_diff_deg(r["magnetic_heading_deg"], numpy_heading_deg(m, f)))) < HEADING_TOL_deg
+    assert np.all((r["true_heading_deg"] >= 0) & (r["true_heading_deg"] < 360))
+    roll = np.degrees(np.arctan2(-f[:, 1], -f[:, 2]))
+    assert np.max(np.abs(r["roll_deg"] - roll)) < HEADING_TOL_deg
+    assert np.allclose(r["field_norm"], np.linalg.norm(m, axis=1), rtol=1e-14)
+
+
+def test_recovers_the_true_yaw(level_data):
+    roll, pitch, yaw, m_b, f_b = level_data
+    r = maghead.heading(m_b, f_b, declination_deg=D_deg)
+    assert np.max(np.abs(angle_diff_deg(r["true_heading_deg"], np.degrees(yaw)))) < HEADING_TOL_deg
+    assert np.max(np.abs(r["pitch_deg"] - np.degrees(pitch))) < HEADING_TOL_deg
+    # Dip of the levelled field = the field's dip; no flags on clean data (after the references settle).
+    assert np.max(np.abs(r["dip_deg"] - I_deg)) < 1e-8
+    assert np.all(r["flags"] == 0)
+
+
+def test_roll_pitch_given(level_data):
+    roll, pitch, yaw, m_b, _ = level_data
+    r = maghead.heading(m_b, roll_deg=np.degrees(roll), pitch_deg=np.degrees(pitch), declination_deg=D_deg)
+    assert np.max(np.abs(angle_diff_deg(r["true_heading_deg"], np.degrees(yaw)))) < HEADING_TOL_deg
+    ref = numpy_heading_deg(m_b, roll=roll, pitch=pitch)
+    assert np.max(np.abs(angle_diff_deg(r["magnetic_heading_deg"], ref))) < HEADING_TOL_deg
+
+
+def test_calibration_and_sensor_axes(level_data, tmp_path):
+    roll, pitch, yaw, m_b, f_b = level_data
+    # Raw FLU sensor readings (x forward, y left, z up) with hard and soft iron in sensor axes.
+    C_s_b = np.diag([1.0, -1.0, -1.0])
+    b = np.array([3.0, -7.0, 11.0])
+    W = np.array([[1.05, 0.02, -0.01], [0.02, 0.97, 0.03], [-0.01, 0.03, 1.01]])
+    m_s = (m_b @ C_s_b.T) @ W.T + b
+    f_s = f_b @ C_s_b.T
+    cal = maghead.Calibration(b, W, field_magnitude=F_uT)
+    for c in (cal, cal.to_dict()):
+        r = maghead.heading(m_s, f_s, calibration=c, sensor_axes="x,-y,-z", declination_deg=D_deg)
+        assert np.max(np.abs(angle_diff_deg(r["true_heading_deg"], np.degrees(yaw)))) < 1e-7
+        assert np.allclose(r["field_norm"], F_uT, rtol=1e-12)
+        assert r.references["field_norm"] == F_uT
+    path = tmp_path / "cal.json"
+    cal.save(path)
+    r = maghead.heading(m_s, f_s, calibration=path, sensor_axes="x,-y,-z", declination_deg=D_deg)
+    assert np.max(np.abs(angle_diff_deg(r["true_heading_deg"], np.degrees(yaw)))) < 1e-7
+
+
+def test_flags_mark_a_disturbance_and_held_values(level_data):
+    _, _, _, m_b, f_b = level_data
+    m = m_b.copy()
+    m[3000:3100] *= 1.2  # 20 % too strong: beyond the 6 % norm tolerance
+    m[4000:4010] = m[3999]  # a held magnetometer value
+    r = maghead.heading(m, f_b, field_norm=F_uT)
+    norm = (r["flags"] & maghead.FLAGS["norm"]) != 0
+    stale = (r["flags"] & maghead.FLAGS["stale"]) != 0
+    assert norm[3000:3100].all() and not norm[:3000].any() and not norm[3100:].any()
+    assert stale[4000:4010].all() and stale.sum() == 10
+    assert maghead.flag_names(r["flags"][3000]) == ["norm"]
+    # Tighter and looser thresholds through the keyword options.
+    loose = maghead.heading(m, f_b, field_norm=F_uT, norm_tol=0.25)
+    assert not (loose["flags"] & maghead.FLAGS["norm"]).any()
+    # Tilt: a 10 % accelerometer norm error (linear acceleration).
+    f = f_b.copy()
+    f[100:110] *= 1.1
+    t = maghead.heading(m_b, f)
+    tilt = (t["flags"] & maghead.FLAGS["tilt"]) != 0
+    assert tilt[100:110].all() and tilt.sum() == 10
+
+
+def test_declination_from_the_model_per_sample(level_data):
+    _, _, yaw, m_b, f_b = level_data
+    n = len(m_b)
+    lat = np.where(np.arange(n) < n // 2, 48.85, -33.9)
+    lon = np.where(np.arange(n) < n // 2, 2.35, 151.2)
+    r = maghead.heading(m_b, f_b, lat_deg=lat, lon_deg=lon, date="2026-06-21", dip_deg=I_deg)
+    D = maghead.field(lat, lon, 0.0, "2026-06-21")["D_deg"]
+    assert np.max(np.abs(angle_diff_deg(r["true_heading_deg"] - r["magnetic_heading_deg"], D))) < 1e-9
+    assert np.allclose(r["declination_deg"], D, atol=1e-12)
+    one = maghead.heading(m_b, f_b, lat_deg=48.85, lon_deg=2.35, date="2026-06-21")
+    assert np.allclose(one["declination_deg"], maghead.field(48.85, 2.35, 0, "2026-06-21")["D_deg"], atol=1e-12)
+    assert one.references["sources"]["dip"] == "model"
+
+
+def test_other_dtypes_and_layouts_are_converted(level_data):
+    _, _, _, m_b, f_b = level_data
+    ref = maghead.heading(m_b.astype(np.float32).astype(np.float64), f_b, declination_deg=1.0)
+    r32 = maghead.heading(m_b.astype(np.float32), f_b.tolist(), declination_deg=1.0)
+    assert np.array_equal(ref["true_heading_deg"], r32["true_heading_deg"])
+    fortran = np.asfortranarray(m_b)
+    assert np.array_equal(maghead.heading(fortran, f_b)["true_heading_deg"],
+                          maghead.heading(m_b, f_b)["true_heading_deg"])
+    strided = np.zeros((len(m_b), 6))
+    strided[:, ::2] = m_b
+    assert np.array_equal(maghead.heading(strided[:, ::2], f_b)["true_heading_deg"],
+                          maghead.heading(m_b, f_b)["true_heading_deg"])
+
+
+def test_single_sample():
+    r = maghead.heading([[20.0, 0.0, 40.0]], [[0.0, 0.0, -9.81]])
+    assert r["true_heading_deg"][0] == 0.0
+    r = maghead.heading([[0.0, -20.0, 40.0]], [[0.0, 0.0, -9.81]])
+    assert r["true_heading_deg"][0] == pytest.approx(90.0, abs=HEADING_TOL_deg)
+
+
+def test_t_s_is_passed_through(level_data):
+    _, _, _, m_b, f_b = level_data
+    t = np.arange(len(m_b)) * 0.01
+    r = maghead.heading(m_b, f_b, t_s=t)
+    assert list(r)[0] == "t_s" and np.array_equal(r["t_s"], t)
+
+
+def test_bad_input_names_the_argument(level_data):
+    _, _, _, m_b, f_b = level_data
+    with pytest.raises(maghead.InputError, match=r"mag: expected .*\(N, 3\)"):
+        maghead.heading(m_b[:, :2], f_b)
+    bad = m_b.copy()
+    bad[7, 1] = np.nan
+    with pytest.raises(maghead.InputError, match="mag: row 7"):
+        maghead.heading(bad, f_b)
+    with pytest.raises(maghead.InputError, match="acc"):
+        maghead.heading(m_b, f_b[:10])
+    with pytest.raises(maghead.InputError, match="norm_tool"):
+        maghead.heading(m_b, f_b, norm_tool=0.1)
+    with pytest.raises(maghead.InputError, match="sensor axes 'x,x,z'"):
+        maghead.heading(m_b, f_b, sensor_axes="x,x,z")
+    with pytest.raises(maghead.InputError, match="not both"):
+        maghead.heading(m_b, f_b, roll_deg=np.zeros(len(m_b)), pitch_deg=np.zeros(len(m_b)))
+    with pytest.raises(maghead.InputError, match="roll_deg"):
+        maghead.heading(m_b, roll_deg=np.zeros(3), pitch_deg=np.zeros(3))
+    with pytest.raises(maghead.InputError, match="declination_deg cannot be combined"):
+        maghead.heading(m_b, f_b, declination_deg=1, lat_deg=1, lon_deg=2, date=2026.0)
+    with pytest.raises(maghead.InputError, match="needs all of"):
+        maghead.heading(m_b, f_b, lat_deg=1)
+    with pytest.raises(maghead.InputError, match="norm_tol"):
+        maghead.heading(m_b, f_b, norm_tol=-1)
+    with pytest.raises(maghead.InputError, match="mag"):
+        maghead.heading("north", f_b)
+    with pytest.raises(maghead.InputError, match="soft_iron"):
+        maghead.heading(m_b, f_b, calibration={"hard_iron": [0, 0, 0], "soft_iron": [[1, 0], [0, 1]]})
