@@ -22,7 +22,7 @@ from . import _maghead as _core
 __all__ = [
     "__version__", "InputError", "CalibrationRefused", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
-    "budget_samples", "decimal_year",
+    "budget_samples", "decimal_year", "HeadingPipeline",
 ]
 
 __version__: str = _core.__version__
@@ -481,16 +481,25 @@ def _calibration_of(c):
 
 class HeadingResult(dict):
     """A dict of (N,) arrays named like the ``maghead heading`` CLI's columns (roll_deg, pitch_deg,
-    magnetic_heading_deg, true_heading_deg, declination_deg, horizontal_field, field_norm, dip_deg, flags; t_s when
-    given), with ``references``: the check references after the last sample (field_norm in the data's unit,
-    dip_deg, gravity in the accelerometer's unit) and where they came from."""
+    magnetic_heading_deg, true_heading_deg, declination_deg, horizontal_field, field_norm, dip_deg, flags; t_s first
+    when given), with ``references``: the check references after the last sample (field_norm in the data's unit,
+    dip_deg, gravity in the accelerometer's unit) and where they came from (``sources``)."""
 
-    references: dict
+    __slots__ = ("_refs", "_sources")
+
+    @property
+    def references(self) -> dict:
+        f, d, g = self._refs
+        return {"field_norm": f, "dip_deg": d, "gravity": g, "sources": dict(self._sources)}
 
 
 _HEADING_OPTIONS = {"norm_tol", "dip_tol_deg", "tilt_tol", "weak_h", "field_norm", "dip_deg", "gravity",
                     "extrapolate", "t_s"}
 _DEFAULTS = dict(_core.DEFAULT_THRESHOLDS)
+_DEFAULT_OPTIONS = (_DEFAULTS["norm_tol"], _DEFAULTS["dip_tol_deg"] * _np.pi / 180.0, _DEFAULTS["tilt_tol"],
+                    _DEFAULTS["weak_h"])
+_DEFAULT_SOURCES = {"declination": "none (declination 0: true heading = magnetic heading)",
+                    "field_norm": "running estimate", "dip": "running estimate"}
 _EYE3 = _np.eye(3)
 _ZERO3 = _np.zeros(3)
 _DEG = _np.pi / 180.0
@@ -537,37 +546,71 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
     """
     if thresholds:
         _check_kwargs("heading", thresholds, _HEADING_OPTIONS)
-    m = _array("mag", mag, 2, 3)
-    n = m.shape[0]
-    a = r = p = None
-    if acc is not None:
-        if roll_deg is not None or pitch_deg is not None:
+    r = p = None
+    if roll_deg is not None or pitch_deg is not None:
+        if acc is not None:
             raise InputError("heading: give acc (N, 3) or roll_deg and pitch_deg (N,), not both")
-        a = _array("acc", acc, 2, 3)
-    else:
         if roll_deg is None or pitch_deg is None:
-            raise InputError("heading: give acc (N, 3), or roll_deg and pitch_deg (N,)")
+            raise InputError("heading: roll_deg and pitch_deg must be given together")
         r = _array("roll_deg", roll_deg, 1) * _DEG
         p = _array("pitch_deg", pitch_deg, 1) * _DEG
-    cal = _calibration_of(calibration)
-    b, W = (_ZERO3, _EYE3) if cal is None else (cal.hard_iron, cal.soft_iron)
-    opt = _DEFAULTS
+    elif acc is None:
+        raise InputError("heading: give acc (N, 3), or roll_deg and pitch_deg (N,)")
+    if calibration is None:
+        cal, b, W = None, _ZERO3, _EYE3
+    else:
+        cal = _calibration_of(calibration)
+        b, W = cal.hard_iron, cal.soft_iron
+    opt = _DEFAULT_OPTIONS
     field_norm = dip = gravity = None
     if thresholds:
-        opt = dict(_DEFAULTS)
+        o = dict(_DEFAULTS)
         for k in ("norm_tol", "dip_tol_deg", "tilt_tol", "weak_h"):
             if k in thresholds:
-                opt[k] = _scalar(k, thresholds[k], positive=True)
+                o[k] = _scalar(k, thresholds[k], positive=True)
+        opt = (o["norm_tol"], o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
         if "field_norm" in thresholds:
             field_norm = _scalar("field_norm", thresholds["field_norm"], positive=True)
         if "dip_deg" in thresholds:
             dip = _scalar("dip_deg", thresholds["dip_deg"])
         if "gravity" in thresholds:
             gravity = _scalar("gravity", thresholds["gravity"], positive=True)
-    point = lat_deg is not None or lon_deg is not None or date is not None
     decl = dip_ref = norm_ref = None
-    sources = {"declination": "none (declination 0: true heading = magnetic heading)",
-               "field_norm": "running estimate", "dip": "running estimate"}
+    sources = _DEFAULT_SOURCES
+    if (declination_deg is not None or lat_deg is not None or lon_deg is not None or date is not None
+            or field_norm is not None or dip is not None or cal is not None):
+        n = len(_array("mag", mag, 2, 3)) if (lat_deg is not None or lon_deg is not None) else 1
+        decl, dip_ref, norm_ref, sources = _references(n, cal, declination_deg, lat_deg, lon_deg, height_km, date,
+                                                       model, field_norm, dip, thresholds)
+    out = HeadingResult()
+    args = (r, p, b, W, sensor_axes, decl, dip_ref, norm_ref, gravity) + opt
+    try:
+        refs = _core.heading_samples(out, mag, acc, *args)
+    except TypeError:
+        # pybind11 could not convert an argument: convert here, so that the error names it.
+        m = _array("mag", mag, 2, 3)
+        a = None if acc is None else _array("acc", acc, 2, 3)
+        if not isinstance(sensor_axes, str):
+            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}") from None
+        refs = _core.heading_samples(out, m, a, *args)
+    if thresholds and thresholds.get("t_s") is not None:
+        t = _array("t_s", thresholds["t_s"], 1)
+        if len(t) != len(out["flags"]):
+            raise InputError(f"t_s: {len(t)} values, mag has {len(out['flags'])} rows")
+        cols = dict(out)
+        out.clear()
+        out["t_s"] = t
+        out.update(cols)
+    out._refs = refs
+    out._sources = sources
+    return out
+
+
+def _references(n, cal, declination_deg, lat_deg, lon_deg, height_km, date, model, field_norm, dip, thresholds):
+    """Declination, dip and field-norm references of heading() (the CLI's policy) and where they come from."""
+    sources = dict(_DEFAULT_SOURCES)
+    decl = dip_ref = norm_ref = None
+    point = lat_deg is not None or lon_deg is not None or date is not None
     if declination_deg is not None:
         if point:
             raise InputError("declination_deg cannot be combined with lat_deg/lon_deg/date")
@@ -596,17 +639,63 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
     if dip is not None:
         dip_ref = _np.array([dip * _DEG])
         sources["dip"] = "dip_deg"
-    if not isinstance(sensor_axes, str):
-        raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
-    cols, refs = _core.heading_samples(m, a, r, p, b, W, sensor_axes, decl, dip_ref, norm_ref, gravity,
-                                       opt["norm_tol"], opt["dip_tol_deg"] * _DEG, opt["tilt_tol"], opt["weak_h"])
-    out = HeadingResult()
-    if thresholds and thresholds.get("t_s") is not None:
-        t = _array("t_s", thresholds["t_s"], 1)
-        if len(t) != n:
-            raise InputError(f"t_s: {len(t)} values, mag has {n} rows")
-        out["t_s"] = t
-    out.update(cols)
-    refs["sources"] = sources
-    out.references = refs
-    return out
+    return decl, dip_ref, norm_ref, sources
+
+
+class HeadingPipeline:
+    """The heading pipeline as a stream: one sample (or a batch) at a time, keeping its state between calls (the
+    previous sample for ``stale``, the running references), as a real-time loop needs.
+
+    Takes the keyword arguments of :func:`heading` except the data (one position: lat_deg, lon_deg, date scalars).
+    ``update(mag, acc=None, roll_deg=None, pitch_deg=None)`` takes one sample (3 values each; roll/pitch in deg) and
+    returns a dict of floats with the keys of heading()'s columns (``flags`` an int); ``update_batch(mag, acc=None,
+    roll_deg=None, pitch_deg=None)`` takes (N, 3) arrays and returns a :class:`HeadingResult`, continuing the same
+    state; ``set_declination_deg(d)`` changes the declination for the following samples.
+    """
+
+    def __init__(self, *, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
+                 date=None, model="wmm2025", sensor_axes="x,y,z", **thresholds):
+        if thresholds:
+            _check_kwargs("HeadingPipeline", thresholds, _HEADING_OPTIONS - {"t_s"})
+        cal = _calibration_of(calibration)
+        b, W = (_ZERO3, _EYE3) if cal is None else (cal.hard_iron, cal.soft_iron)
+        o = dict(_DEFAULTS)
+        for k in ("norm_tol", "dip_tol_deg", "tilt_tol", "weak_h"):
+            if k in thresholds:
+                o[k] = _scalar(k, thresholds[k], positive=True)
+        field_norm = _scalar("field_norm", thresholds["field_norm"], True) if "field_norm" in thresholds else None
+        dip = _scalar("dip_deg", thresholds["dip_deg"]) if "dip_deg" in thresholds else None
+        gravity = _scalar("gravity", thresholds["gravity"], True) if "gravity" in thresholds else None
+        for name, v in (("lat_deg", lat_deg), ("lon_deg", lon_deg), ("declination_deg", declination_deg)):
+            if v is not None and _np.ndim(v) != 0:
+                raise InputError(f"{name}: HeadingPipeline takes one value (use set_declination_deg to change it)")
+        decl, dip_ref, norm_ref, self._sources = _references(1, cal, declination_deg, lat_deg, lon_deg, height_km,
+                                                             date, model, field_norm, dip, thresholds)
+        first = lambda a: None if a is None else float(a[0])
+        if not isinstance(sensor_axes, str):
+            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
+        self._p = _core.Pipeline(b, W, sensor_axes, first(decl), first(dip_ref), first(norm_ref), gravity,
+                                 o["norm_tol"], o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
+        #: One sample: update(mag (3,), acc (3,) = None, roll_deg = None, pitch_deg = None) -> dict of floats.
+        self.update = self._p.update
+
+    def update_batch(self, mag, acc=None, roll_deg=None, pitch_deg=None) -> HeadingResult:
+        """Samples (N, 3) in order, continuing the stream's state; returns a HeadingResult."""
+        m = _array("mag", mag, 2, 3)
+        a = None if acc is None else _array("acc", acc, 2, 3)
+        r = None if roll_deg is None else _array("roll_deg", roll_deg, 1) * _DEG
+        p = None if pitch_deg is None else _array("pitch_deg", pitch_deg, 1) * _DEG
+        out = HeadingResult()
+        out._refs = self._p.update_batch(out, m, a, r, p)
+        out._sources = self._sources
+        return out
+
+    def set_declination_deg(self, declination_deg: float) -> None:
+        """Declination (deg, + east) for the following samples."""
+        self._p.set_declination_rad(_scalar("declination_deg", declination_deg) * _DEG)
+
+    @property
+    def references(self) -> dict:
+        """The check references now (field_norm in the data's unit, dip_deg, gravity) and their sources."""
+        f, d, g = self._p.references()
+        return {"field_norm": f, "dip_deg": d, "gravity": g, "sources": dict(self._sources)}

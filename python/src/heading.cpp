@@ -6,9 +6,15 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "common.hpp"
 #include "maghead/axes.hpp"
@@ -25,6 +31,106 @@ namespace {
 constexpr double kMaxSensorValue = 1e150;
 // Samples per span call: a scratch buffer of SampleResult (72 bytes each) that stays in the L2 cache.
 constexpr std::size_t kChunk = 2048;
+
+// The output columns and the conversion of SampleResult chunks into them (degrees at the edge).
+struct Columns {
+  std::array<double*, 8> col{};
+  std::uint32_t* flags = nullptr;
+  std::size_t overflow_row = 0;  // first row whose field norm overflowed; n when none
+
+  void convert(const SampleResult* res, std::size_t begin, std::size_t len) noexcept {
+    for (std::size_t k = 0; k < len; ++k) {
+      const SampleResult& r = res[k];
+      const std::size_t j = begin + k;
+      col[0][j] = rad_to_deg(r.roll_rad);
+      col[1][j] = rad_to_deg(r.pitch_rad);
+      col[2][j] = rad_to_deg(r.magnetic_heading_rad);
+      col[3][j] = rad_to_deg(r.true_heading_rad);
+      col[4][j] = rad_to_deg(r.declination_rad);
+      col[5][j] = r.horizontal_field;
+      col[6][j] = r.field_norm;
+      col[7][j] = rad_to_deg(r.dip_rad);
+      flags[j] = r.flags;
+    }
+    for (std::size_t k = 0; k < len && overflow_row > begin + k; ++k) {
+      // A calibration that amplifies (W^-1 beyond ~1e4) can still overflow the norm: never return inf.
+      if (!(std::isfinite(res[k].field_norm) && std::isfinite(res[k].horizontal_field))) overflow_row = begin + k;
+    }
+  }
+};
+
+// Output arrays of at least this many bytes get memory of their own: whole 2 MiB huge pages, kept in a pool when
+// the arrays are freed and reused by the next call. Fresh output is first touched by the conversion, and on a
+// virtual machine every page fault is a trap into the hypervisor (measured on the benchmark's VM: ~25 us per 4 KiB
+// page, so the 68 bytes of output per sample cost more than the computation; huge pages are granted only when
+// the kernel has contiguous memory free). Smaller arrays come from numpy as usual.
+constexpr std::size_t kLargeArrayBytes = std::size_t{4} << 20;
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+// Most memory the pool keeps after the arrays that used it are gone.
+constexpr std::size_t kPoolMaxBytes = std::size_t{256} << 20;
+
+// Freed output blocks by size. Only touched with the GIL held (allocation, and the capsule destructors).
+struct BlockPool {
+  std::vector<std::pair<std::size_t, void*>> blocks;
+  std::size_t bytes = 0;
+};
+BlockPool& block_pool() {
+  static auto* pool = new BlockPool();  // never destroyed: capsules may be freed during interpreter shutdown
+  return *pool;
+}
+
+struct Block {
+  void* p;
+  std::size_t bytes;
+};
+
+void* take_block(std::size_t bytes) {
+  BlockPool& pool = block_pool();
+  for (auto it = pool.blocks.begin(); it != pool.blocks.end(); ++it) {
+    if (it->first == bytes) {
+      void* p = it->second;
+      pool.bytes -= bytes;
+      pool.blocks.erase(it);
+      return p;
+    }
+  }
+  void* p = std::aligned_alloc(kHugePage, bytes);
+  if (p == nullptr) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  (void)madvise(p, bytes, MADV_HUGEPAGE);  // advice only: a refusal is harmless
+#endif
+  return p;
+}
+
+void give_block(void* p, std::size_t bytes) noexcept {
+  BlockPool& pool = block_pool();
+  if (pool.bytes + bytes > kPoolMaxBytes) {
+    std::free(p);
+    return;
+  }
+  try {
+    pool.blocks.emplace_back(bytes, p);
+    pool.bytes += bytes;
+  } catch (...) {
+    std::free(p);
+  }
+}
+
+// A new (n,) array for the outputs (see kLargeArrayBytes); its memory returns to the pool with the array.
+template <class T>
+py::array_t<T> output_array(std::size_t n) {
+  const std::size_t bytes = n * sizeof(T);
+  if (bytes < kLargeArrayBytes) return py::array_t<T>(static_cast<py::ssize_t>(n));
+  const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+  auto* block = new Block{take_block(rounded), rounded};
+  const py::capsule owner(block, [](void* q) {
+    const auto* b = static_cast<Block*>(q);
+    give_block(b->p, b->bytes);
+    delete b;
+  });
+  return py::array_t<T>({static_cast<py::ssize_t>(n)}, {static_cast<py::ssize_t>(sizeof(T))}, static_cast<T*>(block->p),
+                        owner);
+}
 
 // The first row of an (n, 3) array with a non-finite or too large value, or n.
 std::size_t first_bad_row(const double* v, std::size_t n) noexcept {
@@ -72,33 +178,47 @@ constexpr std::array<const char*, 9> kColumns = {"roll_deg",         "pitch_deg"
                                                  "true_heading_deg", "declination_deg", "horizontal_field",
                                                  "field_norm",       "dip_deg",         "flags"};
 
-py::tuple heading_samples(const F64Array& mag, const std::optional<F64Array>& acc,
-                          const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
-                          const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                          const std::optional<F64Array>& declination_rad, const std::optional<F64Array>& dip_ref_rad,
-                          const std::optional<F64Array>& field_norm_ref, std::optional<double> gravity,
-                          double norm_rel, double dip_tol_rad, double tilt_rel, double weak_h_rel) {
+// The column names as Python strings, made once (interned) and kept for the life of the interpreter.
+const py::str& column_key(std::size_t k) {
+  static const auto* keys = [] {
+    auto* v = new std::array<py::str, kColumns.size()>();  // never freed: Python objects must outlive the module
+    for (std::size_t i = 0; i < kColumns.size(); ++i)
+      (*v)[i] = py::reinterpret_steal<py::str>(PyUnicode_InternFromString(kColumns[i]));
+    return v;
+  }();
+  return (*keys)[k];
+}
+
+// Below this many samples the GIL is kept.
+constexpr std::size_t kReleaseGilSamples = 4096;
+
+// The number of samples of the inputs, checked: mag (N, 3) with acc (N, 3), or roll and pitch (N,).
+std::size_t check_shapes(const F64Array& mag, const std::optional<F64Array>& acc,
+                         const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad) {
   const std::size_t n = rows_of_n3(mag, "mag");
-  const bool accelerometer = acc.has_value();
-  if (accelerometer == (roll_rad.has_value() || pitch_rad.has_value()))
+  if (acc.has_value() == (roll_rad.has_value() || pitch_rad.has_value()))
     throw InputError("heading: give acc (N, 3) or roll_deg and pitch_deg (N,), not both");
-  if (accelerometer) {
-    if (rows_of_n3(*acc, "acc") != n)
-      throw InputError(fmt::format("acc: {} rows, mag has {}", acc->shape(0), n));
-  } else {
-    if (!roll_rad || !pitch_rad) throw InputError("heading: roll_deg and pitch_deg must be given together");
-    for (const auto* a : {&*roll_rad, &*pitch_rad})
-      if (length_of_n(*a, a == &*roll_rad ? "roll_deg" : "pitch_deg") != n)
-        throw InputError(fmt::format("{}: {} values, mag has {} rows", a == &*roll_rad ? "roll_deg" : "pitch_deg",
-                                     a->shape(0), n));
+  if (acc) {
+    if (rows_of_n3(*acc, "acc") != n) throw InputError(fmt::format("acc: {} rows, mag has {}", acc->shape(0), n));
+    return n;
   }
+  if (!roll_rad || !pitch_rad) throw InputError("heading: roll_deg and pitch_deg must be given together");
+  for (const auto* a : {&*roll_rad, &*pitch_rad}) {
+    const char* name = a == &*roll_rad ? "roll_deg" : "pitch_deg";
+    if (length_of_n(*a, name) != n)
+      throw InputError(fmt::format("{}: {} values, mag has {} rows", name, a->shape(0), n));
+  }
+  return n;
+}
+
+// The pipeline settings from the calibration (b_m, W), axes, first per-sample values and thresholds.
+PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                               std::optional<double> declination_rad, std::optional<double> dip_ref_rad,
+                               std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_rel,
+                               double dip_tol_rad, double tilt_rel, double weak_h_rel) {
   if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("calibration: hard_iron must have shape (3,)");
   if (W.ndim() != 2 || W.shape(0) != 3 || W.shape(1) != 3)
     throw InputError("calibration: soft_iron must have shape (3, 3)");
-  const PerSample decl = per_sample(declination_rad, n, "declination_deg");
-  const PerSample dip = per_sample(dip_ref_rad, n, "dip_deg");
-  const PerSample norm = per_sample(field_norm_ref, n, "field_norm");
-
   PipelineSettings s;
   for (int i = 0; i < 3; ++i) {
     s.calibration.hard_iron_b(i) = hard_iron.data()[i];
@@ -107,21 +227,34 @@ py::tuple heading_samples(const F64Array& mag, const std::optional<F64Array>& ac
   if (!s.calibration.hard_iron_b.allFinite()) throw InputError("calibration: hard_iron is not finite");
   s.axes = parse_sensor_axes(sensor_axes);
   s.thresholds = {norm_rel, dip_tol_rad, tilt_rel, weak_h_rel};
-  if (decl.size) s.declination_rad = decl.at(0);
-  if (dip.size) s.reference.dip_rad = dip.at(0);
-  if (norm.size) s.reference.field_norm = norm.at(0);
+  if (declination_rad) s.declination_rad = *declination_rad;
+  s.reference.dip_rad = dip_ref_rad;
+  s.reference.field_norm = field_norm_ref;
   s.reference.gravity = gravity;
-  HeadingPipeline pipeline(s);  // validates the settings (InputError "pipeline setting ...")
+  return s;
+}
 
-  std::array<py::array_t<double>, 8> cols;
-  for (auto& c : cols) c = new_f64(n);
-  py::array_t<std::uint32_t> flags(static_cast<py::ssize_t>(n));
-  std::array<double*, 8> out{};
-  for (std::size_t k = 0; k < cols.size(); ++k) out[k] = cols[k].mutable_data();
-  std::uint32_t* flags_out = flags.mutable_data();
-  std::size_t overflow_row = n;
+std::optional<double> first(const PerSample& p) { return p.size ? std::optional<double>(p.at(0)) : std::nullopt; }
+
+// Runs the samples through `pipeline` (continuing its state), fills out_dict with the columns (the keys of the
+// heading CLI) and returns the references after the last sample (field norm, dip in deg, gravity).
+py::tuple run_samples(HeadingPipeline& pipeline, py::dict out_dict, const F64Array& mag,
+                      const std::optional<F64Array>& acc, const std::optional<F64Array>& roll_rad,
+                      const std::optional<F64Array>& pitch_rad, const PerSample& decl, const PerSample& dip,
+                      const PerSample& norm) {
+  const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
+  const bool accelerometer = acc.has_value();
+  std::array<py::array_t<double>, 8> arrays;
+  for (auto& c : arrays) c = output_array<double>(n);
+  py::array_t<std::uint32_t> flags = output_array<std::uint32_t>(n);
+  Columns cols;
+  for (std::size_t k = 0; k < arrays.size(); ++k) cols.col[k] = arrays[k].mutable_data();
+  cols.flags = flags.mutable_data();
+  cols.overflow_row = n;
   {
-    py::gil_scoped_release release;
+    // Small inputs keep the GIL: releasing and taking it back costs more than the computation.
+    std::optional<py::gil_scoped_release> release;
+    if (n >= kReleaseGilSamples) release.emplace();
     check_rows(mag, n, "mag");
     if (accelerometer) check_rows(*acc, n, "acc");
     if (!accelerometer) {
@@ -154,7 +287,7 @@ py::tuple heading_samples(const F64Array& mag, const std::optional<F64Array>& ac
         }
       }
       const std::size_t len = end - i;
-      std::span<SampleResult> res(buf.data(), len);
+      const std::span<SampleResult> res(buf.data(), len);
       if (accelerometer) {
         pipeline.process(std::span<const Vec3>(m_s + i, len), std::span<const Vec3>(f_s + i, len), res);
       } else {
@@ -162,55 +295,124 @@ py::tuple heading_samples(const F64Array& mag, const std::optional<F64Array>& ac
                                        std::span<const double>(roll_rad->data() + i, len),
                                        std::span<const double>(pitch_rad->data() + i, len), res);
       }
-      for (std::size_t k = 0; k < len; ++k) {
-        const SampleResult& r = res[k];
-        const std::size_t j = i + k;
-        out[0][j] = rad_to_deg(r.roll_rad);
-        out[1][j] = rad_to_deg(r.pitch_rad);
-        out[2][j] = rad_to_deg(r.magnetic_heading_rad);
-        out[3][j] = rad_to_deg(r.true_heading_rad);
-        out[4][j] = rad_to_deg(r.declination_rad);
-        out[5][j] = r.horizontal_field;
-        out[6][j] = r.field_norm;
-        out[7][j] = rad_to_deg(r.dip_rad);
-        flags_out[j] = r.flags;
-      }
-      if (overflow_row == n) {
-        for (std::size_t k = 0; k < len; ++k) {
-          if (!(std::isfinite(res[k].field_norm) && std::isfinite(res[k].horizontal_field))) {
-            overflow_row = i + k;
-            break;
-          }
-        }
-      }
+      cols.convert(buf.data(), i, len);
       i = end;
     }
   }
-  if (overflow_row != n)
+  if (cols.overflow_row != n)
     throw InputError(
-        fmt::format("mag: row {}: values too large (the calibrated field norm overflows)", overflow_row));
-  py::dict d;
-  for (std::size_t k = 0; k < cols.size(); ++k) d[kColumns[k]] = cols[k];
-  d[kColumns[8]] = flags;
-  py::dict refs;
-  refs["field_norm"] = pipeline.reference_field_norm();
-  refs["dip_deg"] = rad_to_deg(pipeline.reference_dip_rad());
-  refs["gravity"] = pipeline.reference_gravity();
-  return py::make_tuple(d, refs);
+        fmt::format("mag: row {}: values too large (the calibrated field norm overflows)", cols.overflow_row));
+  for (std::size_t k = 0; k < arrays.size(); ++k) out_dict[column_key(k)] = arrays[k];
+  out_dict[column_key(8)] = flags;
+  return py::make_tuple(pipeline.reference_field_norm(), rad_to_deg(pipeline.reference_dip_rad()),
+                        pipeline.reference_gravity());
 }
+// maghead.heading: a new pipeline over the samples.
+py::tuple heading_samples(py::dict out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
+                          const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
+                          const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                          const std::optional<F64Array>& declination_rad, const std::optional<F64Array>& dip_ref_rad,
+                          const std::optional<F64Array>& field_norm_ref, std::optional<double> gravity, double norm_rel,
+                          double dip_tol_rad, double tilt_rel, double weak_h_rel) {
+  const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
+  const PerSample decl = per_sample(declination_rad, n, "declination_deg");
+  const PerSample dip = per_sample(dip_ref_rad, n, "dip_deg");
+  const PerSample norm = per_sample(field_norm_ref, n, "field_norm");
+  HeadingPipeline pipeline(make_settings(hard_iron, W, sensor_axes, first(decl), first(dip), first(norm), gravity,
+                                         norm_rel, dip_tol_rad, tilt_rel, weak_h_rel));
+  return run_samples(pipeline, std::move(out_dict), mag, acc, roll_rad, pitch_rad, decl, dip, norm);
+}
+
+// maghead.HeadingPipeline: the stateful pipeline, one sample (or a batch) at a time.
+class Streaming {
+ public:
+  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+            std::optional<double> declination_rad, std::optional<double> dip_ref_rad,
+            std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_rel, double dip_tol_rad,
+            double tilt_rel, double weak_h_rel)
+      : pipeline_(make_settings(hard_iron, W, sensor_axes, declination_rad, dip_ref_rad, field_norm_ref, gravity,
+                                norm_rel, dip_tol_rad, tilt_rel, weak_h_rel)) {}
+
+  // One sample: mag (3,), and acc (3,) or roll/pitch in deg. A dict of floats (flags an int), the columns' keys.
+  py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
+                  std::optional<double> pitch_deg) {
+    const Vec3 m = vec3_of(mag, "mag");
+    SampleResult r;
+    if (acc) {
+      if (roll_deg || pitch_deg) throw InputError("update: give acc or roll_deg and pitch_deg, not both");
+      r = pipeline_.process(m, vec3_of(*acc, "acc"));
+    } else {
+      if (!roll_deg || !pitch_deg) throw InputError("update: give acc (3,), or roll_deg and pitch_deg");
+      if (!std::isfinite(*roll_deg) || !std::isfinite(*pitch_deg))
+        throw InputError("update: roll_deg and pitch_deg must be finite");
+      r = pipeline_.process_with_attitude(m, deg_to_rad(*roll_deg), deg_to_rad(*pitch_deg));
+    }
+    if (!(std::isfinite(r.field_norm) && std::isfinite(r.horizontal_field)))
+      throw InputError("mag: values too large (the calibrated field norm overflows)");
+    py::dict d;
+    const double v[8] = {rad_to_deg(r.roll_rad),
+                         rad_to_deg(r.pitch_rad),
+                         rad_to_deg(r.magnetic_heading_rad),
+                         rad_to_deg(r.true_heading_rad),
+                         rad_to_deg(r.declination_rad),
+                         r.horizontal_field,
+                         r.field_norm,
+                         rad_to_deg(r.dip_rad)};
+    for (std::size_t k = 0; k < 8; ++k) d[column_key(k)] = py::float_(v[k]);
+    d[column_key(8)] = py::int_(r.flags);
+    return d;
+  }
+
+  py::tuple update_batch(py::dict out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
+                         const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad) {
+    return run_samples(pipeline_, std::move(out_dict), mag, acc, roll_rad, pitch_rad, {}, {}, {});
+  }
+
+  void set_declination_rad(double d) {
+    if (!std::isfinite(d)) throw InputError("declination_deg: must be finite");
+    pipeline_.set_declination_rad(d);
+  }
+  py::tuple references() const {
+    return py::make_tuple(pipeline_.reference_field_norm(), rad_to_deg(pipeline_.reference_dip_rad()),
+                          pipeline_.reference_gravity());
+  }
+
+ private:
+  static Vec3 vec3_of(const F64Array& a, const char* name) {
+    if (a.size() != 3) throw InputError(fmt::format("{}: expected 3 values, got {}", name, a.size()));
+    const Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
+    if (!(v.cwiseAbs().maxCoeff() <= kMaxSensorValue))
+      throw InputError(fmt::format("{}: ({}, {}, {}) is not finite or beyond 1e150", name, v(0), v(1), v(2)));
+    return v;
+  }
+  HeadingPipeline pipeline_;
+};
 
 }  // namespace
 
 void bind_heading(py::module_& m) {
-  m.def("heading_samples", &heading_samples, py::arg("mag"), py::arg("acc"), py::arg("roll_rad"), py::arg("pitch_rad"),
-        py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
-        py::arg("dip_ref_rad"), py::arg("field_norm_ref"), py::arg("gravity"), py::arg("norm_tol"),
-        py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"));
+  m.def("heading_samples", &heading_samples, py::arg("out"), py::arg("mag"), py::arg("acc"), py::arg("roll_rad"),
+        py::arg("pitch_rad"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
+        py::arg("declination_rad"), py::arg("dip_ref_rad"), py::arg("field_norm_ref"), py::arg("gravity"),
+        py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"));
   m.def(
       "parse_sensor_axes", [](const std::string& spec) { return parse_sensor_axes(spec).spec; }, py::arg("spec"));
+  py::class_<Streaming>(m, "Pipeline")
+      .def(py::init<const F64Array&, const F64Array&, const std::string&, std::optional<double>, std::optional<double>,
+                    std::optional<double>, std::optional<double>, double, double, double, double>(),
+           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
+           py::arg("dip_ref_rad"), py::arg("field_norm_ref"), py::arg("gravity"), py::arg("norm_tol"),
+           py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"))
+      .def("update", &Streaming::update, py::arg("mag"), py::arg("acc") = py::none(), py::arg("roll_deg") = py::none(),
+           py::arg("pitch_deg") = py::none())
+      .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("mag"), py::arg("acc"),
+           py::arg("roll_rad"), py::arg("pitch_rad"))
+      .def("set_declination_rad", &Streaming::set_declination_rad, py::arg("declination_rad"))
+      .def("references", &Streaming::references);
   const FlagThresholds t;
-  m.attr("DEFAULT_THRESHOLDS") = py::dict(py::arg("norm_tol") = t.norm_rel, py::arg("dip_tol_deg") = rad_to_deg(t.dip_rad),
-                                          py::arg("tilt_tol") = t.tilt_rel, py::arg("weak_h") = t.weak_h_rel);
+  m.attr("DEFAULT_THRESHOLDS") =
+      py::dict(py::arg("norm_tol") = t.norm_rel, py::arg("dip_tol_deg") = rad_to_deg(t.dip_rad),
+               py::arg("tilt_tol") = t.tilt_rel, py::arg("weak_h") = t.weak_h_rel);
 }
 
 }  // namespace maghead::python

@@ -222,10 +222,9 @@ py::tuple calibrate_samples(const F64Array& mag, const std::string& model_name, 
       r = calibrate_magnetometer(std::span<const Vec3>(m, n), opt);
     }
   }
-  return py::make_tuple(to_python(calibration_result_json(r)), calibration_status_name(r.status),
-                        refusal_reason_name(r.reason),
-                        r.suggested_model ? py::object(py::str(calibration_model_name(*r.suggested_model)))
-                                          : py::object(py::none()));
+  return py::make_tuple(
+      to_python(calibration_result_json(r)), calibration_status_name(r.status), refusal_reason_name(r.reason),
+      r.suggested_model ? py::object(py::str(calibration_model_name(*r.suggested_model))) : py::object(py::none()));
 }
 
 // (hard_iron (3,), W (3, 3), field_magnitude or None) of a calibration file, or of JSON text naming `source`.
@@ -250,7 +249,9 @@ void bind_models(py::module_& m) {
   m.def(
       "budget",
       [](const std::optional<std::string>& text, const std::string& source, long long monte_carlo, std::uint64_t seed,
-         const std::string& sweep) { return budget_report(budget_input(text, source), source, monte_carlo, seed, sweep); },
+         const std::string& sweep) {
+        return budget_report(budget_input(text, source), source, monte_carlo, seed, sweep);
+      },
       py::arg("text"), py::arg("source"), py::arg("monte_carlo"), py::arg("seed"), py::arg("sweep"));
   m.def(
       "budget_samples",

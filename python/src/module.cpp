@@ -23,7 +23,8 @@ std::size_t rows_of_n3(const F64Array& a, const char* name) {
 }
 
 std::size_t length_of_n(const F64Array& a, const char* name) {
-  if (a.ndim() != 1) throw InputError(fmt::format("{}: expected an array of shape (N,), got {} dimensions", name, a.ndim()));
+  if (a.ndim() != 1)
+    throw InputError(fmt::format("{}: expected an array of shape (N,), got {} dimensions", name, a.ndim()));
   return static_cast<std::size_t>(a.shape(0));
 }
 

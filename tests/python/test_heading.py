@@ -165,3 +165,30 @@ def test_bad_input_names_the_argument(level_data):
         maghead.heading("north", f_b)
     with pytest.raises(maghead.InputError, match="soft_iron"):
         maghead.heading(m_b, f_b, calibration={"hard_iron": [0, 0, 0], "soft_iron": [[1, 0], [0, 1]]})
+
+
+def test_streaming_pipeline_equals_the_batch(level_data):
+    _, _, yaw, m_b, f_b = level_data
+    m = m_b.copy()
+    m[1000:1005] = m[999]  # held values: the stream must carry the previous sample between calls
+    batch = maghead.heading(m, f_b, declination_deg=D_deg, field_norm=F_uT)
+    p = maghead.HeadingPipeline(declination_deg=D_deg, field_norm=F_uT)
+    one = [p.update(m[i], f_b[i]) for i in range(1500)]
+    rest = p.update_batch(m[1500:], f_b[1500:])
+    heading = np.concatenate([[o["true_heading_deg"] for o in one], rest["true_heading_deg"]])
+    flags = np.concatenate([[o["flags"] for o in one], rest["flags"]])
+    # The span path and the single-sample path agree to 1e-13 rad (pipeline.hpp).
+    assert np.max(np.abs(angle_diff_deg(heading, batch["true_heading_deg"]))) < 1e-9
+    assert np.array_equal(flags, batch["flags"])
+    assert ((flags & maghead.FLAGS["stale"]) != 0).sum() == 5
+    assert p.references["field_norm"] == F_uT
+    p.set_declination_deg(0.0)
+    o = p.update(m[0], f_b[0])
+    assert o["true_heading_deg"] == pytest.approx(o["magnetic_heading_deg"], abs=1e-12)
+    q = maghead.HeadingPipeline()
+    r = q.update(m_b[0], roll_deg=0.0, pitch_deg=0.0)
+    assert set(r) == set(batch) - {"t_s"}
+    with pytest.raises(maghead.InputError, match="mag"):
+        q.update([1.0, 2.0], f_b[0])
+    with pytest.raises(maghead.InputError, match="mag"):
+        q.update([np.nan, 2.0, 3.0], f_b[0])
