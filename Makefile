@@ -5,7 +5,8 @@ CMAKE_FLAGS ?=
 
 # Debian packages the build needs (apt names). GeographicLib is a test oracle and benchmark peer only.
 DEB_PACKAGES := build-essential cmake libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev \
-                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev
+                libfast-float-dev libgtest-dev libgmock-dev libbenchmark-dev libgeographiclib-dev \
+                python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
 # Extra tools for the CI lanes and fuzzing (not needed to build, run or test).
 DEV_PACKAGES := clang clang-format clang-tidy libclang-rt-dev
 

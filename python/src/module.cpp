@@ -46,12 +46,12 @@ py::object to_python(const nlohmann::json& j) {
     case V::array: {
       py::list l;
       for (const auto& e : j) l.append(to_python(e));
-      return std::move(l);
+      return l;
     }
     case V::object: {
       py::dict d;
       for (auto it = j.begin(); it != j.end(); ++it) d[py::str(it.key())] = to_python(it.value());
-      return std::move(d);
+      return d;
     }
     default:
       return py::none();  // binary and discarded values do not occur in maghead's documents
