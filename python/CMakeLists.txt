@@ -49,14 +49,12 @@ endif()
 set(py_files __init__.py plot.py __init__.pyi py.typed)
 set(copied)
 foreach(f IN LISTS py_files)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/maghead/${f})
-    add_custom_command(OUTPUT ${package_dir}/${f}
-                       COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/maghead/${f}
-                               ${package_dir}/${f}
-                       DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/maghead/${f})
-    list(APPEND copied ${package_dir}/${f})
-    install(FILES maghead/${f} DESTINATION ${MAGHEAD_PYTHON_INSTALL_DIR}/maghead COMPONENT python)
-  endif()
+  add_custom_command(OUTPUT ${package_dir}/${f}
+                     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/maghead/${f}
+                             ${package_dir}/${f}
+                     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/maghead/${f})
+  list(APPEND copied ${package_dir}/${f})
+  install(FILES maghead/${f} DESTINATION ${MAGHEAD_PYTHON_INSTALL_DIR}/maghead COMPONENT python)
 endforeach()
 add_custom_target(maghead_python_files ALL DEPENDS ${copied})
 add_dependencies(_maghead maghead_python_files)
