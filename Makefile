@@ -10,7 +10,7 @@ DEB_PACKAGES := build-essential cmake libeigen3-dev nlohmann-json3-dev libcli11-
 # Extra tools for the CI lanes and fuzzing (not needed to build, run or test).
 DEV_PACKAGES := clang clang-format clang-tidy libclang-rt-dev
 
-.PHONY: all deps deps-dev install-packages configure build run test bench fuzz clean
+.PHONY: all deps deps-dev install-packages configure build run test bench fuzz images clean
 
 all: build
 
@@ -50,6 +50,10 @@ bench: deps
 FUZZ_SECONDS ?= 60
 fuzz: deps-dev
 	tools/fuzz.sh $(FUZZ_SECONDS)
+
+# The pictures of docs/images/ from ../shared's recordings (skipped when absent) and the examples.
+images: build
+	PYTHONPATH=$(BUILD)/python MPLBACKEND=Agg /usr/bin/python3 tools/images/make_images.py
 
 clean:
 	rm -rf $(BUILD)

@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""Regenerates the pictures of docs/images/ (`make images`) from the shared recordings and the examples.
+
+  calibration_fusion.png     the x-io Fusion log (../shared/data/fusion_sensor_data.csv): its ellipsoid fit is
+                             refused, the sphere the data support is drawn
+  heading_broad_magnet.png   BROAD trial 30 (a magnet near the course) with its flags and the optical reference
+  declination_map.png        WMM2025 declination, 2026.0, with Berlin marked
+  budget_example_6_1.png     the error budget of Groves Example 6.1 with its Monte Carlo
+  deviation_example_6_1.png  Example 6.1's yaw sweep and the fitted deviation curve
+
+Pictures whose source is missing (no ../shared) are skipped with a message. Usage:
+  PYTHONPATH=build/python /usr/bin/python3 tools/images/make_images.py [SHARED_DIR] [OUT_DIR]
+"""
+import os
+import sys
+
+import numpy as np
+
+import matplotlib
+
+matplotlib.use("Agg")
+import maghead  # noqa: E402
+import maghead.plot as mp  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SHARED = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(ROOT), "shared")
+OUT = sys.argv[2] if len(sys.argv) > 2 else os.path.join(ROOT, "docs", "images")
+DPI = 90
+
+
+def save(fig, name):
+    path = os.path.join(OUT, name)
+    mp.save(fig, path, dpi=DPI)
+    print(f"wrote {os.path.relpath(path, ROOT)}")
+
+
+def fusion():
+    path = os.path.join(SHARED, "data", "fusion_sensor_data.csv")
+    if not os.path.exists(path):
+        print(f"skipped calibration_fusion.png: {path} not found")
+        return
+    c = mp.read_csv(path, required=("Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)"))
+    mag = np.column_stack([c["Magnetometer X (uT)"], c["Magnetometer Y (uT)"], c["Magnetometer Z (uT)"]])
+    model, title = "ellipsoid", None
+    try:
+        maghead.calibrate(mag)
+    except maghead.CalibrationRefused as e:
+        model = e.suggested_model or "sphere"
+        cal = maghead.calibrate(mag, model=model)
+        title = (f"x-io Fusion log: ellipsoid refused ({e.reason}); {model} fit: hard iron "
+                 f"({', '.join(f'{x:.2f}' for x in cal.hard_iron)}) uT, F {cal.field_magnitude:.1f} uT, residual RMS "
+                 f"{cal.residual_rms:.2f} uT")
+    keep = np.ones(len(mag), bool)
+    keep[1:] = np.any(mag[1:] != mag[:-1], axis=1)  # the held 20 Hz values, as calibrate drops them
+    save(mp.calibration(mag[keep], model=model, title=title), "calibration_fusion.png")
+
+
+def broad():
+    path = os.path.join(SHARED, "data", "broad", "30_disturbed_stationary_magnet_C.csv")
+    if not os.path.exists(path):
+        print(f"skipped heading_broad_magnet.png: {path} not found")
+        return
+    cols = ("t_s", "acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2", "mag_x_uT", "mag_y_uT", "mag_z_uT", "opt_qw", "opt_qx",
+            "opt_qy", "opt_qz")
+    c = mp.read_csv(path, required=cols)
+    acc = np.column_stack([c["acc_x_m_s2"], c["acc_y_m_s2"], c["acc_z_m_s2"]])
+    mag = np.column_stack([c["mag_x_uT"], c["mag_y_uT"], c["mag_z_uT"]])
+    # Sensor z up at rest (the accelerometer reads +g on z): FLU, spec x,-y,-z (tools/validate_broad). The
+    # reference's north is magnetic north (data README): no declination. Reference heading of sensor x in ENU.
+    w, x, y, z = (c[k] for k in ("opt_qw", "opt_qx", "opt_qy", "opt_qz"))
+    ref = np.degrees(np.arctan2(1 - 2 * (y * y + z * z), 2 * (x * y + w * z))) % 360
+    h = maghead.heading(mag, acc, sensor_axes="x,-y,-z", t_s=c["t_s"])
+    save(mp.heading(h, reference_heading_deg=ref, title="BROAD trial 30 (stationary magnet), accelerometer levelling"),
+         "heading_broad_magnet.png")
+
+
+def examples():
+    save(mp.field_map("D", date=2026.0, point=(52.51, 13.32)), "declination_map.png")
+    s = os.path.join(ROOT, "examples", "scenarios", "budget_example_6_1.json")
+    save(mp.budget(s, monte_carlo=100000, seed=1, title="Groves Example 6.1: heading error budget"),
+         "budget_example_6_1.png")
+    save(mp.deviation(s, title="Groves Example 6.1: deviation over a yaw sweep"), "deviation_example_6_1.png")
+
+
+if __name__ == "__main__":
+    os.makedirs(OUT, exist_ok=True)
+    fusion()
+    broad()
+    examples()
