@@ -93,3 +93,19 @@ def heading(mag: ArrayLike, acc: Optional[ArrayLike] = ..., *, roll_deg: Optiona
             gravity: float = ..., extrapolate: bool = ..., t_s: Optional[ArrayLike] = ...) -> HeadingResult:
     """(N,) arrays: roll_deg, pitch_deg, magnetic_heading_deg, true_heading_deg, declination_deg,
     horizontal_field, field_norm, dip_deg (unit of mag), flags (uint32, bits in FLAGS)."""
+
+class HeadingPipeline:
+    """The heading pipeline as a stream (state kept between calls)."""
+    def __init__(self, *, calibration: Union[Calibration, dict, PathLike, None] = ..., declination_deg: Optional[float] = ...,
+                 lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ..., height_km: float = ...,
+                 date: Optional[DateLike] = ..., model: str = ..., sensor_axes: str = ..., norm_tol: float = ...,
+                 dip_tol_deg: float = ..., tilt_tol: float = ..., weak_h: float = ..., field_norm: float = ...,
+                 dip_deg: float = ..., gravity: float = ..., extrapolate: bool = ...) -> None: ...
+    def update(self, mag: ArrayLike, acc: Optional[ArrayLike] = ..., roll_deg: Optional[float] = ...,
+               pitch_deg: Optional[float] = ...) -> dict[str, float]:
+        """One sample: mag (3,), acc (3,) or roll/pitch (deg); the columns of heading() as floats, flags an int."""
+    def update_batch(self, mag: ArrayLike, acc: Optional[ArrayLike] = ..., roll_deg: Optional[ArrayLike] = ...,
+                     pitch_deg: Optional[ArrayLike] = ...) -> HeadingResult: ...
+    def set_declination_deg(self, declination_deg: float) -> None: ...
+    @property
+    def references(self) -> dict[str, Any]: ...

@@ -24,6 +24,7 @@ import json
 import math
 import os
 import sys
+import textwrap
 
 import numpy as np
 
@@ -192,8 +193,8 @@ def calibration(mag, cal=None, *, unit="uT", title=None, **calibrate_options) ->
         raw_res = raw_norm - np.mean(raw_norm)
         lim = np.percentile(np.abs(np.concatenate([res, raw_res])), 99.5) or 1.0
         bins = np.linspace(-lim, lim, 81)
-        ax.hist(raw_res, bins=bins, color="tab:gray", alpha=0.5, label=f"raw |m| - mean (RMS {np.std(raw_res):.3g})")
-        ax.hist(res, bins=bins, color="tab:blue", alpha=0.7, label=f"corrected |m| - F (RMS {np.sqrt(np.mean(res**2)):.3g})")
+        ax.hist(raw_res, bins=bins, color="tab:gray", alpha=0.5, label=f"raw |m| - mean (RMS {np.std(raw_res):.3g}, all samples)")
+        ax.hist(res, bins=bins, color="tab:blue", alpha=0.7, label=f"corrected |m| - F (RMS {np.sqrt(np.mean(res**2)):.3g}, all samples)")
         ax.set_xlabel(f"field norm residual ({unit})")
     else:
         ax.hist(raw_norm, bins=80, color="tab:gray", label="raw |m|")
@@ -223,7 +224,7 @@ def calibration(mag, cal=None, *, unit="uT", title=None, **calibrate_options) ->
                     q.append(fmt.format(v))
             b = ", ".join(f"{x:.3g}" for x in cal.hard_iron)
             title = f"calibration ({cal.model or 'given'}): hard iron ({b}) {unit}; " + ", ".join(q)
-    fig.suptitle(title, fontsize=11)
+    fig.suptitle("\n".join(textwrap.wrap(title, 140)), fontsize=11)
     return fig
 
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import maghead
+from conftest import shared_file
 
 
 def read_table(path):
@@ -139,3 +140,56 @@ def test_bad_input_names_the_argument():
 def test_unknown_keyword_is_an_input_error():
     with pytest.raises(maghead.InputError, match="heigth_km"):
         maghead.field(0, 0, heigth_km=1)
+
+
+def check_table(rows, model, name, tolerances):
+    col = lambda k: np.array([float(r[k]) for r in rows])
+    r = maghead.field(col("lat_deg"), col("lon_deg"), col("height_km"), col("date"), model=model)
+    checked = 0
+    for k in ELEMENTS:
+        if k not in rows[0]:
+            continue
+        for i, row in enumerate(rows):
+            if row[k] == "":
+                continue
+            tol = max(half_ulp(row[k]) * (1 + 1e-9), tolerances.get(k, 0.0))
+            assert r[k][i] == pytest.approx(float(row[k]), abs=tol), (name, k, i)
+            checked += 1
+    return checked, r
+
+
+def test_wmm2020_through_the_cof_reader(geomag_data):
+    # The published WMM2020.COF read at run time (a path as the model), against its 100 test values.
+    cof = shared_file("geomag", "WMM2020.COF")
+    rows = read_table(geomag_data / "wmm2020_100pt.csv")
+    checked, r = check_table(rows, str(cof), "wmm2020", {})
+    assert checked == 100 * 14
+    assert r["model"] == "WMM-2020"
+
+
+def test_igrf14_through_the_iaga_reader(geomag_data):
+    table = shared_file("geomag", "igrf14coeffs.txt")
+    rows = read_table(geomag_data / "igrf14_16pt.csv")
+    builtin = maghead.field(*(np.array([float(r[k]) for r in rows]) for k in ("lat_deg", "lon_deg", "height_km",
+                                                                                  "date")), model="igrf14")
+    read = maghead.field(*(np.array([float(r[k]) for r in rows]) for k in ("lat_deg", "lon_deg", "height_km",
+                                                                               "date")), model=str(table))
+    # The same coefficients: identical to rounding (1e-9 nT is far below the 0.05 nT printed precision).
+    assert np.allclose(read["X_nT"], builtin["X_nT"], atol=1e-9, rtol=0)
+
+
+@pytest.mark.parametrize("bad", ["duplicated.cof", "missing_terminator.cof", "non_numeric.cof", "truncated.cof",
+                                 "wrong_order.cof", "igrf_duplicated.txt", "igrf_h_for_m0.txt",
+                                 "igrf_non_numeric.txt", "igrf_truncated.txt"])
+def test_malformed_coefficient_files_name_the_file(geomag_data, bad):
+    with pytest.raises(maghead.InputError, match=bad.replace(".", r"\.")):
+        maghead.field(0.0, 0.0, 0.0, 2025.5, model=str(geomag_data / "bad" / bad), extrapolate=True)
+
+
+def test_user_coefficient_files(geomag_data):
+    for f in ("tiny_degree2.cof", "tiny_igrf.txt"):
+        r = maghead.field([0.0, 45.0], [0.0, 90.0], 0.0, maghead.decimal_year("2025-01-01"),
+                          model=str(geomag_data / f), extrapolate=True)
+        assert np.all(np.isfinite(r["F_nT"])) and np.all(r["F_nT"] > 0)
+        # The elements' identity F^2 = X^2 + Y^2 + Z^2 holds for any model.
+        assert np.allclose(r["F_nT"] ** 2, r["X_nT"] ** 2 + r["Y_nT"] ** 2 + r["Z_nT"] ** 2, rtol=1e-12)
