@@ -76,9 +76,17 @@ py::dict field_points(const F64Array& lat, const F64Array& lon, const F64Array& 
   const bool uncertainty = model->error_model().has_value();
   {
     py::gil_scoped_release release;
-    for (std::size_t i = 0; i < n; ++i)
-      geomag::check_query(*model, la[i], lo[i], h[i], y[i], extrapolate,
-                          n == 1 ? std::string("field") : fmt::format("field: point {}", i));
+    // Checked without a message first (building "field: point i" for every point would cost more than the check);
+    // a point that fails is checked again with its name, which throws the message.
+    const std::string unnamed;
+    for (std::size_t i = 0; i < n; ++i) {
+      try {
+        geomag::check_query(*model, la[i], lo[i], h[i], y[i], extrapolate, unnamed);
+      } catch (const InputError&) {
+        geomag::check_query(*model, la[i], lo[i], h[i], y[i], extrapolate,
+                            n == 1 ? std::string("field") : fmt::format("field: point {}", i));
+      }
+    }
     for (std::size_t i = 0; i < n; ++i) {
       const FieldPoint p = geomag::evaluate(*model, la[i], lo[i], h[i], y[i]);
       for (std::size_t k = 0; k < kElements.size(); ++k) el_out[k][i] = p.*kElements[k].member;
