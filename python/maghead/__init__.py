@@ -134,7 +134,9 @@ def decimal_year(date, name: str = "date"):
         return out if a.ndim else float(out)
     if a.dtype.kind in "iuf":
         return a.astype(_np.float64)
-    if a.dtype.kind in "UOS":
+    if a.dtype.kind == "O" and a.ndim > 0:
+        return _np.array([decimal_year(v, name) for v in a.ravel()], dtype=_np.float64).reshape(a.shape)
+    if a.dtype.kind in "US":
         flat = a.ravel()
         uniq, inv = _np.unique(flat.astype(str), return_inverse=True)
         vals = _np.array([decimal_year(u if not _is_number_text(u) else float(u), name) for u in uniq])

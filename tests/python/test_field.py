@@ -193,3 +193,11 @@ def test_user_coefficient_files(geomag_data):
         assert np.all(np.isfinite(r["F_nT"])) and np.all(r["F_nT"] > 0)
         # The elements' identity F^2 = X^2 + Y^2 + Z^2 holds for any model.
         assert np.allclose(r["F_nT"] ** 2, r["X_nT"] ** 2 + r["Y_nT"] ** 2 + r["Z_nT"] ** 2, rtol=1e-12)
+
+
+def test_lists_of_dates():
+    d = [datetime.date(2026, 7, 2), datetime.datetime(2026, 7, 2, 12), "2026-07-02", 2026.5]
+    y = maghead.decimal_year(d)
+    assert y == pytest.approx([2026 + 182 / 365, 2026 + 182.5 / 365, 2026 + 182 / 365, 2026.5], abs=1e-12)
+    with pytest.raises(maghead.InputError, match="date"):
+        maghead.decimal_year([object()])
