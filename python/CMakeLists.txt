@@ -24,7 +24,6 @@ if(NOT pybind11_FOUND)
 endif()
 message(STATUS "maghead Python package: ${Python3_EXECUTABLE} (Python ${Python3_VERSION}), pybind11 ${pybind11_VERSION}")
 
-set(MAGHEAD_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR} PARENT_SCOPE)
 set(package_dir ${CMAKE_CURRENT_BINARY_DIR}/maghead)
 
 pybind11_add_module(_maghead src/module.cpp src/field.cpp src/heading.cpp src/models.cpp)

@@ -238,7 +238,7 @@ std::optional<double> first(const PerSample& p) { return p.size ? std::optional<
 
 // Runs the samples through `pipeline` (continuing its state), fills out_dict with the columns (the keys of the
 // heading CLI) and returns the references after the last sample (field norm, dip in deg, gravity).
-py::tuple run_samples(HeadingPipeline& pipeline, py::dict out_dict, const F64Array& mag,
+py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const F64Array& mag,
                       const std::optional<F64Array>& acc, const std::optional<F64Array>& roll_rad,
                       const std::optional<F64Array>& pitch_rad, const PerSample& decl, const PerSample& dip,
                       const PerSample& norm) {
@@ -308,7 +308,7 @@ py::tuple run_samples(HeadingPipeline& pipeline, py::dict out_dict, const F64Arr
                         pipeline.reference_gravity());
 }
 // maghead.heading: a new pipeline over the samples.
-py::tuple heading_samples(py::dict out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
+py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                           const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
                           const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
                           const std::optional<F64Array>& declination_rad, const std::optional<F64Array>& dip_ref_rad,
@@ -320,7 +320,7 @@ py::tuple heading_samples(py::dict out_dict, const F64Array& mag, const std::opt
   const PerSample norm = per_sample(field_norm_ref, n, "field_norm");
   HeadingPipeline pipeline(make_settings(hard_iron, W, sensor_axes, first(decl), first(dip), first(norm), gravity,
                                          norm_rel, dip_tol_rad, tilt_rel, weak_h_rel));
-  return run_samples(pipeline, std::move(out_dict), mag, acc, roll_rad, pitch_rad, decl, dip, norm);
+  return run_samples(pipeline, out_dict, mag, acc, roll_rad, pitch_rad, decl, dip, norm);
 }
 
 // maghead.HeadingPipeline: the stateful pipeline, one sample (or a batch) at a time.
@@ -363,9 +363,9 @@ class Streaming {
     return d;
   }
 
-  py::tuple update_batch(py::dict out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
+  py::tuple update_batch(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                          const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad) {
-    return run_samples(pipeline_, std::move(out_dict), mag, acc, roll_rad, pitch_rad, {}, {}, {});
+    return run_samples(pipeline_, out_dict, mag, acc, roll_rad, pitch_rad, {}, {}, {});
   }
 
   void set_declination_rad(double d) {
@@ -380,7 +380,7 @@ class Streaming {
  private:
   static Vec3 vec3_of(const F64Array& a, const char* name) {
     if (a.size() != 3) throw InputError(fmt::format("{}: expected 3 values, got {}", name, a.size()));
-    const Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
+    Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
     if (!(v.cwiseAbs().maxCoeff() <= kMaxSensorValue))
       throw InputError(fmt::format("{}: ({}, {}, {}) is not finite or beyond 1e150", name, v(0), v(1), v(2)));
     return v;
