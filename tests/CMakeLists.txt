@@ -54,3 +54,21 @@ set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
 
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)
+
+# The I/O guarantees of every command (tests/cli): runs the real binary for stdout redirections.
+maghead_add_test(cli_tests cli/cli_io_test.cpp)
+target_include_directories(cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)
+target_compile_definitions(cli_tests PRIVATE MAGHEAD_BINARY="$<TARGET_FILE:maghead_app>"
+                                             MAGHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(cli_tests maghead_app)
+
+# The layering holds at compile time: a core source cannot include a geomag header (docs/architecture.md).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp "#include \"maghead/geomag.hpp\"\nint main() { return 0; }\n")
+add_test(NAME layers.core_cannot_include_geomag
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
+                 ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
+set_tests_properties(layers.core_cannot_include_geomag PROPERTIES WILL_FAIL TRUE)
+# ... while the same include from the geomag layer compiles (the test above fails for the right reason).
+add_test(NAME layers.geomag_includes_geomag
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
+                 -I${PROJECT_BINARY_DIR}/layers/geomag/include ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
