@@ -500,33 +500,10 @@ _HEADING_OPTIONS = {"norm_tol", "dip_tol_deg", "tilt_tol", "weak_h", "field_norm
 _DEFAULTS = dict(_core.DEFAULT_THRESHOLDS)
 _DEFAULT_OPTIONS = (_DEFAULTS["norm_tol"], _DEFAULTS["dip_tol_deg"] * _np.pi / 180.0, _DEFAULTS["tilt_tol"],
                     _DEFAULTS["weak_h"])
-_DEFAULT_SOURCES = {"declination": "none (declination 0: true heading = magnetic heading)",
-                    "field_norm": "running estimate", "dip": "running estimate"}
+
 _EYE3 = _np.eye(3)
 _ZERO3 = _np.zeros(3)
 _DEG = _np.pi / 180.0
-
-
-def _per_row_model(n, lat, lon, h, year, model, extrapolate):
-    """Declination, inclination and F (arrays of n) from the model, evaluated where the position or date changes
-    (the CLI's rule), or one value each when all are scalars."""
-    parts = [_array("lat_deg", lat), _array("lon_deg", lon), _array("height_km", h), _array("date", year)]
-    for name, p in zip(("lat_deg", "lon_deg", "height_km", "date"), parts):
-        if p.ndim > 1 or (p.ndim == 1 and len(p) not in (1, n)):
-            raise InputError(f"{name}: expected one value or {n} (one per sample), got shape {p.shape}")
-    if all(p.size == 1 for p in parts):
-        r = field(*(float(p.reshape(-1)[0]) for p in parts[:3]), float(parts[3].reshape(-1)[0]), model=model,
-                  extrapolate=extrapolate)
-        return (_np.array([r["D_deg"]]), _np.array([r["I_deg"]]), _np.array([r["F_nT"]]), False)
-    cols = [_np.broadcast_to(p.reshape(-1), (n,)) for p in parts]
-    change = _np.zeros(n, bool)
-    change[0] = True
-    for c in cols:
-        change[1:] |= c[1:] != c[:-1]
-    idx = _np.flatnonzero(change)
-    r = field(*(_np.ascontiguousarray(c[idx]) for c in cols), model=model, extrapolate=extrapolate)
-    run = _np.cumsum(change) - 1
-    return (_np.asarray(r["D_deg"])[run], _np.asarray(r["I_deg"])[run], _np.asarray(r["F_nT"])[run], True)
 
 
 def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, declination_deg=None, lat_deg=None,
@@ -577,24 +554,28 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
             dip = _scalar("dip_deg", thresholds["dip_deg"])
         if "gravity" in thresholds:
             gravity = _scalar("gravity", thresholds["gravity"], positive=True)
-    decl = dip_ref = norm_ref = None
-    sources = _DEFAULT_SOURCES
-    if (declination_deg is not None or lat_deg is not None or lon_deg is not None or date is not None
-            or field_norm is not None or dip is not None or cal is not None):
-        n = len(_array("mag", mag, 2, 3)) if (lat_deg is not None or lon_deg is not None) else 1
-        decl, dip_ref, norm_ref, sources = _references(n, cal, declination_deg, lat_deg, lon_deg, height_km, date,
-                                                       model, field_norm, dip, thresholds)
+    decl = lat = lon = hgt = yr = None
+    if declination_deg is not None:
+        if lat_deg is not None or lon_deg is not None or date is not None:
+            raise InputError("declination_deg cannot be combined with lat_deg/lon_deg/date")
+        decl = _array("declination_deg", declination_deg).reshape(-1) * _DEG
+    elif lat_deg is not None or lon_deg is not None or date is not None:
+        lat, lon, hgt, yr = _model_points(lat_deg, lon_deg, height_km, date)
+    if not isinstance(model, (str, _os.PathLike)):
+        raise InputError(f"model: expected a model name or a file path, got {model!r}")
     out = HeadingResult()
-    args = (r, p, b, W, sensor_axes, decl, dip_ref, norm_ref, gravity) + opt
+    args = (r, p, b, W, sensor_axes, decl, field_norm, None if dip is None else dip * _DEG,
+            None if cal is None else cal.field_magnitude, lat, lon, hgt, yr, _os.fspath(model),
+            bool(thresholds.get("extrapolate", False)) if thresholds else False, gravity) + opt
     try:
-        refs = _core.heading_samples(out, mag, acc, *args)
+        refs, sources = _core.heading_samples(out, mag, acc, *args)
     except TypeError:
         # pybind11 could not convert an argument: convert here, so that the error names it.
         m = _array("mag", mag, 2, 3)
         a = None if acc is None else _array("acc", acc, 2, 3)
         if not isinstance(sensor_axes, str):
             raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}") from None
-        refs = _core.heading_samples(out, m, a, *args)
+        refs, sources = _core.heading_samples(out, m, a, *args)
     if thresholds and thresholds.get("t_s") is not None:
         t = _array("t_s", thresholds["t_s"], 1)
         if len(t) != len(out["flags"]):
@@ -608,40 +589,12 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
     return out
 
 
-def _references(n, cal, declination_deg, lat_deg, lon_deg, height_km, date, model, field_norm, dip, thresholds):
-    """Declination, dip and field-norm references of heading() (the CLI's policy) and where they come from."""
-    sources = dict(_DEFAULT_SOURCES)
-    decl = dip_ref = norm_ref = None
-    point = lat_deg is not None or lon_deg is not None or date is not None
-    if declination_deg is not None:
-        if point:
-            raise InputError("declination_deg cannot be combined with lat_deg/lon_deg/date")
-        decl = _array("declination_deg", declination_deg).reshape(-1) * _DEG
-        sources["declination"] = "declination_deg"
-    elif point:
-        if lat_deg is None or lon_deg is None or date is None:
-            raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
-        D, I, Fm, per_row = _per_row_model(n, lat_deg, lon_deg, height_km, decimal_year(date, "date"),
-                                           model, bool(thresholds.get("extrapolate", False)))
-        decl = D * _DEG
-        sources["declination"] = "model per sample" if per_row else "model at lat_deg/lon_deg/date"
-        if dip is None:
-            dip_ref = I * _DEG
-            sources["dip"] = "model"
-        if field_norm is None and cal is not None and cal.field_magnitude is not None:
-            norm_ref = cal.field_magnitude * Fm / Fm[0]
-            sources["field_norm"] = "calibration field_magnitude" + (
-                ", scaled by the model's F along the positions" if per_row else "")
-    if field_norm is not None:
-        norm_ref = _np.array([field_norm])
-        sources["field_norm"] = "field_norm"
-    elif norm_ref is None and cal is not None and cal.field_magnitude is not None:
-        norm_ref = _np.array([cal.field_magnitude])
-        sources["field_norm"] = "calibration field_magnitude"
-    if dip is not None:
-        dip_ref = _np.array([dip * _DEG])
-        sources["dip"] = "dip_deg"
-    return decl, dip_ref, norm_ref, sources
+def _model_points(lat_deg, lon_deg, height_km, date):
+    """lat, lon, height and decimal year as flat arrays (one value each, or one per sample) for the model."""
+    if lat_deg is None or lon_deg is None or date is None:
+        raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
+    return (_array("lat_deg", lat_deg).reshape(-1), _array("lon_deg", lon_deg).reshape(-1),
+            _array("height_km", height_km).reshape(-1), _array("date", decimal_year(date, "date")).reshape(-1))
 
 
 class HeadingPipeline:
@@ -671,13 +624,23 @@ class HeadingPipeline:
         for name, v in (("lat_deg", lat_deg), ("lon_deg", lon_deg), ("declination_deg", declination_deg)):
             if v is not None and _np.ndim(v) != 0:
                 raise InputError(f"{name}: HeadingPipeline takes one value (use set_declination_deg to change it)")
-        decl, dip_ref, norm_ref, self._sources = _references(1, cal, declination_deg, lat_deg, lon_deg, height_km,
-                                                             date, model, field_norm, dip, thresholds)
-        first = lambda a: None if a is None else float(a[0])
+        decl, point = None, None
+        if declination_deg is not None:
+            if lat_deg is not None or lon_deg is not None or date is not None:
+                raise InputError("declination_deg cannot be combined with lat_deg/lon_deg/date")
+            decl = _scalar("declination_deg", declination_deg) * _DEG
+        elif lat_deg is not None or lon_deg is not None or date is not None:
+            lat, lon, hgt, yr = _model_points(lat_deg, lon_deg, height_km, date)
+            if yr.size != 1:
+                raise InputError("date: HeadingPipeline takes one date")
+            point = (float(lat[0]), float(lon[0]), float(hgt[0]), float(yr[0]))
         if not isinstance(sensor_axes, str):
             raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
-        self._p = _core.Pipeline(b, W, sensor_axes, first(decl), first(dip_ref), first(norm_ref), gravity,
-                                 o["norm_tol"], o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
+        self._p = _core.Pipeline(b, W, sensor_axes, decl, field_norm, None if dip is None else dip * _DEG,
+                                 None if cal is None else cal.field_magnitude, point, _os.fspath(model),
+                                 bool(thresholds.get("extrapolate", False)), gravity, o["norm_tol"],
+                                 o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
+        self._sources = self._p.sources()
         #: One sample: update(mag (3,), acc (3,) = None, roll_deg = None, pitch_deg = None) -> dict of floats.
         self.update = self._p.update
 

@@ -21,6 +21,7 @@
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/pipeline.hpp"
+#include "maghead/reference_policy.hpp"
 
 namespace maghead::python {
 
@@ -234,14 +235,27 @@ PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, con
   return s;
 }
 
-std::optional<double> first(const PerSample& p) { return p.size ? std::optional<double>(p.at(0)) : std::nullopt; }
+// Model positions and dates (decimal years), one each or one per sample.
+struct Points {
+  PerSample lat, lon, height, year;
+  bool given() const noexcept { return lat.size > 0; }
+  bool varies() const noexcept { return lat.varies() || lon.varies() || height.varies() || year.varies(); }
+  bool same(std::size_t i, std::size_t j) const noexcept {
+    return lat.at(i) == lat.at(j) && lon.at(i) == lon.at(j) && height.at(i) == height.at(j) && year.at(i) == year.at(j);
+  }
+};
+
+// A decimal year as the text the reference policy parses back to the same double (shortest round trip).
+std::string date_text(double year) { return fmt::format("{}", year); }
 
 // Runs the samples through `pipeline` (continuing its state), fills out_dict with the columns (the keys of the
 // heading CLI) and returns the references after the last sample (field norm, dip in deg, gravity).
+// With per-sample model points, `policy` (the library's reference policy, maghead/reference_policy.hpp) gives
+// the declination and references of each new point.
 py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const F64Array& mag,
                       const std::optional<F64Array>& acc, const std::optional<F64Array>& roll_rad,
-                      const std::optional<F64Array>& pitch_rad, const PerSample& decl, const PerSample& dip,
-                      const PerSample& norm) {
+                      const std::optional<F64Array>& pitch_rad, const PerSample& decl, ReferencePolicy* policy,
+                      const Points& points) {
   const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
   const bool accelerometer = acc.has_value();
   std::array<py::array_t<double>, 8> arrays;
@@ -267,20 +281,23 @@ py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const
     const Vec3* m_s = as_vec3(mag);
     const Vec3* f_s = accelerometer ? as_vec3(*acc) : nullptr;
     std::vector<SampleResult> buf(std::min(n, kChunk));
-    const bool varies = decl.varies() || dip.varies() || norm.varies();
+    const bool per_point = policy != nullptr && points.varies();
+    const bool varies = decl.varies() || per_point;
     std::size_t i = 0;
     while (i < n) {
       // The run of samples with the same per-sample parameters (the pipeline's state changes only between runs).
       std::size_t end = std::min(n, i + kChunk);
       if (varies) {
-        if (i > 0) {
-          if (decl.varies()) pipeline.set_declination_rad(decl.at(i));
-          if (dip.varies()) pipeline.set_reference_dip_rad(dip.at(i));
-          if (norm.varies()) pipeline.set_reference_field_norm(norm.at(i));
+        if (i > 0 && decl.varies()) pipeline.set_declination_rad(decl.at(i));
+        if (per_point) {
+          // The model at this run's point: a new point changes the declination and references (the policy
+          // evaluates the model only when the point differs from the previous one).
+          if (auto m = policy->at(points.lat.at(i), points.lon.at(i), points.height.at(i), date_text(points.year.at(i)),
+                                  fmt::format("lat_deg/lon_deg/height_km/date (sample {})", i)))
+            policy->apply(*m, pipeline);
         }
         for (std::size_t j = i + 1; j < end; ++j) {
-          if ((decl.varies() && decl.v[j] != decl.v[i]) || (dip.varies() && dip.v[j] != dip.v[i]) ||
-              (norm.varies() && norm.v[j] != norm.v[i])) {
+          if ((decl.varies() && decl.v[j] != decl.v[i]) || (per_point && !points.same(i, j))) {
             end = j;
             break;
           }
@@ -307,31 +324,69 @@ py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const
   return py::make_tuple(pipeline.reference_field_norm(), rad_to_deg(pipeline.reference_dip_rad()),
                         pipeline.reference_gravity());
 }
-// maghead.heading: a new pipeline over the samples.
+// maghead.heading: a new pipeline over the samples, its references from the library's policy
+// (maghead/reference_policy.hpp): given, the calibration's field_magnitude, the model at one point or along
+// per-sample points. Returns (references after the last sample, where each came from).
 py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                           const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
                           const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                          const std::optional<F64Array>& declination_rad, const std::optional<F64Array>& dip_ref_rad,
-                          const std::optional<F64Array>& field_norm_ref, std::optional<double> gravity, double norm_rel,
+                          const std::optional<F64Array>& declination_rad, std::optional<double> field_norm,
+                          std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
+                          const std::optional<F64Array>& lat_deg, const std::optional<F64Array>& lon_deg,
+                          const std::optional<F64Array>& height_km, const std::optional<F64Array>& decimal_year,
+                          const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_rel,
                           double dip_tol_rad, double tilt_rel, double weak_h_rel) {
   const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
-  const PerSample dip = per_sample(dip_ref_rad, n, "dip_deg");
-  const PerSample norm = per_sample(field_norm_ref, n, "field_norm");
-  HeadingPipeline pipeline(make_settings(hard_iron, W, sensor_axes, first(decl), first(dip), first(norm), gravity,
-                                         norm_rel, dip_tol_rad, tilt_rel, weak_h_rel));
-  return run_samples(pipeline, out_dict, mag, acc, roll_rad, pitch_rad, decl, dip, norm);
+  Points points;
+  if (lat_deg || lon_deg || decimal_year) {
+    if (!lat_deg || !lon_deg || !height_km || !decimal_year)
+      throw InputError("the geomagnetic model needs all of lat_deg, lon_deg and date");
+    points = {per_sample(lat_deg, n, "lat_deg"), per_sample(lon_deg, n, "lon_deg"),
+              per_sample(height_km, n, "height_km"), per_sample(decimal_year, n, "date")};
+  }
+  ReferenceOptions o;
+  if (decl.size) o.declination_rad = decl.at(0);
+  o.field_norm = field_norm;
+  o.dip_rad = dip_rad;
+  o.calibration_field_magnitude = calibration_field_magnitude;
+  o.model = model;
+  o.extrapolate = extrapolate;
+  if (points.given()) {
+    if (points.varies()) {
+      o.per_sample_points = true;
+    } else {
+      o.point = ReferenceOptions::Point{points.lat.at(0), points.lon.at(0), points.height.at(0),
+                                        date_text(points.year.at(0))};
+    }
+  }
+  ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
+  PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
+                                     norm_rel, dip_tol_rad, tilt_rel, weak_h_rel);
+  policy.configure(s);
+  HeadingPipeline pipeline(s);  // validates the settings (InputError "pipeline setting ...")
+  policy.start(pipeline);
+  py::tuple refs = run_samples(pipeline, out_dict, mag, acc, roll_rad, pitch_rad, decl, &policy, points);
+  const ReferencePolicy::Description d =
+      policy.describe({"declination_deg", "field_norm", "dip_deg", "lat_deg/lon_deg/date"});
+  py::dict sources;
+  sources["declination"] = d.declination;
+  sources["field_norm"] = d.field_norm;
+  sources["dip"] = d.dip;
+  return py::make_tuple(refs, sources);
 }
 
 // maghead.HeadingPipeline: the stateful pipeline, one sample (or a batch) at a time.
 class Streaming {
  public:
+  // The references as maghead.heading takes them, with one model point at most (lat, lon, height, year).
   Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-            std::optional<double> declination_rad, std::optional<double> dip_ref_rad,
-            std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_rel, double dip_tol_rad,
-            double tilt_rel, double weak_h_rel)
-      : pipeline_(make_settings(hard_iron, W, sensor_axes, declination_rad, dip_ref_rad, field_norm_ref, gravity,
-                                norm_rel, dip_tol_rad, tilt_rel, weak_h_rel)) {}
+            std::optional<double> declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
+            std::optional<double> calibration_field_magnitude, std::optional<std::array<double, 4>> point,
+            const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_rel,
+            double dip_tol_rad, double tilt_rel, double weak_h_rel)
+      : pipeline_(make(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, calibration_field_magnitude,
+                       point, model, extrapolate, gravity, norm_rel, dip_tol_rad, tilt_rel, weak_h_rel, sources_)) {}
 
   // One sample: mag (3,), and acc (3,) or roll/pitch in deg. A dict of floats (flags an int), the columns' keys.
   py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
@@ -365,12 +420,19 @@ class Streaming {
 
   py::tuple update_batch(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                          const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad) {
-    return run_samples(pipeline_, out_dict, mag, acc, roll_rad, pitch_rad, {}, {}, {});
+    return run_samples(pipeline_, out_dict, mag, acc, roll_rad, pitch_rad, {}, nullptr, {});
   }
 
   void set_declination_rad(double d) {
     if (!std::isfinite(d)) throw InputError("declination_deg: must be finite");
     pipeline_.set_declination_rad(d);
+  }
+  py::dict sources() const {
+    py::dict d;
+    d["declination"] = sources_.declination;
+    d["field_norm"] = sources_.field_norm;
+    d["dip"] = sources_.dip;
+    return d;
   }
   py::tuple references() const {
     return py::make_tuple(pipeline_.reference_field_norm(), rad_to_deg(pipeline_.reference_dip_rad()),
@@ -385,6 +447,31 @@ class Streaming {
       throw InputError(fmt::format("{}: ({}, {}, {}) is not finite or beyond 1e150", name, v(0), v(1), v(2)));
     return v;
   }
+  static HeadingPipeline make(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                              std::optional<double> declination_rad, std::optional<double> field_norm,
+                              std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
+                              std::optional<std::array<double, 4>> point, const std::string& model, bool extrapolate,
+                              std::optional<double> gravity, double norm_rel, double dip_tol_rad, double tilt_rel,
+                              double weak_h_rel, ReferencePolicy::Description& sources) {
+    ReferenceOptions o;
+    o.declination_rad = declination_rad;
+    o.field_norm = field_norm;
+    o.dip_rad = dip_rad;
+    o.calibration_field_magnitude = calibration_field_magnitude;
+    o.model = model;
+    o.extrapolate = extrapolate;
+    if (point) o.point = ReferenceOptions::Point{(*point)[0], (*point)[1], (*point)[2], date_text((*point)[3])};
+    ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
+    PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
+                                       norm_rel, dip_tol_rad, tilt_rel, weak_h_rel);
+    policy.configure(s);
+    HeadingPipeline p(s);
+    policy.start(p);
+    sources = policy.describe({"declination_deg", "field_norm", "dip_deg", "lat_deg/lon_deg/date"});
+    return p;
+  }
+
+  ReferencePolicy::Description sources_;  // before pipeline_: make() fills it
   HeadingPipeline pipeline_;
 };
 
@@ -393,16 +480,21 @@ class Streaming {
 void bind_heading(py::module_& m) {
   m.def("heading_samples", &heading_samples, py::arg("out"), py::arg("mag"), py::arg("acc"), py::arg("roll_rad"),
         py::arg("pitch_rad"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
-        py::arg("declination_rad"), py::arg("dip_ref_rad"), py::arg("field_norm_ref"), py::arg("gravity"),
-        py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"));
+        py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"),
+        py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"), py::arg("decimal_year"), py::arg("model"),
+        py::arg("extrapolate"), py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"),
+        py::arg("weak_h"));
   m.def(
       "parse_sensor_axes", [](const std::string& spec) { return parse_sensor_axes(spec).spec; }, py::arg("spec"));
   py::class_<Streaming>(m, "Pipeline")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, std::optional<double>, std::optional<double>,
-                    std::optional<double>, std::optional<double>, double, double, double, double>(),
+                    std::optional<double>, std::optional<double>, std::optional<std::array<double, 4>>,
+                    const std::string&, bool, std::optional<double>, double, double, double, double>(),
            py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
-           py::arg("dip_ref_rad"), py::arg("field_norm_ref"), py::arg("gravity"), py::arg("norm_tol"),
-           py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"))
+           py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"), py::arg("point"),
+           py::arg("model"), py::arg("extrapolate"), py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"),
+           py::arg("tilt_tol"), py::arg("weak_h"))
+      .def("sources", &Streaming::sources)
       .def("update", &Streaming::update, py::arg("mag"), py::arg("acc") = py::none(), py::arg("roll_deg") = py::none(),
            py::arg("pitch_deg") = py::none())
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("mag"), py::arg("acc"),

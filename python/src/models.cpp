@@ -12,12 +12,15 @@
 #include "common.hpp"
 #include "maghead/attitude.hpp"
 #include "maghead/budget.hpp"
+#include "maghead/budget_io.hpp"
 #include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
+#include "maghead/calibration_json.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/json_input.hpp"
 #include "maghead/scenario.hpp"
+#include "maghead/scenario_io.hpp"
 
 namespace maghead::python {
 

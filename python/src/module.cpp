@@ -7,6 +7,7 @@
 
 #include "common.hpp"
 #include "maghead/error.hpp"
+#include "maghead/geomag.hpp"
 #include "maghead/pipeline.hpp"
 
 #ifndef MAGHEAD_VERSION
@@ -67,7 +68,17 @@ PYBIND11_MODULE(_maghead, m) {
   m.attr("__version__") = MAGHEAD_VERSION;
 
   // InputError: a ValueError whose message is the library's (the same text the CLI prints after "maghead: ").
-  py::register_exception<maghead::InputError>(m, "InputError", PyExc_ValueError);
+  auto& input_error = py::register_exception<maghead::InputError>(m, "InputError", PyExc_ValueError);
+  // A date outside the model's validity: the message with the hint the CLI gives, in Python's words.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const maghead::geomag::OutsideValidity& e) {
+      const std::string msg = std::string(e.what()) + " (extrapolate=True evaluates it anyway)";
+      PyErr_SetString(py::module_::import("maghead._maghead").attr("InputError").ptr(), msg.c_str());
+    }
+  });
+  (void)input_error;
 
   py::dict flags;
   for (int i = 0; i < maghead::kFlagCount; ++i) flags[py::str(maghead::flag_name(i))] = 1u << i;

@@ -63,5 +63,6 @@ def test_calibration_file_messages(tmp_path):
 def test_field_messages():
     assert python_error(maghead.field, 91, 0, 0, 2026.0) == cli_error("field", "--lat", 91, "--lon", 0, "--date",
                                                                         "2026.0")
-    assert python_error(maghead.field, 10, 0, 0, 2031.0) == cli_error("field", "--lat", 10, "--lon", 0, "--date",
-                                                                        "2031.0")
+    # Outside the model's validity: the same message, with the hint in each one's words.
+    assert python_error(maghead.field, 10, 0, 0, 2031.0).replace("extrapolate=True", "--extrapolate") == cli_error(
+        "field", "--lat", 10, "--lon", 0, "--date", "2031.0")
