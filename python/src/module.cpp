@@ -70,6 +70,7 @@ PYBIND11_MODULE(_maghead, m) {
   // InputError: a ValueError whose message is the library's (the same text the CLI prints after "maghead: ").
   auto& input_error = py::register_exception<maghead::InputError>(m, "InputError", PyExc_ValueError);
   // A date outside the model's validity: the message with the hint the CLI gives, in Python's words.
+  // NOLINTNEXTLINE(performance-unnecessary-value-param): pybind11 takes void (*)(std::exception_ptr)
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
