@@ -35,6 +35,7 @@ maghead_add_test(geomag_tests
   geomag/engine_test.cpp
   geomag/readers_test.cpp
   geomag/cli_field_test.cpp
+  geomag/robust_input_test.cpp
 )
 
 maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
@@ -42,6 +43,7 @@ maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
   pipeline/fast_trig_test.cpp
   pipeline/pipeline_test.cpp
   pipeline/cli_heading_test.cpp
+  pipeline/robust_input_test.cpp
 )
 target_include_directories(pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
 # Real-data validation on BROAD (prints docs/heading.md's figures; skips without ../shared).
@@ -54,3 +56,6 @@ set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
 
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)
+
+# Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
+add_subdirectory(fault)

@@ -6,6 +6,8 @@
 /// Accepted: a header line; a UTF-8 byte-order mark before it; LF or CRLF line ends; blank lines (skipped);
 /// fields in double quotes ("a,b", "" for a quote). Rejected: an empty file, duplicated header names, a quoted
 /// field that does not close on its line.
+/// A failed read is an error, not the end of the input: InputError "cannot read SOURCE: <OS reason>", thrown by
+/// next() (the rows before it were returned).
 #include <cstddef>
 #include <istream>
 #include <optional>
@@ -30,8 +32,14 @@ const char* describe(NumberStatus s) noexcept;
 
 class CsvReader {
  public:
-  /// Reads the header line. Throws InputError naming `source` for an empty file or a bad header.
+  /// Reads the header line from a stream. Throws InputError naming `source` for an empty file, a bad header or a
+  /// read error. A stream that fails (badbit: libstdc++ file buffers turn a failed read(2) into badbit) is reported
+  /// with errno's reason; the bytes of the failing chunk that the stream had already read are lost with it.
   CsvReader(std::istream& in, std::string source);
+  /// Reads from an open file descriptor with read(2) (not closed by the reader): the exact OS reason of a failed
+  /// read, every byte before it kept, and a pipe's data taken as it arrives (one read per refill, no waiting for a
+  /// full chunk).
+  CsvReader(int fd, std::string source);
 
   const std::vector<std::string>& header() const { return header_; }
   const std::string& source() const { return source_; }
@@ -53,15 +61,22 @@ class CsvReader {
   std::string_view line() const { return line_; }
   /// Non-empty when the current row cannot be split (unterminated quote).
   const std::string& row_error() const { return row_error_; }
+  /// Non-empty when the current row is unusable as a record of the header: row_error(), or a number of fields
+  /// different from the header's ("expected 4 fields, got 3"). Readers that take columns by index use this so
+  /// that a shifted or truncated row is not read as data.
+  std::string row_problem() const;
 
   /// "source:line: " prefix for messages about the current row.
   std::string where() const;
 
  private:
+  void read_header();
   bool read_line();
-  void split();
+  std::size_t fill(char* to, std::size_t requested);  // bytes read; 0 at the end; throws on a read error
+  [[noreturn]] void read_failed(int errnum) const;
 
-  std::istream& in_;
+  std::istream* in_ = nullptr;
+  int fd_ = -1;
   std::string source_;
   std::vector<std::string> header_;
   // Input read in chunks (no per-line copy); line_ views the current line inside buffer_.

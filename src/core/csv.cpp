@@ -4,14 +4,24 @@
 
 #include <algorithm>
 #include <bit>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <set>
 
+#include <unistd.h>
+
 #include "maghead/error.hpp"
 
 namespace maghead {
+
+std::string excerpt(std::string_view text, std::size_t max_chars) {
+  if (text.size() <= max_chars) return std::string(text);
+  std::size_t cut = max_chars;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // not inside a character
+  return std::string(text.substr(0, cut)) + "... (" + std::to_string(text.size()) + " bytes)";
+}
 
 namespace {
 std::string_view trim(std::string_view s) {
@@ -160,8 +170,38 @@ bool split_csv_line(std::string_view line, std::vector<std::string_view>& fields
   }
 }
 
-CsvReader::CsvReader(std::istream& in, std::string source) : in_(in), source_(std::move(source)) {
-  if (!in_) throw InputError(source_ + ": cannot read");
+CsvReader::CsvReader(std::istream& in, std::string source) : in_(&in), source_(std::move(source)) {
+  if (!in) throw InputError(source_ + ": cannot read");
+  read_header();
+}
+
+CsvReader::CsvReader(int fd, std::string source) : fd_(fd), source_(std::move(source)) {
+  if (fd < 0) throw InputError(source_ + ": cannot read (no open file)");
+  read_header();
+}
+
+void CsvReader::read_failed(int errnum) const {
+  throw InputError("cannot read " + source_ + ": " + (errnum ? std::strerror(errnum) : "read error") +
+                   (line_no_ ? " (after line " + std::to_string(line_no_) + ")" : std::string()));
+}
+
+std::size_t CsvReader::fill(char* to, std::size_t requested) {
+  if (fd_ >= 0) {
+    while (true) {
+      const ssize_t got = ::read(fd_, to, requested);
+      if (got >= 0) return static_cast<std::size_t>(got);
+      if (errno != EINTR) read_failed(errno);
+    }
+  }
+  errno = 0;
+  in_->read(to, static_cast<std::streamsize>(requested));
+  // libstdc++ reports a failed read(2) as badbit (it catches its own ios_base::failure, errno as it was);
+  // failbit alone is the end of the input.
+  if (in_->bad()) read_failed(errno);
+  return static_cast<std::size_t>(in_->gcount());
+}
+
+void CsvReader::read_header() {
   // The header is the first non-blank line.
   do {
     if (!read_line()) throw InputError(source_ + ": empty file (expected a header line)");
@@ -175,7 +215,8 @@ CsvReader::CsvReader(std::istream& in, std::string source) : in_(in), source_(st
   for (const auto f : fields_) {
     std::string name(trim(f));
     if (name.empty()) throw InputError(where() + "empty column name in the header");
-    if (!seen.insert(name).second) throw InputError(where() + "duplicated column '" + name + "' in the header");
+    if (!seen.insert(name).second)
+      throw InputError(where() + "duplicated column '" + excerpt(name) + "' in the header");
     header_.push_back(std::move(name));
   }
   fields_.clear();
@@ -191,7 +232,8 @@ std::size_t CsvReader::require(std::string_view name) const {
   if (auto i = find(name)) return *i;
   std::string has;
   for (const auto& h : header_) has += (has.empty() ? "" : ", ") + h;
-  throw InputError(source_ + ": missing required column '" + std::string(name) + "' (the header has: " + has + ")");
+  throw InputError(source_ + ": missing required column '" + excerpt(name) + "' (the header has: " + excerpt(has, 400) +
+                   ")");
 }
 
 // Lines are found with memchr in a buffer filled by large reads; memory stays at one chunk (at most 1 MiB) plus
@@ -227,8 +269,7 @@ bool CsvReader::read_line() {
     if (buffer_.empty() || buffer_.size() - end_ < buffer_.size() / 2)
       buffer_.resize(std::max(kFirstChunk, 2 * buffer_.size()));
     const std::size_t requested = buffer_.size() - end_;
-    in_.read(buffer_.data() + end_, static_cast<std::streamsize>(requested));
-    const auto got = static_cast<std::size_t>(in_.gcount());
+    const std::size_t got = fill(buffer_.data() + end_, requested);
     end_ += got;
     if (got == 0) eof_ = true;
     if (got == requested && buffer_.size() < kReadChunk) buffer_.resize(std::min(kReadChunk, 2 * buffer_.size()));
@@ -248,6 +289,14 @@ bool CsvReader::next() {
   row_error_.clear();
   if (!split_csv_line(line_, fields_, unquoted_)) row_error_ = "unterminated quote";
   return true;
+}
+
+std::string CsvReader::row_problem() const {
+  if (!row_error_.empty()) return row_error_;
+  if (fields_.size() != header_.size())
+    return "expected " + std::to_string(header_.size()) + " fields (as the header), got " +
+           std::to_string(fields_.size());
+  return {};
 }
 
 std::string CsvReader::where() const { return source_ + ":" + std::to_string(line_no_) + ": "; }

@@ -134,3 +134,43 @@ TEST(Csv, VeryLongLine) {
 
 }  // namespace
 }  // namespace maghead
+
+namespace maghead {
+namespace {
+
+TEST(CsvRobust, RowProblemNamesAWrongFieldCount) {
+  std::istringstream in("mx,my,mz\n1,2,3\n1,2\n1,2,3,4\n\"1,2\n");
+  CsvReader csv(in, "log.csv");
+  ASSERT_TRUE(csv.next());
+  EXPECT_EQ(csv.row_problem(), "");
+  ASSERT_TRUE(csv.next());
+  EXPECT_EQ(csv.row_problem(), "expected 3 fields (as the header), got 2");
+  ASSERT_TRUE(csv.next());
+  EXPECT_EQ(csv.row_problem(), "expected 3 fields (as the header), got 4");
+  ASSERT_TRUE(csv.next());
+  EXPECT_EQ(csv.row_problem(), "unterminated quote");
+}
+
+TEST(CsvRobust, AHugeHeaderIsNotEchoedWhole) {
+  // A 1 MB header line without the required column: the message lists the header cut to a few hundred bytes.
+  std::string header = "a";
+  while (header.size() < (1u << 20)) header += ",column_" + std::to_string(header.size());
+  std::istringstream in(header + "\n1\n");
+  CsvReader csv(in, "big.csv");
+  try {
+    csv.require("mx");
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_LT(m.size(), 600u) << m.size();
+    EXPECT_NE(m.find("missing required column 'mx'"), std::string::npos);
+    EXPECT_NE(m.find(" bytes)"), std::string::npos) << m;
+  }
+  EXPECT_EQ(excerpt("short"), "short");
+  EXPECT_EQ(excerpt(std::string(100, 'x'), 10), std::string(10, 'x') + "... (100 bytes)");
+  // Not cut inside a UTF-8 character: "é" is two bytes, C3 A9.
+  EXPECT_EQ(excerpt("abcdefghi\xC3\xA9xyz", 10), "abcdefghi... (14 bytes)");
+}
+
+}  // namespace
+}  // namespace maghead

@@ -1,0 +1,13 @@
+# The fault-injection shim (LD_PRELOAD; see fault_shim.cpp) and the tests that run programs under it.
+# Built without the sanitizer flags: it is preloaded into sanitized and plain programs alike.
+add_library(maghead_fault_shim SHARED fault_shim.cpp)
+target_link_libraries(maghead_fault_shim PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(maghead_fault_shim PROPERTIES PREFIX "" OUTPUT_NAME "fault_shim")
+
+add_executable(csv_probe csv_probe.cpp)
+target_link_libraries(csv_probe PRIVATE maghead::maghead maghead_build_flags)
+
+maghead_add_test(fault_tests csv_fault_test.cpp)
+add_dependencies(fault_tests maghead_fault_shim csv_probe)
+target_compile_definitions(fault_tests PRIVATE MAGHEAD_FAULT_SHIM="$<TARGET_FILE:maghead_fault_shim>"
+                                               MAGHEAD_CSV_PROBE="$<TARGET_FILE:csv_probe>")
