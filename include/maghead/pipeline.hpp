@@ -18,8 +18,12 @@
 /// stateless geometry of a whole block in one loop that the compiler vectorises, then the flags and the running
 /// references in sample order. A span call gives the results and flags of the same samples passed one at a time,
 /// in any chunking (to 1e-13 rad: on AVX-512 CPUs the vectorised loop fuses multiply-adds).
-/// The domain is finite input: infinities or NaN give meaningless (but no trapping) results, and a vector whose
-/// squared norm overflows (components beyond ~1e154) gives an infinite field_norm, which callers can test.
+/// Any finite input magnitude is handled: samples whose norms fall outside [1e-140, 1e140] (where squares lose
+/// range) are recomputed one at a time with scaled vectors, so 1e-300 or 1e300 give the same angles as 1; only a
+/// field_norm beyond the largest double (components near 1e308 after calibration) is infinite, which callers can
+/// test. A zero horizontal field has no heading: magnetic_heading_rad and true_heading_rad are NaN (and `weak_h`
+/// is raised); a zero field has no dip either (dip_rad NaN, `dip` raised). A zero specific force levels (roll =
+/// pitch = 0, `tilt` raised). Infinities or NaN in the input give NaN results (no trap).
 ///
 /// Flags (bits of SampleResult::flags; names as written in the CLI's `flags` column, joined by '|'):
 /// | flag     | raised when                                                              | default threshold |
@@ -33,8 +37,12 @@
 /// References: F_ref is ReferenceSettings::field_norm or the value given with set_reference_field_norm() (the CLI
 /// passes the calibration's field_magnitude, scaled by the model's F), else a running estimate; dip_ref is the value
 /// given with set_reference_dip_rad() (the geomagnetic model's inclination) or ReferenceSettings::dip_rad, else a
-/// running estimate; g_ref is ReferenceSettings::gravity, else 9.80665 when the first accelerometer norm exceeds 3,
-/// else 1 (data in g). A running estimate is the mean of the first `warmup_samples` samples, then follows the data by
+/// running estimate; g_ref is ReferenceSettings::gravity, else the unit of the first accelerometer norm within 0.5 to
+/// 1.5 g of either unit: 1 (data in g) for a norm in [0.5, 1.5], 9.80665 (m/s^2) for one in [4.9, 14.7]. Until
+/// such a norm arrives (zeros while a sensor boots) g_ref is unknown and every sample is flagged `tilt`.
+/// A running estimate is the mean of the first `warmup_samples` usable samples (finite; for F, a non-zero field:
+/// zero or non-finite samples are flagged and ignored, and a reference with no usable sample yet fails every
+/// check), then follows the data by
 /// at most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
 /// that a disturbance does not drag the reference with it. After the warm-up the checks compare with the estimate
 /// as it was at the start of the current run of 64 samples (counted from the first sample; it lags by at most
@@ -42,6 +50,7 @@
 /// start of a log is taken as the reference: give field_norm / dip when that can happen.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -111,12 +120,12 @@ struct PipelineSettings {
 struct SampleResult {
   double roll_rad = 0.0;              ///< (-pi, pi]
   double pitch_rad = 0.0;             ///< [-pi/2, pi/2]
-  double magnetic_heading_rad = 0.0;  ///< psi_mb in [0, 2 pi)
-  double true_heading_rad = 0.0;      ///< psi_nb in [0, 2 pi)
+  double magnetic_heading_rad = 0.0;  ///< psi_mb in [0, 2 pi); NaN when the horizontal field is zero
+  double true_heading_rad = 0.0;      ///< psi_nb in [0, 2 pi); NaN when the horizontal field is zero
   double declination_rad = 0.0;       ///< the alpha_nE used
   double horizontal_field = 0.0;      ///< H in the levelled frame
   double field_norm = 0.0;            ///< |m_b|
-  double dip_rad = 0.0;               ///< atan2(V, H), positive down
+  double dip_rad = 0.0;               ///< atan2(V, H), positive down; NaN when the field is zero
   std::uint32_t flags = 0;            ///< SampleFlag bits
 };
 
@@ -152,7 +161,8 @@ class HeadingPipeline {
   /// Current references (after the samples processed so far; 0 before the first sample where estimated).
   double reference_field_norm() const noexcept { return field_ref_.value; }
   double reference_dip_rad() const noexcept { return dip_ref_.value; }
-  double reference_gravity() const noexcept { return gravity_; }
+  /// 0 while no plausible accelerometer norm has been seen (see the file comment).
+  double reference_gravity() const noexcept { return gravity_known_ ? gravity_ : 0.0; }
   const PipelineSettings& settings() const noexcept { return settings_; }
 
  private:
@@ -165,10 +175,11 @@ class HeadingPipeline {
     static Reference given(double v) noexcept { return {v, v, true, 0}; }
     // Before the checks of a sample: the first sample starts the estimate; during the warm-up the checks use the
     // mean so far, afterwards the estimate as it was at the start of the current epoch of kCheckEpoch samples.
-    void refresh(double x, bool epoch_start, std::size_t warmup) noexcept;
+    // Samples that are not `usable` (non-finite, a zero field) neither start nor feed the estimate.
+    void refresh(double x, bool usable, bool epoch_start, std::size_t warmup) noexcept;
     // After the checks: warm-up mean of the samples that are not held values, then a step of at most `step`
     // towards x for samples that passed.
-    void update(double x, bool passed, bool held, std::size_t warmup, double step) noexcept;
+    void update(double x, bool passed, bool held, bool usable, std::size_t warmup, double step) noexcept;
   };
   // The checks of a tracked reference use its value refreshed every kCheckEpoch samples: the decision to track
   // then does not wait for the previous sample's update, so consecutive samples do not form one long chain of
@@ -180,7 +191,8 @@ class HeadingPipeline {
   void process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad, std::size_t n,
                      SampleResult* out) noexcept;
   // The ordered stage: flags and running references of the samples of a block.
-  void finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t n, SampleResult* out) noexcept;
+  void finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t begin, std::size_t n,
+                    SampleResult* out) noexcept;
   // One sample's checks and reference updates, in order (the single-sample calls and the warm-up).
   std::uint32_t check_sample(double norm, double dip, double horizontal, double f_norm, bool accelerometer,
                              const Vec3& m_s) noexcept;
@@ -188,7 +200,7 @@ class HeadingPipeline {
 
   PipelineSettings settings_;
   detail::PipelineKernel kernel_{};
-  double gravity_ = 0.0;
+  double gravity_ = std::numeric_limits<double>::quiet_NaN();  // NaN until known: every tilt check fails
   bool gravity_known_ = false;
   Reference field_ref_, dip_ref_;
   Vec3 previous_m_s_ = Vec3::Zero();

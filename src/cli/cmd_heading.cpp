@@ -171,17 +171,23 @@ struct Summary {
   std::array<std::size_t, kFlagCount> per_flag{};
   double sum_sin = 0, sum_cos = 0, sum_norm = 0, sum_dip_rad = 0;
   double min_norm = 0, max_norm = 0;
-  std::size_t computed = 0;
+  std::size_t computed = 0, headed = 0, dipped = 0;
 
   void add(const SampleResult& r) {
     if (computed == 0) min_norm = max_norm = r.field_norm;
     ++computed;
     double sin_h = 0, cos_h = 0;
-    detail::fast_sincos(r.true_heading_rad, sin_h, cos_h);
+    if (!std::isnan(r.true_heading_rad)) {  // a zero horizontal field has no heading
+      detail::fast_sincos(r.true_heading_rad, sin_h, cos_h);
+      ++headed;
+    }
     sum_sin += sin_h;
     sum_cos += cos_h;
     sum_norm += r.field_norm;
-    sum_dip_rad += r.dip_rad;
+    if (!std::isnan(r.dip_rad)) {
+      sum_dip_rad += r.dip_rad;
+      ++dipped;
+    }
     min_norm = std::min(min_norm, r.field_norm);
     max_norm = std::max(max_norm, r.field_norm);
   }
@@ -199,14 +205,16 @@ nlohmann::json summary_json(const Summary& s, const HeadingOptions& o, const Hea
   for (int i = 0; i < kFlagCount; ++i) flags[flag_name(i)] = s.per_flag[i];
   nlohmann::json heading = nlohmann::json::object();
   if (s.computed > 0) {
-    const double n = static_cast<double>(s.computed);
-    const double R = std::min(1.0, std::hypot(s.sum_sin, s.sum_cos) / n);
-    heading["circular_mean_true_heading_deg"] = wrap_heading_deg(rad_to_deg(std::atan2(s.sum_sin, s.sum_cos)));
-    heading["circular_std_deg"] = R > 0 ? rad_to_deg(std::sqrt(-2.0 * std::log(R))) : 180.0;
+    const double n = static_cast<double>(s.computed), n_headed = static_cast<double>(s.headed);
+    if (s.headed > 0) {
+      const double R = std::min(1.0, std::hypot(s.sum_sin, s.sum_cos) / n_headed);
+      heading["circular_mean_true_heading_deg"] = wrap_heading_deg(rad_to_deg(std::atan2(s.sum_sin, s.sum_cos)));
+      heading["circular_std_deg"] = R > 0 ? rad_to_deg(std::sqrt(-2.0 * std::log(R))) : 180.0;
+    }
     heading["mean_field_norm"] = s.sum_norm / n;
     heading["min_field_norm"] = s.min_norm;
     heading["max_field_norm"] = s.max_norm;
-    heading["mean_dip_deg"] = rad_to_deg(s.sum_dip_rad / n);
+    if (s.dipped > 0) heading["mean_dip_deg"] = rad_to_deg(s.sum_dip_rad / static_cast<double>(s.dipped));
   }
   const auto& th = p.settings().thresholds;
   nlohmann::json settings = {
@@ -518,7 +526,7 @@ void HeadingRun::compute_block(const RowBatch& b, HeadingPipeline& p) {
     for (double x : {rad_to_deg(r.roll_rad), rad_to_deg(r.pitch_rad), rad_to_deg(r.magnetic_heading_rad),
                      rad_to_deg(r.true_heading_rad), rad_to_deg(r.declination_rad), r.horizontal_field, r.field_norm,
                      rad_to_deg(r.dip_rad)}) {
-      q = put_fixed(q, x, o_.decimals);
+      if (!std::isnan(x)) q = put_fixed(q, x, o_.decimals);  // undefined (no heading of a zero field): empty, flagged
       *q++ = ',';
     }
     q += format_flags(r.flags, q);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "fast_trig.hpp"
 #include "maghead/conventions.hpp"
@@ -14,9 +15,25 @@ namespace {
 
 constexpr const char* kFlagNames[kFlagCount] = {"norm", "dip", "tilt", "weak_h", "stale", "bad_row"};
 
-// Accelerometer norms above this are taken as m/s^2, below as g, when no gravity reference is given.
-constexpr double kGravityUnitSplit = 3.0;
+// Without a gravity reference, the unit comes from the first accelerometer norm within this factor of 1 g in g
+// (data in g) or in m/s^2: a norm outside both (zeros while a sensor boots, a knock) is no evidence. 0.5 to 1.5 g
+// keeps the two windows apart (1.5 < 0.5 * 9.80665) and admits any attitude under up to 0.5 g of acceleration.
+constexpr double kPlausibleGravityLow = 0.5, kPlausibleGravityHigh = 1.5;
 constexpr double kStandardGravity_m_s2 = 9.80665;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The unit of a plausible accelerometer norm (1 or 9.80665), or 0.
+inline double gravity_unit_of(double f_norm) noexcept {
+  if (f_norm >= kPlausibleGravityLow && f_norm <= kPlausibleGravityHigh) return 1.0;
+  if (f_norm >= kPlausibleGravityLow * kStandardGravity_m_s2 && f_norm <= kPlausibleGravityHigh * kStandardGravity_m_s2)
+    return kStandardGravity_m_s2;
+  return 0.0;
+}
+
+// The vectorised geometry squares the components: it is exact for norms within [kSafeNormLow, kSafeNormHigh]
+// (squares and products of two such values stay normal doubles). Samples outside, or with a non-finite result,
+// are recomputed one at a time with scaling (careful_sample).
+constexpr double kSafeNormLow = 1e-140, kSafeNormHigh = 1e140;
 
 void require_positive(double v, const char* name) {
   if (!(std::isfinite(v) && v > 0.0))
@@ -47,17 +64,22 @@ inline double track(double value, double x, double s) noexcept { return std::max
 
 }  // namespace
 
-inline void HeadingPipeline::Reference::refresh(double x, bool epoch_start, std::size_t warmup) noexcept {
+inline void HeadingPipeline::Reference::refresh(double x, bool usable, bool epoch_start, std::size_t warmup) noexcept {
   if (fixed) return;
-  if (count == 0) value = x;
+  if (count == 0) {
+    // No usable sample yet: the checks compare with NaN and fail (a zero field is flagged, not the reference).
+    value = usable ? x : 0.0;
+    check = usable ? x : kNaN;
+    return;
+  }
   if (count < warmup || epoch_start) check = value;
 }
 
-inline void HeadingPipeline::Reference::update(double x, bool passed, bool held, std::size_t warmup,
+inline void HeadingPipeline::Reference::update(double x, bool passed, bool held, bool usable, std::size_t warmup,
                                                double step) noexcept {
   if (fixed) return;
   if (count < warmup) {
-    if (held) return;  // a held value would weigh one measurement many times
+    if (held || !usable) return;  // a held value would weigh one measurement many times
     ++count;
     value += (x - value) / static_cast<double>(count);
     return;
@@ -207,6 +229,83 @@ struct Angles {
   return o;
 }
 
+// Scales v (3 values) by a power of two (exact) so that its largest magnitude is in [0.5, 1); returns the
+// exponent e with v_original = v * 2^e (0 for a zero vector).
+inline int scale_to_unit(double* v) noexcept {
+  const double big = std::max({std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
+  if (!(big > 0.0)) return 0;
+  int e = 0;
+  (void)std::frexp(big, &e);
+  for (int k = 0; k < 3; ++k) v[k] = std::ldexp(v[k], -e);
+  return e;
+}
+
+// One sample of any finite magnitude (1e-300 to 1e300), for the few that the vectorised loops cannot take: the
+// vectors are scaled by powers of two before squaring and libm's atan2 is used. A zero horizontal field has no
+// heading (NaN), a zero field no dip (NaN); a zero specific force levels (roll = pitch = 0, as the fast path).
+// f_s == nullptr: roll and pitch given. Non-finite input gives NaN results.
+Angles careful_sample(const Kernel& k, const double* m_s, const double* f_s, double roll, double pitch) noexcept {
+  Angles o{};
+  double sr = 0.0, cr = 1.0, sp = 0.0, cp = 1.0;
+  if (f_s) {
+    double f[3];
+    for (int r = 0; r < 3; ++r) f[r] = k.c[3 * r] * f_s[0] + k.c[3 * r + 1] * f_s[1] + k.c[3 * r + 2] * f_s[2];
+    const int ef = scale_to_unit(f);
+    const double r_yz = std::hypot(f[1], f[2]);
+    const double f_norm = std::hypot(f[0], r_yz);
+    o.f_norm = std::ldexp(f_norm, ef);
+    o.roll = r_yz > 0.0 ? std::atan2(-f[1], -f[2]) : 0.0;
+    o.roll = o.roll == -kPi ? kPi : o.roll;
+    o.pitch = f_norm > 0.0 ? std::atan2(f[0], r_yz) : 0.0;
+    if (r_yz > 0.0) {
+      sr = -f[1] / r_yz;
+      cr = -f[2] / r_yz;
+    }
+    if (f_norm > 0.0) {
+      sp = f[0] / f_norm;
+      cp = r_yz / f_norm;
+    }
+  } else {
+    o.roll = roll;
+    o.pitch = pitch;
+    sr = std::sin(roll);
+    cr = std::cos(roll);
+    sp = std::sin(pitch);
+    cp = std::cos(pitch);
+  }
+  // u = m_s - b scaled first (the difference of two values near 1e308 would overflow), then m = A u scaled again.
+  double u[3] = {m_s[0], m_s[1], m_s[2]};
+  const double big =
+      std::max({std::abs(u[0]), std::abs(u[1]), std::abs(u[2]), std::abs(k.b[0]), std::abs(k.b[1]), std::abs(k.b[2])});
+  int eu = 0;
+  if (big > 0.0) (void)std::frexp(big, &eu);
+  for (int j = 0; j < 3; ++j) u[j] = std::ldexp(u[j], -eu) - std::ldexp(k.b[j], -eu);
+  double m[3];
+  for (int r = 0; r < 3; ++r) m[r] = k.a[3 * r] * u[0] + k.a[3 * r + 1] * u[1] + k.a[3 * r + 2] * u[2];
+  const int e = eu + scale_to_unit(m);
+  const double y = -m[1] * cr + m[2] * sr;
+  const double w = m[1] * sr + m[2] * cr;
+  const double x = m[0] * cp + w * sp;
+  const double v = -m[0] * sp + w * cp;
+  const double horizontal = std::hypot(x, y);
+  const double norm = std::hypot(m[0], m[1], m[2]);
+  o.horizontal = std::ldexp(horizontal, e);
+  o.norm = std::ldexp(norm, e);
+  o.magnetic = horizontal > 0.0 ? heading_from_atan2(std::atan2(y, x)) : kNaN;
+  o.true_heading = horizontal > 0.0 ? add_declination(o.magnetic, k.declination) : kNaN;
+  o.dip = norm > 0.0 ? std::atan2(v, horizontal) : kNaN;
+  return o;
+}
+
+// True when the fast geometry of a sample may have lost range (see kSafeNormLow) or gave a non-finite angle.
+inline bool needs_care(const Angles& o, bool accelerometer) noexcept {
+  const bool m_ok = o.norm >= kSafeNormLow && o.norm <= kSafeNormHigh && o.horizontal >= kSafeNormLow;
+  const bool f_ok = !accelerometer || (o.f_norm >= kSafeNormLow && o.f_norm <= kSafeNormHigh);
+  const bool finite =
+      std::isfinite(o.magnetic) && std::isfinite(o.dip) && std::isfinite(o.roll) && std::isfinite(o.pitch);
+  return !(m_ok && f_ok && finite);
+}
+
 inline double reduce_angle(double a) noexcept {
   return std::abs(a) < detail::kSinCosReducedLimit ? a : std::remainder(a, kTwoPi);
 }
@@ -275,8 +374,8 @@ void settled_checks(const SettledChecks& k, const BlockArrays& b, const double* 
   for (std::size_t i = begin; i < end; ++i) {
     const bool norm_ok = std::abs(b.norm[i] - k.f_check) <= k.norm_tol;
     const bool dip_ok = std::abs(b.dip[i] - k.d_check) <= k.dip_tol;
-    const bool weak_h = b.horizontal[i] < k.weak_h_min;
-    const bool tilt = k.accelerometer && std::abs(b.f_norm[i] - k.gravity) > k.tilt_tol;
+    const bool weak_h = !(b.horizontal[i] >= k.weak_h_min);
+    const bool tilt = k.accelerometer && !(std::abs(b.f_norm[i] - k.gravity) <= k.tilt_tol);
     flags[i] =
         (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u);
     f_step[i] = norm_ok ? k.f_step : 0.0;
@@ -309,13 +408,27 @@ inline Angles load(const BlockArrays& b, std::size_t i) noexcept {
   return {b.roll[i], b.pitch[i], b.magnetic[i], b.true_heading[i], b.horizontal[i], b.norm[i], b.dip[i], b.f_norm[i]};
 }
 
+// Recomputes with careful_sample the samples of a block that need it (none, in normal data: one pass of compares).
+void fix_range(const Kernel& k, const double* m, const double* f, const double* roll, const double* pitch,
+               std::size_t n, BlockArrays& b) noexcept {
+  bool any = false;
+  for (std::size_t i = 0; i < n; ++i) any |= needs_care(load(b, i), f != nullptr);
+  if (!any) [[likely]]
+    return;
+  for (std::size_t i = 0; i < n; ++i)
+    if (needs_care(load(b, i), f != nullptr))
+      store(careful_sample(k, m + 3 * i, f ? f + 3 * i : nullptr, f ? 0.0 : roll[i], f ? 0.0 : pitch[i]), i, b);
+}
+
 }  // namespace
 
 // ---- the checks, in sample order ----
 
 void HeadingPipeline::init_gravity(double f_norm) noexcept {
   if (gravity_known_) return;
-  gravity_ = f_norm > kGravityUnitSplit ? kStandardGravity_m_s2 : 1.0;
+  const double unit = gravity_unit_of(f_norm);
+  if (unit == 0.0) return;
+  gravity_ = unit;
   gravity_known_ = true;
 }
 
@@ -329,21 +442,26 @@ std::uint32_t HeadingPipeline::check_sample(double norm, double dip, double hori
   has_previous_ = true;
   const bool epoch_start = samples_ % kCheckEpoch == 0;
   ++samples_;
-  field_ref_.refresh(norm, epoch_start, ref.warmup_samples);
-  dip_ref_.refresh(dip, epoch_start, ref.warmup_samples);
+  // Only finite samples (and a non-zero field) start or feed a running reference.
+  const bool norm_usable = std::isfinite(norm) && norm > 0.0, dip_usable = std::isfinite(dip);
+  field_ref_.refresh(norm, norm_usable, epoch_start, ref.warmup_samples);
+  dip_ref_.refresh(dip, dip_usable, epoch_start, ref.warmup_samples);
   const double f_ref = field_ref_.check;
+  // Written so that NaN (a check value without a usable sample, an undefined dip, gravity not yet known) fails.
   const bool norm_ok = std::abs(norm - f_ref) <= th.norm_rel * f_ref;
   const bool dip_ok = std::abs(dip - dip_ref_.check) <= th.dip_rad;
-  const bool weak_h = horizontal < th.weak_h_rel * f_ref;
-  const bool tilt = accelerometer && std::abs(f_norm - gravity_) > th.tilt_rel * gravity_;
-  field_ref_.update(norm, norm_ok, stale, ref.warmup_samples, ref.tracking_rate * f_ref);
-  dip_ref_.update(dip, dip_ok, stale, ref.warmup_samples, ref.tracking_rate);
+  const bool weak_h = !(horizontal >= th.weak_h_rel * f_ref);
+  const bool tilt = accelerometer && !(std::abs(f_norm - gravity_) <= th.tilt_rel * gravity_);
+  field_ref_.update(norm, norm_ok, stale, norm_usable, ref.warmup_samples, ref.tracking_rate * f_ref);
+  dip_ref_.update(dip, dip_ok, stale, dip_usable, ref.warmup_samples, ref.tracking_rate);
   return (norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u) |
          (stale ? kFlagStale : 0u);
 }
 
 SampleResult HeadingPipeline::process(const Vec3& m_s, const Vec3& f_s) noexcept {
-  const Angles o = accelerometer_sample(kernel_, m_s.data(), f_s.data());
+  Angles o = accelerometer_sample(kernel_, m_s.data(), f_s.data());
+  if (needs_care(o, true)) [[unlikely]]
+    o = careful_sample(kernel_, m_s.data(), f_s.data(), 0.0, 0.0);
   init_gravity(o.f_norm);
   SampleResult r;
   write_result(o, kernel_.declination, check_sample(o.norm, o.dip, o.horizontal, o.f_norm, true, m_s), r);
@@ -354,6 +472,8 @@ SampleResult HeadingPipeline::process_with_attitude(const Vec3& m_s, double roll
   Angles o = attitude_sample(kernel_, m_s.data(), reduce_angle(roll_rad), reduce_angle(pitch_rad));
   o.roll = roll_rad;
   o.pitch = pitch_rad;
+  if (needs_care(o, false)) [[unlikely]]
+    o = careful_sample(kernel_, m_s.data(), nullptr, roll_rad, pitch_rad);
   SampleResult r;
   write_result(o, kernel_.declination, check_sample(o.norm, o.dip, o.horizontal, 0.0, false, m_s), r);
   return r;
@@ -366,7 +486,19 @@ void HeadingPipeline::process_block(const Vec3* m_s, const Vec3* f_s, const doub
   Block b;
   if (f_s) {
     block_accelerometer(kernel_, m_s->data(), f_s->data(), n, b);
-    init_gravity(b.f_norm[0]);
+    fix_range(kernel_, m_s->data(), f_s->data(), nullptr, nullptr, n, b);
+    if (!gravity_known_) {
+      // The samples before the first plausible norm are checked against an unknown gravity (tilt), the rest
+      // against the unit it gives.
+      std::size_t first = 0;
+      while (first < n && gravity_unit_of(b.f_norm[first]) == 0.0) ++first;
+      if (first > 0) finish_block(b, m_s, true, 0, first, out);
+      if (first < n) {
+        init_gravity(b.f_norm[first]);
+        finish_block(b, m_s, true, first, n, out);
+      }
+      return;
+    }
   } else {
     bool in_range = true;  // |angle| < kSinCosReducedLimit, as the vectorised loop needs
     for (std::size_t i = 0; i < n; ++i)
@@ -386,16 +518,17 @@ void HeadingPipeline::process_block(const Vec3* m_s, const Vec3* f_s, const doub
       b.roll[i] = roll_rad[i];
       b.pitch[i] = pitch_rad[i];
     }
+    fix_range(kernel_, m_s->data(), nullptr, roll_rad, pitch_rad, n, b);
   }
-  finish_block(b, m_s, f_s != nullptr, n, out);
+  finish_block(b, m_s, f_s != nullptr, 0, n, out);
 }
 
-void HeadingPipeline::finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t n,
-                                   SampleResult* out) noexcept {
+void HeadingPipeline::finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t begin,
+                                   std::size_t n, SampleResult* out) noexcept {
   const double declination = kernel_.declination;
   const std::size_t warmup = settings_.reference.warmup_samples;
   const auto warming = [warmup](const Reference& r) { return !r.fixed && r.count < warmup; };
-  std::size_t i = 0;
+  std::size_t i = begin;
   // Warm-up: sample by sample (the checks use the running mean, which changes with every sample).
   for (; i < n && (warming(field_ref_) || warming(dip_ref_)); ++i)
     write_result(load(b, i), declination,
