@@ -18,3 +18,7 @@ target_link_libraries(bench_budget PRIVATE maghead benchmark::benchmark maghead_
 find_library(MAGHEAD_GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
 add_executable(bench_geomag bench_geomag.cpp geographiclib_model.cpp)
 target_link_libraries(bench_geomag PRIVATE maghead benchmark::benchmark fmt::fmt-header-only ${MAGHEAD_GEOGRAPHICLIB_LIBRARY} maghead_build_flags)
+
+# Grid (issue 15 item 5): the CLI's streaming tiles vs its previous 64-row blocks, same grid, same run.
+add_executable(bench_grid bench_grid.cpp)
+target_link_libraries(bench_grid PRIVATE maghead maghead_cli benchmark::benchmark fmt::fmt-header-only maghead_build_flags)

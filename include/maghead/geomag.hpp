@@ -40,20 +40,29 @@ struct FieldPoint {
 
 class Model;  // defined in maghead/geomag/model.hpp
 
-/// A built-in model by name ("wmm2025", "wmmhr2025", "igrf14"), or a model read from a coefficient file when
-/// `name_or_path` is not a built-in name. Throws InputError (unknown name, unreadable or malformed file).
+/// A built-in model by name ("wmm2025", "wmmhr2025", "igrf14", in any letter case), or a model read from a coefficient
+/// file when `name_or_path` is not a built-in name. Throws InputError (unknown name, unreadable or malformed file).
 /// Built-in models are created once and shared.
 std::shared_ptr<const Model> resolve_model(const std::string& name_or_path);
 
 /// The default model name: "wmm2025".
 inline constexpr std::string_view kDefaultModel = "wmm2025";
 
-/// Decimal year from "2025.5" or an ISO date "YYYY-MM-DD" (year + (day_of_year - 1) / days_in_year, as NOAA).
-/// Throws InputError prefixed with `where` for anything else.
+/// Dates accepted anywhere, --extrapolate included (decimal years): a model's secular variation says nothing
+/// about centuries away, and far dates would overflow the evaluation.
+inline constexpr double kMinDecimalYear = 1000.0;
+inline constexpr double kMaxDecimalYear = 3000.0;
+
+/// Decimal year from "2025.5" or an ISO 8601 date or date-time: "YYYY-MM-DD", "YYYY-MM-DDTHH:MM[:SS[.fff]]" with an
+/// optional zone "Z", "+HH:MM", "+HHMM" or "+HH" (none: UTC), T or a space between date and time. The decimal year
+/// of the UTC instant is year + (day_of_year - 1 + seconds_of_day / 86400) / days_in_year (NOAA's convention for
+/// dates, with the time of day). Throws InputError prefixed with `where` for anything else, an empty text, or a
+/// date outside [kMinDecimalYear, kMaxDecimalYear].
 double parse_date(std::string_view text, const std::string& where);
 
-/// Validity of a query: latitude in [-90, 90], finite longitude, height in [-10, 1000] km, and the date inside the
-/// model's validity unless `extrapolate`. Throws InputError prefixed with `where`, giving the valid range.
+/// Validity of a query: latitude in [-90, 90], finite longitude, height in [-10, 1000] km, the date within
+/// [kMinDecimalYear, kMaxDecimalYear] and inside the model's validity unless `extrapolate` (the message then names
+/// a built-in model that covers the date). Throws InputError prefixed with `where`, giving the valid range.
 void check_query(const Model& m, double lat_deg, double lon_deg, double height_km, double decimal_year,
                  bool extrapolate, const std::string& where);
 

@@ -6,8 +6,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -129,6 +132,7 @@ struct FieldOptions {
   double height_km = 0.0;
   std::string date, model{geomag::kDefaultModel}, input, columns;
   bool json = false, extrapolate = false;
+  CLI::Option* date_opt = nullptr;  // given at all: --date "" is an error, not today
 };
 
 nlohmann::json point_json(const geomag::Model& m, double year, double lat, double lon, double h, const FieldPoint& p) {
@@ -183,7 +187,7 @@ void print_point(std::ostream& out, const geomag::Model& m, double year, double 
 int run_point(Context& ctx, const FieldOptions& o) {
   if (!o.lat_deg || !o.lon_deg) throw InputError("field: give --lat and --lon, or --input FILE.csv");
   const auto model = geomag::resolve_model(o.model);
-  const double year = o.date.empty() ? today_decimal_year() : geomag::parse_date(o.date, "--date");
+  const double year = o.date_opt->count() ? geomag::parse_date(o.date, "--date") : today_decimal_year();
   geomag::check_query(*model, *o.lat_deg, *o.lon_deg, o.height_km, year, o.extrapolate, "field");
   const FieldPoint p = geomag::evaluate(*model, *o.lat_deg, *o.lon_deg, o.height_km, year);
   warn_zone(ctx.err, p);
@@ -198,7 +202,7 @@ int run_point(Context& ctx, const FieldOptions& o) {
 // ---- maghead field --input: a CSV of points ----
 
 int run_batch(Context& ctx, const FieldOptions& o) {
-  if (o.lat_deg || o.lon_deg || !o.date.empty())
+  if (o.lat_deg || o.lon_deg || o.date_opt->count())
     throw InputError("field: --input takes the position and date from its columns: drop --lat/--lon/--date");
   if (o.json) throw InputError("field: --json is for one point; --input writes CSV");
   const auto model = geomag::resolve_model(o.model);
@@ -254,8 +258,27 @@ int run_batch(Context& ctx, const FieldOptions& o) {
 struct Range {
   double from = 0, to = 0, step = 0;
   std::size_t count = 0;
-  double at(std::size_t i) const { return from + double(i) * step; }
+  int decimals = -1;  // of A and STEP as written (the coordinates are rounded to them); -1: not rounded
+  double at(std::size_t i) const {
+    const double v = from + double(i) * step;
+    if (decimals < 0) return v;
+    // from + i * step carries float noise (0.1 * 3 = 0.30000000000000004): rounded to the decimals of the input,
+    // k / 10^d with k an exact integer is the double nearest to the decimal value, which prints as written (0.3).
+    const double scale = kPow10[decimals];
+    return std::round(v * scale) / scale;
+  }
+  static constexpr double kPow10[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12};
 };
+
+// Digits after the decimal point of a plain decimal ("0.25" -> 2, "10" -> 0); -1 for an exponent form.
+int decimals_of(std::string_view text) {
+  if (text.find_first_of("eE") != std::string_view::npos) return -1;
+  const auto dot = text.find('.');
+  if (dot == std::string_view::npos) return 0;
+  std::size_t n = 0;
+  for (std::size_t i = dot + 1; i < text.size() && text[i] >= '0' && text[i] <= '9'; ++i) ++n;
+  return static_cast<int>(n);
+}
 
 Range parse_range(const std::string& text, const char* option) {
   const auto c1 = text.find(':'), c2 = text.find(':', c1 == std::string::npos ? c1 : c1 + 1);
@@ -264,13 +287,20 @@ Range parse_range(const std::string& text, const char* option) {
       parse_number(std::string_view(text).substr(0, c1), r.from) != NumberStatus::ok ||
       parse_number(std::string_view(text).substr(c1 + 1, c2 - c1 - 1), r.to) != NumberStatus::ok ||
       parse_number(std::string_view(text).substr(c2 + 1), r.step) != NumberStatus::ok)
-    throw InputError(fmt::format("{}: '{}' is not A:B:STEP (degrees)", option, text));
-  if (!(r.step > 0) || r.to < r.from) throw InputError(fmt::format("{}: '{}' needs STEP > 0 and A <= B", option, text));
+    throw InputError(fmt::format("{}: '{}' is not A:B:STEP (degrees)", option, excerpt(text)));
+  if (!(r.step > 0) || r.to < r.from)
+    throw InputError(fmt::format("{}: '{}' needs STEP > 0 and A <= B", option, excerpt(text)));
   constexpr double kEndSlack = 1e-9;  // B is included when it is a whole number of steps from A up to rounding
   const double n = std::floor((r.to - r.from) / r.step + kEndSlack);
   constexpr double kMaxPerAxis = 1e6;
-  if (n >= kMaxPerAxis) throw InputError(fmt::format("{}: '{}' gives more than 1e6 values", option, text));
+  if (n >= kMaxPerAxis) throw InputError(fmt::format("{}: '{}' gives more than 1e6 values", option, excerpt(text)));
   r.count = static_cast<std::size_t>(n) + 1;
+  const int d =
+      std::max(decimals_of(std::string_view(text).substr(0, c1)), decimals_of(std::string_view(text).substr(c2 + 1)));
+  const bool plain =
+      decimals_of(std::string_view(text).substr(0, c1)) >= 0 && decimals_of(std::string_view(text).substr(c2 + 1)) >= 0;
+  // Rounding is exact while |value| * 10^d stays below 2^53 (coordinates are at most a few hundred degrees).
+  if (plain && d <= 12 && std::max(std::abs(r.from), std::abs(r.to)) * Range::kPow10[d] < 4e15) r.decimals = d;
   return r;
 }
 
@@ -278,57 +308,121 @@ struct GridOptions {
   std::string lat_range, lon_range, date, model{geomag::kDefaultModel}, element;
   double height_km = 0.0;
   bool extrapolate = false;
+  CLI::Option* date_opt = nullptr;
+};
+
+// The grid is cut into tiles of at most kTileLongitudes points of one latitude row, computed by a pool of workers
+// and written in order by the calling thread. At most kTilesInFlight(threads) tiles exist at once, so memory is
+// bounded by a constant (a few MB) whatever the width or height of the grid; writing overlaps computing.
+constexpr std::size_t kTileLongitudes = 2048;
+
+struct GridTile {
+  std::string text;
+  ZoneCount zones;
+  bool ready = false;
 };
 
 int run_grid(Context& ctx, const GridOptions& o) {
   const Range lat = parse_range(o.lat_range, "--lat-range"), lon = parse_range(o.lon_range, "--lon-range");
   const auto model = geomag::resolve_model(o.model);
-  const double year = o.date.empty() ? today_decimal_year() : geomag::parse_date(o.date, "--date");
+  const double year = o.date_opt && o.date_opt->count() ? geomag::parse_date(o.date, "--date") : today_decimal_year();
   geomag::check_query(*model, lat.from, lon.from, o.height_km, year, o.extrapolate, "grid");
   geomag::check_query(*model, lat.at(lat.count - 1), lon.at(lon.count - 1), o.height_km, year, o.extrapolate, "grid");
   const std::vector<std::string> keys =
       o.element.empty() ? all_element_keys() : std::vector<std::string>{element_key(o.element)};
   ctx.out << "lat_deg,lon_deg," << join_csv(keys) << '\n';
 
-  // Latitude rows in blocks: each worker takes rows from a shared counter, evaluates its latitude circle once,
-  // and formats the row; blocks are written in order.
-  constexpr std::size_t kRowsPerBlock = 64;
-  const unsigned n_threads = std::max(1u, std::thread::hardware_concurrency());
-  ZoneCount zones;
-  std::vector<std::string> rows;
-  std::vector<ZoneCount> row_zones;
-  for (std::size_t first = 0; first < lat.count; first += kRowsPerBlock) {
-    const std::size_t n_rows = std::min(kRowsPerBlock, lat.count - first);
-    rows.assign(n_rows, {});
-    row_zones.assign(n_rows, {});
-    std::atomic<std::size_t> next{0};
-    auto work = [&] {
-      for (std::size_t i; (i = next++) < n_rows;) {
-        const double lat_deg = lat.at(first + i);
-        const geomag::LatitudeCircle circle = model->circle(deg_to_rad(lat_deg), o.height_km, year);
-        std::string& out = rows[i];
-        for (std::size_t k = 0; k < lon.count; ++k) {
-          const double lon_deg = lon.at(k);
-          const FieldPoint p =
-              geomag::to_elements(circle.at(deg_to_rad(lon_deg)), lat_deg, lon_deg, model->error_model());
-          row_zones[i].add(p.zone, fmt::format("lat {} deg, lon {} deg", round_trip(lat_deg), round_trip(lon_deg)));
-          out += round_trip(lat_deg) + "," + round_trip(lon_deg);
-          for (const std::string& key : keys) out += "," + element_text(p, key);
-          out += '\n';
-        }
+  const std::size_t tiles_per_row = (lon.count + kTileLongitudes - 1) / kTileLongitudes;
+  const std::size_t n_tiles = lat.count * tiles_per_row;
+  const std::size_t n_workers = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t window = 2 * n_workers;  // tiles in flight: each worker has one to fill while one waits
+  std::vector<GridTile> slots(window);
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::size_t next = 0, written = 0;
+  bool stop = false;
+  std::exception_ptr failure;
+
+  const auto compute = [&](std::size_t t, GridTile& tile) {
+    const std::size_t row = t / tiles_per_row, first = (t % tiles_per_row) * kTileLongitudes;
+    const std::size_t last = std::min(lon.count, first + kTileLongitudes);
+    const double lat_deg = lat.at(row);
+    const std::string lat_text = round_trip(lat_deg);
+    const geomag::LatitudeCircle circle = model->circle(deg_to_rad(lat_deg), o.height_km, year);
+    tile.text.clear();
+    tile.zones = {};
+    for (std::size_t k = first; k < last; ++k) {
+      const double lon_deg = lon.at(k);
+      const FieldPoint p = geomag::to_elements(circle.at(deg_to_rad(lon_deg)), lat_deg, lon_deg, model->error_model());
+      tile.zones.add(p.zone, fmt::format("lat {} deg, lon {} deg", lat_text, round_trip(lon_deg)));
+      tile.text += lat_text;
+      tile.text += ',';
+      tile.text += round_trip(lon_deg);
+      for (const std::string& key : keys) {
+        tile.text += ',';
+        tile.text += element_text(p, key);
       }
-    };
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < std::min<std::size_t>(n_threads, n_rows); ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-    for (std::size_t i = 0; i < n_rows; ++i) {
-      ctx.out << rows[i];
-      zones.caution += row_zones[i].caution;
-      zones.blackout += row_zones[i].blackout;
-      if (zones.first_where.empty()) zones.first_where = row_zones[i].first_where;
+      tile.text += '\n';
     }
+  };
+  const auto work = [&] {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (true) {
+      changed.wait(lock, [&] { return stop || next >= n_tiles || next < written + window; });
+      if (stop || next >= n_tiles) return;
+      const std::size_t t = next++;
+      GridTile& tile = slots[t % window];
+      lock.unlock();
+      try {
+        compute(t, tile);
+      } catch (...) {
+        lock.lock();
+        if (!failure) failure = std::current_exception();
+        stop = true;
+        changed.notify_all();
+        return;
+      }
+      lock.lock();
+      tile.ready = true;
+      changed.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t i = 0; i < std::min(n_workers, n_tiles); ++i) pool.emplace_back(work);
+  ZoneCount zones;
+  try {
+    for (std::size_t t = 0; t < n_tiles; ++t) {
+      GridTile& tile = slots[t % window];
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock, [&] { return stop || tile.ready; });
+        if (stop) break;
+      }
+      ctx.out.write(tile.text.data(), static_cast<std::streamsize>(tile.text.size()));
+      zones.caution += tile.zones.caution;
+      zones.blackout += tile.zones.blackout;
+      if (zones.first_where.empty()) zones.first_where = tile.zones.first_where;
+      const std::lock_guard<std::mutex> lock(mutex);
+      tile.ready = false;
+      ++written;
+      changed.notify_all();
+    }
+  } catch (...) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+      changed.notify_all();
+    }
+    for (auto& th : pool) th.join();
+    throw;
   }
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    stop = true;
+    changed.notify_all();
+  }
+  for (auto& th : pool) th.join();
+  if (failure) std::rethrow_exception(failure);
   zones.warn(ctx.err);
   return kExitOk;
 }
@@ -341,7 +435,8 @@ void register_field_commands(CLI::App& app, Context& ctx) {
   f->add_option("--lat", o->lat_deg, "Geodetic latitude, deg (WGS84), -90 to 90");
   f->add_option("--lon", o->lon_deg, "Longitude, deg, positive east");
   f->add_option("--height-km", o->height_km, "Height above the WGS84 ellipsoid, km (default 0; -10 to 1000)");
-  f->add_option("--date", o->date, "Decimal year (2025.5) or YYYY-MM-DD (default: today, UTC)");
+  o->date_opt =
+      f->add_option("--date", o->date, "Decimal year (2025.5), YYYY-MM-DD or an ISO date-time (default: today, UTC)");
   f->add_option("--model", o->model, "wmm2025 (default), wmmhr2025, igrf14, or a .COF / igrfNNcoeffs.txt file");
   f->add_option("--input", o->input, "CSV with columns date,lat_deg,lon_deg,height_km (others passed through)");
   f->add_option("--columns", o->columns, "Column names for --input: canonical=Header Name,...");
@@ -354,7 +449,7 @@ void register_field_commands(CLI::App& app, Context& ctx) {
   gr->add_option("--lat-range", g->lat_range, "A:B:STEP latitudes, deg (B included)")->required();
   gr->add_option("--lon-range", g->lon_range, "A:B:STEP longitudes, deg (B included)")->required();
   gr->add_option("--height-km", g->height_km, "Height above the WGS84 ellipsoid, km (default 0)");
-  gr->add_option("--date", g->date, "Decimal year or YYYY-MM-DD (default: today, UTC)");
+  g->date_opt = gr->add_option("--date", g->date, "Decimal year, YYYY-MM-DD or an ISO date-time (default: today, UTC)");
   gr->add_option("--model", g->model, "wmm2025 (default), wmmhr2025, igrf14, or a coefficient file");
   gr->add_option("--element", g->element, "One element only (D, I, F, H, X, Y, Z, GV, Ddot, ... or a JSON key)");
   gr->add_flag("--extrapolate", g->extrapolate, "Evaluate outside the model's validity");

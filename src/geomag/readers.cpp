@@ -1,7 +1,11 @@
 // NOAA .COF and IAGA igrfNNcoeffs.txt readers.
 #include "maghead/geomag/readers.hpp"
 
+#include <fmt/format.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -11,12 +15,19 @@
 
 #include "maghead/csv.hpp"
 #include "maghead/error.hpp"
+#include "maghead/geomag.hpp"
 
 namespace maghead::geomag {
 
 namespace {
 
 constexpr double kCofValidity_yr = 5.0;  // WMM and IGRF: a model is valid for 5 years after its last epoch
+// Largest magnitudes accepted for a Gauss coefficient and its secular variation. The Earth's largest, g(1,0), is
+// about -29 400 nT (-31 500 nT in 1900) and its rate below 100 nT/yr; 1e6 nT (a field 30 times the Earth's, and
+// Jupiter's dipole of 4e5 nT) and 1e4 nT/yr leave room for any planetary model, while values such as 1e300 (a
+// corrupted file) would overflow the summation and print inf or NaN.
+constexpr double kMaxCoefficient_nT = 1e6;
+constexpr double kMaxSecularVariation_nT_yr = 1e4;
 
 std::vector<std::string_view> split_ws(std::string_view line) {
   std::vector<std::string_view> out;
@@ -36,7 +47,10 @@ class LineSource {
   LineSource(std::istream& in, std::string source) : in_(in), source_(std::move(source)) {}
 
   bool next() {
-    if (!std::getline(in_, line_)) return false;
+    if (!std::getline(in_, line_)) {
+      if (in_.bad()) throw InputError("cannot read " + source_ + ": " + std::strerror(errno));
+      return false;
+    }
     if (!line_.empty() && line_.back() == '\r') line_.pop_back();
     ++line_no_;
     fields_ = split_ws(line_);
@@ -49,13 +63,28 @@ class LineSource {
   double number(std::size_t i, const char* what) const {
     double v = 0;
     const NumberStatus st = parse_number(fields_[i], v);
-    if (st != NumberStatus::ok) fail(std::string(what) + " '" + std::string(fields_[i]) + "': " + describe(st));
+    if (st != NumberStatus::ok) fail(std::string(what) + " '" + excerpt(fields_[i]) + "': " + describe(st));
+    return v;
+  }
+  // A number with |v| <= limit (a magnitude no real model exceeds).
+  double bounded(std::size_t i, const char* what, double limit, const char* unit) const {
+    const double v = number(i, what);
+    if (!(std::abs(v) <= limit))
+      fail(std::string(what) + " " + excerpt(fields_[i]) + " " + unit + ": beyond the magnitude of any real model (" +
+           fmt::format("{:g}", limit) + " " + unit + "); a corrupted file?");
+    return v;
+  }
+  double epoch(std::size_t i) const {
+    const double v = number(i, "epoch");
+    if (!(v >= kMinDecimalYear && v <= kMaxDecimalYear))
+      fail("epoch " + excerpt(fields_[i]) + " outside the supported dates (" +
+           fmt::format("{:g} to {:g}", kMinDecimalYear, kMaxDecimalYear) + ")");
     return v;
   }
   int integer(std::size_t i, const char* what) const {
     const double v = number(i, what);
     if (v != std::floor(v) || std::abs(v) > 1e6)
-      fail(std::string(what) + " '" + std::string(fields_[i]) + "' is not an integer");
+      fail(std::string(what) + " '" + excerpt(fields_[i]) + "' is not an integer");
     return static_cast<int>(v);
   }
   const std::string& source() const { return source_; }
@@ -112,7 +141,7 @@ ModelData read_cof(std::istream& in, const std::string& source) {
     if (f.empty()) continue;
     if (!header) {
       if (f.size() < 2) src.fail("header must be 'epoch model-name [release-date]'");
-      d.epochs_yr.push_back(src.number(0, "epoch"));
+      d.epochs_yr.push_back(src.epoch(0));
       d.name = std::string(f[1]);
       header = true;
       continue;
@@ -126,10 +155,10 @@ ModelData read_cof(std::istream& in, const std::string& source) {
     GaussTerm t;
     t.n = src.integer(0, "degree n");
     t.m = src.integer(1, "order m");
-    t.g = src.number(2, "g");
-    t.h = src.number(3, "h");
-    t.gdot = src.number(4, "gdot");
-    t.hdot = src.number(5, "hdot");
+    t.g = src.bounded(2, "g", kMaxCoefficient_nT, "nT");
+    t.h = src.bounded(3, "h", kMaxCoefficient_nT, "nT");
+    t.gdot = src.bounded(4, "gdot", kMaxSecularVariation_nT_yr, "nT/yr");
+    t.hdot = src.bounded(5, "hdot", kMaxSecularVariation_nT_yr, "nT/yr");
     order.accept(src, t.n, t.m);
     terms.push_back(t);
   }
@@ -159,7 +188,7 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
       if (f.size() < 5 || f[1] != "n" || f[2] != "m") src.fail("column line must be 'g/h n m <epochs...> <SV>'");
       n_epochs = f.size() - 4;
       for (std::size_t k = 0; k < n_epochs; ++k) {
-        d.epochs_yr.push_back(src.number(3 + k, "epoch"));
+        d.epochs_yr.push_back(src.epoch(3 + k));
         if (k > 0 && !(d.epochs_yr[k] > d.epochs_yr[k - 1])) src.fail("epochs must increase");
       }
       if (f.back().find('-') == std::string_view::npos) src.fail("last column must be the SV interval, e.g. 2025-30");
@@ -171,7 +200,7 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
     if (f.size() != n_epochs + 4)
       src.fail("expected " + std::to_string(n_epochs + 4) + " fields, got " + std::to_string(f.size()));
     const bool is_h = f[0] == "h";
-    if (!is_h && f[0] != "g") src.fail("first field must be 'g' or 'h', got '" + std::string(f[0]) + "'");
+    if (!is_h && f[0] != "g") src.fail("first field must be 'g' or 'h', got '" + excerpt(f[0]) + "'");
     const int n = src.integer(1, "degree n"), m = src.integer(2, "order m");
     if (is_h) {
       if (pending_h < 0 || n != pending_n || m != pending_h)
@@ -186,7 +215,8 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
       pending_n = n;
     }
     for (std::size_t k = 0; k <= n_epochs; ++k) {
-      const double v = src.number(3 + k, "coefficient");
+      const double v = k == n_epochs ? src.bounded(3 + k, "secular variation", kMaxSecularVariation_nT_yr, "nT/yr")
+                                     : src.bounded(3 + k, "coefficient", kMaxCoefficient_nT, "nT");
       if (k == n_epochs) {  // SV after the last epoch
         GaussTerm& t = d.epoch_terms.back().back();
         (is_h ? t.hdot : t.gdot) = v;
