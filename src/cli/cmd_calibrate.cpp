@@ -69,8 +69,7 @@ RobustLoss parse_loss(const std::string& name) {
 // returns false.
 bool read_fields(const CsvReader& csv, const std::vector<std::size_t>& cols, const std::vector<const char*>& names,
                  double* out, Recording& rec, std::ostream& err) {
-  std::string reason;
-  if (!csv.row_error().empty()) reason = csv.row_error();
+  std::string reason = csv.row_problem();  // broken quoting, or not as many fields as the header
   for (std::size_t k = 0; reason.empty() && k < cols.size(); ++k) {
     if (cols[k] >= csv.size()) {
       reason = fmt::format("column '{}': missing field", names[k]);

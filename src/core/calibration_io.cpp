@@ -20,6 +20,13 @@ constexpr double kMinReciprocalCondition = 1e-12;
 // Agreement required between soft_iron and correction when a file gives both (dimensionless).
 constexpr double kInverseAgreementTol = 1e-6;
 
+// A soft-iron matrix maps the Earth's field onto the measured one continuously from W = I (no iron): its
+// determinant is positive. A negative one is a reflection, i.e. a swapped or negated sensor axis, which belongs in
+// the sensor axes (--sensor-axes), not in the calibration.
+constexpr const char* kReflection =
+    "determinant < 0: the matrix is a reflection (a swapped or negated axis), not a soft iron; give the axis "
+    "mapping with --sensor-axes / sensor_axes instead";
+
 bool is_singular(const Mat3& m) {
   const Eigen::JacobiSVD<Mat3> svd(m);
   const Vec3& s = svd.singularValues();
@@ -29,17 +36,26 @@ bool is_singular(const Mat3& m) {
 
 CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::string& source) {
   JsonObject o(j, source);
+  // The output of a refused `maghead calibrate` has no parameters: say so, not "key 'hard_iron' missing".
+  if (o.has("status") && o.string("status") == "refused") {
+    std::string reason = "no reason given";
+    if (j.contains("reason") && j["reason"].is_string()) reason = excerpt(j["reason"].get<std::string>(), 200);
+    std::string advice = "calibrate again with more varied data";
+    if (j.contains("suggested_model") && j["suggested_model"].is_string() && j["suggested_model"] != "none")
+      advice += " or with --model " + excerpt(j["suggested_model"].get<std::string>(), 40);
+    throw InputError(source + ": this calibration was refused (" + reason + "): it has no parameters to apply; " +
+                     advice);
+  }
   CalibrationFile file;
   MagCalibration& cal = file.calibration;
   cal.hard_iron_b = o.vec3("hard_iron");
   const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
-  if (!has_w && !has_c)
-    o.fail("soft_iron", "required key is missing (give soft_iron, W = I + M_m, or correction, W^-1)");
-  Mat3 W = Mat3::Identity();
+  Mat3 W = Mat3::Identity();  // a hard iron alone: no soft iron (W = I)
   if (has_w) W = o.mat3("soft_iron");
   if (has_c) {
     const Mat3 C = o.mat3("correction");
     if (is_singular(C)) o.fail("correction", "matrix is singular");
+    if (!has_w && C.determinant() < 0.0) o.fail("correction", kReflection);
     if (has_w) {
       if ((W * C - Mat3::Identity()).cwiseAbs().maxCoeff() > kInverseAgreementTol)
         o.fail("correction", "is not the inverse of soft_iron");
@@ -48,6 +64,7 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
     }
   }
   if (is_singular(W)) o.fail("soft_iron", "matrix is singular and cannot be inverted");
+  if (W.determinant() < 0.0) o.fail("soft_iron", kReflection);
   cal.W = W;
   if (o.has("field_magnitude")) {
     const double F = o.number("field_magnitude");
@@ -61,6 +78,7 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
   for (const char* k : {"method", "status", "model", "unit"})
     if (o.has(k)) (void)o.string(k);
   if (o.has("notes")) (void)o.raw("notes");
+  if (o.has("reason")) (void)o.string("reason");
   o.finish();
   return file;
 }

@@ -1,8 +1,13 @@
 #include "maghead/json_input.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "maghead/error.hpp"
 
@@ -16,7 +21,24 @@ nlohmann::json parse_json_text(std::string_view text, const std::string& source)
   try {
     // The SAX parser rejects NaN/Infinity literals, which JSON does not have; huge literals overflow to inf and are
     // caught by the finiteness checks below.
-    return nlohmann::json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/true,
+    // Duplicated keys are rejected (nlohmann keeps the last one silently): one set of keys per open object.
+    std::vector<std::set<std::string>> keys;
+    const nlohmann::json::parser_callback_t check_keys = [&](int /*depth*/, nlohmann::json::parse_event_t event,
+                                                             nlohmann::json& parsed) {
+      using E = nlohmann::json::parse_event_t;
+      if (event == E::object_start) {
+        keys.emplace_back();
+      } else if (event == E::object_end) {
+        if (!keys.empty()) keys.pop_back();
+      } else if (event == E::key && !keys.empty()) {
+        const auto& k = parsed.get_ref<const std::string&>();
+        if (!keys.back().insert(k).second)
+          throw InputError(source + ": invalid JSON: duplicated key '" + excerpt(k) +
+                           "' (each key may appear once in an object)");
+      }
+      return true;
+    };
+    return nlohmann::json::parse(text.begin(), text.end(), check_keys, /*allow_exceptions=*/true,
                                  /*ignore_comments=*/false);
   } catch (const nlohmann::json::parse_error& e) {
     // Turn the byte offset into a line and column for the user.
@@ -33,12 +55,12 @@ nlohmann::json parse_json_text(std::string_view text, const std::string& source)
     std::string what = e.what();
     const auto p = what.find("syntax error");
     throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
-                     ": invalid JSON: " + (p == std::string::npos ? what : what.substr(p)));
+                     ": invalid JSON: " + excerpt(p == std::string::npos ? what : what.substr(p), 300));
   } catch (const nlohmann::json::exception& e) {
     // out_of_range.406: a number literal too large for a double.
     std::string what = e.what();
     const auto p = what.find("] ");
-    throw InputError(source + ": invalid JSON: " + (p == std::string::npos ? what : what.substr(p + 2)));
+    throw InputError(source + ": invalid JSON: " + excerpt(p == std::string::npos ? what : what.substr(p + 2), 300));
   }
 }
 
@@ -47,7 +69,7 @@ nlohmann::json load_json_file(const std::string& path) {
   if (!in) throw InputError(path + ": cannot open file");
   std::ostringstream ss;
   ss << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": read error");
+  if (in.bad()) throw InputError("cannot read " + path + ": " + std::strerror(errno));
   return parse_json_text(ss.str(), path);
 }
 

@@ -50,7 +50,11 @@ ScenarioResult run_scenario(const Scenario& s) noexcept {
   const double norm = r.magnetometer_b.norm();
   r.heading_defined = true;
   r.undefined_reason = nullptr;
-  if (!(norm > 0.0 && h.horizontal > kUndefinedHeadingRelTol * norm)) {
+  if (!(std::isfinite(norm) && std::isfinite(h.horizontal))) {
+    // Not a zero field: the values (a hard iron or anomaly near 1e300, say) are too large to compute with.
+    r.heading_defined = false;
+    r.undefined_reason = "the magnetometer values are too large to compute with (the field norm overflows)";
+  } else if (!(norm > 0.0 && h.horizontal > kUndefinedHeadingRelTol * norm)) {
     r.heading_defined = false;
     r.undefined_reason = "the horizontal field is zero: magnetic heading is undefined";
   } else if (std::abs(std::abs(wrap_difference_rad(r.pitch_measured_rad)) - kPi / 2.0) < kGimbalLockTol_rad) {

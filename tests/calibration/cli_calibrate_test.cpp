@@ -110,13 +110,15 @@ TEST(CliCalibrate, ColumnsMapping) {
 
 TEST(CliCalibrate, BadRowsAreReportedWithTheirLineAndSkipped) {
   std::string csv = recording_csv(uniform_recording(300));
-  csv += "9,1,2,abc,3,4,5\n9,1,2,3\n";  // line 302: not a number; line 303: missing field
+  // Line 302: not a number; 303: fields missing; 304: one field too many (issue 15 item 6: it was read as data).
+  csv += "9,1,2,abc,3,4,5\n9,1,2,3\n9,1,2,3,4,5,6,7\n";
   TempFile in(csv, "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("rec.csv:302: column 'my': not a number; row skipped"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("rec.csv:303: column 'mx': missing field"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("2 bad rows skipped"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rec.csv:303: expected 7 fields (as the header), got 4"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rec.csv:304: expected 7 fields (as the header), got 8"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("3 bad rows skipped"), std::string::npos) << r.err;
 }
 
 TEST(CliCalibrate, BadInputExits2) {

@@ -37,8 +37,40 @@ TEST(CalibrationIo, CorrectionAloneIsInverted) {
   EXPECT_NEAR(cal.W(2, 2), 2.0, 1e-15);
 }
 
+TEST(CalibrationIo, HardIronAloneMeansNoSoftIron) {
+  const auto cal = calibration_from_json(parse_json_text(R"({"hard_iron":[1.5,-2,3]})", "x"), "x");
+  EXPECT_EQ(cal.hard_iron_b, Vec3(1.5, -2, 3));
+  EXPECT_EQ(cal.W, Mat3::Identity());
+}
+
+TEST(CalibrationIo, ReflectionIsNotASoftIron) {
+  // det = -1: the y axis negated. Also as a correction alone.
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,-1,0],[0,0,1]]})")
+                .find("key 'soft_iron': determinant < 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"correction":[[0,1,0],[1,0,0],[0,0,1]]})")
+                .find("key 'correction': determinant < 0"),
+            std::string::npos);
+}
+
+TEST(CalibrationIo, ARefusedCalibrationSaysSo) {
+  // The shape `maghead calibrate --json` writes when it refuses (docs/calibration.md, "Refusal").
+  const std::string e =
+      error_of(R"({"status":"refused","reason":"coverage too low","suggested_model":"sphere","samples_used":40})");
+  EXPECT_NE(e.find("this calibration was refused (coverage too low)"), std::string::npos) << e;
+  EXPECT_NE(e.find("--model sphere"), std::string::npos) << e;
+  EXPECT_EQ(e.find("hard_iron"), std::string::npos) << e;
+}
+
+TEST(CalibrationIo, DuplicatedKeyIsRejectedByName) {
+  const std::string e = error_of(R"({"hard_iron":[0,0,0],"hard_iron":[1,1,1]})");
+  EXPECT_NE(e.find("duplicated key 'hard_iron'"), std::string::npos) << e;
+  // The same key in two different objects is fine; nested duplicates are found too.
+  EXPECT_NO_THROW(parse_json_text(R"({"a":{"k":1},"b":{"k":2}})", "x"));
+  EXPECT_THROW(parse_json_text(R"({"a":{"k":1,"k":2}})", "x"), InputError);
+}
+
 TEST(CalibrationIo, Rejections) {
-  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0]})").find("key 'soft_iron': required"), std::string::npos);
   EXPECT_NE(error_of(R"({"soft_iron":[[1,0,0],[0,1,0],[0,0,1]]})").find("key 'hard_iron'"), std::string::npos);
   EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1,0,0],[0,1,0],[0,0,0]]})").find("singular"),
             std::string::npos);

@@ -61,6 +61,16 @@ TEST(Guards, HeadingContinuousAsHorizontalFieldVanishes) {
   EXPECT_FALSE(run_scenario(s).heading_defined);
 }
 
+TEST(Guards, OverflowingHardIronIsNotCalledAZeroField) {
+  // Issue 15 item 6: a 1e300 uT hard iron overflows the norm; the reason must say so, not "horizontal field zero".
+  Scenario s = Scenario::example_6_1();
+  s.hard_iron_b_uT = Vec3(1e300, 1e300, 1e300);
+  const ScenarioResult r = run_scenario(s);
+  EXPECT_FALSE(r.heading_defined);
+  EXPECT_NE(std::string(r.undefined_reason).find("too large"), std::string::npos) << r.undefined_reason;
+  EXPECT_EQ(std::string(r.undefined_reason).find("zero"), std::string::npos) << r.undefined_reason;
+}
+
 TEST(Guards, HeadingWrapsContinuouslyThroughNorth) {
   // Crossing north: headings just either side of 0/360 differ by the step, not by 360.
   const Vec3 m_n = field_ned(50.0, 0.0, deg_to_rad(60));
