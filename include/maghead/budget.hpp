@@ -115,8 +115,8 @@ struct LinearisedStd {
 };
 LinearisedStd linearised_std(const Scenario& s, const BudgetSigma& sigma);
 
-/// Mean, standard deviation (n - 1 denominator; 0 for n = 1), RMS and 95th percentile of |error| (nearest rank:
-/// the ceil(0.95 n)-th smallest).
+/// Mean, standard deviation (n - 1 denominator; undefined, NaN, for n = 1), RMS and 95th percentile of |error| (nearest
+/// rank: the ceil(0.95 n)-th smallest).
 struct ErrorStatistics {
   double mean_rad = 0.0;
   double std_rad = 0.0;

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <thread>
 
@@ -27,7 +28,8 @@ ErrorStatistics error_statistics(std::span<const double> errors_rad) {
   st.rms_rad = std::sqrt(sum_sq / static_cast<double>(n));
   double dev_sq = 0.0;  // second pass: no cancellation when the mean is large against the spread
   for (const double e : errors_rad) dev_sq += (e - st.mean_rad) * (e - st.mean_rad);
-  st.std_rad = n > 1 ? std::sqrt(dev_sq / static_cast<double>(n - 1)) : 0.0;
+  // One trial has no spread to estimate: undefined (NaN), not 0.
+  st.std_rad = n > 1 ? std::sqrt(dev_sq / static_cast<double>(n - 1)) : std::numeric_limits<double>::quiet_NaN();
   std::vector<double> abs_err(n);
   std::transform(errors_rad.begin(), errors_rad.end(), abs_err.begin(), [](double e) { return std::abs(e); });
   const std::size_t rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(n)));  // 1-based

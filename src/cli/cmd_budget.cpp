@@ -81,7 +81,7 @@ Report compute(const Opts& o, bool monte_carlo_given) {
 
 nlohmann::json statistics_json(const ErrorStatistics& st, double linearised_rad) {
   return {{"mean_deg", rad_to_deg(st.mean_rad)},
-          {"std_deg", rad_to_deg(st.std_rad)},
+          {"std_deg", std::isnan(st.std_rad) ? nlohmann::json(nullptr) : nlohmann::json(rad_to_deg(st.std_rad))},
           {"rms_deg", rad_to_deg(st.rms_rad)},
           {"p95_abs_deg", rad_to_deg(st.p95_abs_rad)},
           {"linearised_std_deg", rad_to_deg(linearised_rad)}};
@@ -191,13 +191,18 @@ void print_monte_carlo(std::ostream& out, const MonteCarloResult& mc, const Line
   out << fmt::format("\nMONTE CARLO: {} trials, seed {} (deg), sorted by standard deviation\n", mc.n, seed);
   const auto row = [&](const char* name, const ErrorStatistics& st, double lin_rad, const std::string& b) {
     out << fmt::format("  {:<20}{:>12}{:>12}{:>12}{:>12}{:>12}{}\n", name, fixed(rad_to_deg(st.mean_rad), 6),
-                       fixed(rad_to_deg(st.std_rad), 6), fixed(rad_to_deg(lin_rad), 6),
-                       fixed(rad_to_deg(st.rms_rad), 6), fixed(rad_to_deg(st.p95_abs_rad), 6), b);
+                       std::isnan(st.std_rad) ? std::string("-") : fixed(rad_to_deg(st.std_rad), 6),
+                       fixed(rad_to_deg(lin_rad), 6), fixed(rad_to_deg(st.rms_rad), 6),
+                       fixed(rad_to_deg(st.p95_abs_rad), 6), b);
   };
   out << fmt::format("  {:<20}{:>12}{:>12}{:>12}{:>12}{:>12}\n", "source", "mean", "std", "lin. std", "rms",
                      "p95 |err|");
   row("all sources", mc.overall, lin.total_rad, "");
-  const auto sd = [&](std::size_t k) { return mc.per_source[k].std_rad; };
+  // Sorted by std, by rms when it is undefined (one trial).
+  const auto sd = [&](std::size_t k) {
+    const ErrorStatistics& st = mc.per_source[k];
+    return std::isnan(st.std_rad) ? st.rms_rad : st.std_rad;
+  };
   const double largest = sd(by_size(kErrorSourceCount, sd).front());
   for (const std::size_t k : by_size(kErrorSourceCount, sd))
     row(error_source_name(error_source(k)), mc.per_source[k], lin.per_source_rad[k], bar(sd(k), largest));

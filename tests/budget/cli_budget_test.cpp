@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "maghead/budget.hpp"
 #include "test_support.hpp"
@@ -137,6 +139,42 @@ TEST(CliBudget, BadInputExitsTwoWithTheReason) {
   TempFile plain(example_with(""), "plain.json");
   expect_bad({"budget", plain.path(), "--monte-carlo", "10"}, "needs a 'sigma' block");
   expect_bad({"budget", "/nonexistent/budget.json"}, "cannot open file");
+}
+
+// Issue 15 item 4: sigmas near 1e155 overflowed the propagation (inf, then "internal error", or -nan with
+// --monte-carlo). They are beyond any meaningful budget: a clear error, exit 2, for every key.
+TEST(CliBudget, HugeSigmaIsAnErrorNotInf) {
+  for (const char* key :
+       {"roll_deg", "pitch_deg", "declination_deg", "anomaly_uT", "hard_iron_uT", "soft_iron", "noise_uT"}) {
+    TempFile f(example_with(std::string(R"(, "sigma": {")") + key + R"(": 1e155})"), "b.json");
+    for (const std::vector<std::string>& extra :
+         {std::vector<std::string>{}, std::vector<std::string>{"--monte-carlo", "10"}}) {
+      std::vector<std::string> args = {"budget", f.path()};
+      args.insert(args.end(), extra.begin(), extra.end());
+      const auto r = run_cli(args);
+      EXPECT_EQ(r.code, 2) << key << ": " << r.err;
+      EXPECT_NE(r.err.find(std::string("key 'sigma.") + key + "'"), std::string::npos) << r.err;
+      EXPECT_EQ(r.out.find("inf"), std::string::npos) << r.out;
+      EXPECT_EQ(r.out.find("nan"), std::string::npos) << r.out;
+    }
+  }
+}
+
+// Issue 14 item 10: one Monte Carlo trial has no standard deviation: null in JSON, "-" in the table, not 0.
+TEST(CliBudget, OneTrialHasNoStandardDeviation) {
+  TempFile f(example_with(kSigma), "b.json");
+  const auto r = run_cli({"budget", f.path(), "--json", "--monte-carlo", "1"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["monte_carlo"]["std_deg"].is_null()) << j["monte_carlo"];
+  for (const auto& [name, st] : j["monte_carlo"]["per_source"].items()) EXPECT_TRUE(st["std_deg"].is_null()) << name;
+  const auto table = run_cli({"budget", f.path(), "--monte-carlo", "1"});
+  ASSERT_EQ(table.code, 0) << table.err;
+  EXPECT_EQ(table.out.find("nan"), std::string::npos) << table.out;
+  const auto at = table.out.find("  all sources  ");
+  ASSERT_NE(at, std::string::npos) << table.out;
+  const std::string row = table.out.substr(at, table.out.find('\n', at) - at);
+  EXPECT_NE(row.find(" -"), std::string::npos) << row;
 }
 
 TEST(CliBudget, UndefinedHeadingExitsThree) {

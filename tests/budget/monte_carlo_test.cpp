@@ -101,7 +101,7 @@ TEST(BudgetStatistics, KnownSample) {
   EXPECT_DOUBLE_EQ(st.std_rad, std::sqrt((2870.0 - 20.0 * 0.25) / 19.0));
   EXPECT_EQ(st.p95_abs_rad, 19.0);  // nearest rank: ceil(0.95 * 20) = 19th smallest |x|
   const ErrorStatistics one = error_statistics(std::vector<double>{-0.25});
-  EXPECT_EQ(one.std_rad, 0.0);
+  EXPECT_TRUE(std::isnan(one.std_rad));  // one trial: no spread to estimate (issue 14 item 10)
   EXPECT_EQ(one.p95_abs_rad, 0.25);
 }
 
