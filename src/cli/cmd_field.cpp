@@ -354,7 +354,10 @@ int run_grid(Context& ctx, const GridOptions& o) {
     for (std::size_t k = first; k < last; ++k) {
       const double lon_deg = lon.at(k);
       const FieldPoint p = geomag::to_elements(circle.at(deg_to_rad(lon_deg)), lat_deg, lon_deg, model->error_model());
-      tile.zones.add(p.zone, fmt::format("lat {} deg, lon {} deg", lat_text, round_trip(lon_deg)));
+      if (p.zone != geomag::Zone::ok)  // the place is formatted for the first such point only
+        tile.zones.add(p.zone, tile.zones.first_where.empty()
+                                   ? fmt::format("lat {} deg, lon {} deg", lat_text, round_trip(lon_deg))
+                                   : std::string());
       tile.text += lat_text;
       tile.text += ',';
       tile.text += round_trip(lon_deg);

@@ -249,7 +249,7 @@ Angles careful_sample(const Kernel& k, const double* m_s, const double* f_s, dou
   double sr = 0.0, cr = 1.0, sp = 0.0, cp = 1.0;
   if (f_s) {
     double f[3];
-    for (int r = 0; r < 3; ++r) f[r] = k.c[3 * r] * f_s[0] + k.c[3 * r + 1] * f_s[1] + k.c[3 * r + 2] * f_s[2];
+    for (std::size_t r = 0; r < 3; ++r) f[r] = k.c[3 * r] * f_s[0] + k.c[3 * r + 1] * f_s[1] + k.c[3 * r + 2] * f_s[2];
     const int ef = scale_to_unit(f);
     const double r_yz = std::hypot(f[1], f[2]);
     const double f_norm = std::hypot(f[0], r_yz);
@@ -281,7 +281,7 @@ Angles careful_sample(const Kernel& k, const double* m_s, const double* f_s, dou
   if (big > 0.0) (void)std::frexp(big, &eu);
   for (int j = 0; j < 3; ++j) u[j] = std::ldexp(u[j], -eu) - std::ldexp(k.b[j], -eu);
   double m[3];
-  for (int r = 0; r < 3; ++r) m[r] = k.a[3 * r] * u[0] + k.a[3 * r + 1] * u[1] + k.a[3 * r + 2] * u[2];
+  for (std::size_t r = 0; r < 3; ++r) m[r] = k.a[3 * r] * u[0] + k.a[3 * r + 1] * u[1] + k.a[3 * r + 2] * u[2];
   const int e = eu + scale_to_unit(m);
   const double y = -m[1] * cr + m[2] * sr;
   const double w = m[1] * sr + m[2] * cr;
