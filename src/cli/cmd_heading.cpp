@@ -409,7 +409,7 @@ void HeadingRun::use_model_point(double D_deg, double I_deg, double F_nT, Headin
 bool HeadingRun::read_value(const CsvReader& csv, std::size_t col, const char* name, double& v) {
   const NumberStatus st = parse_number(csv.field(col), v);
   if (st == NumberStatus::ok) return true;
-  reason_ = fmt::format("column '{}': {} ('{}')", name, describe(st), csv.field(col));
+  reason_ = fmt::format("column '{}': {} ('{}')", name, describe(st), excerpt(csv.field(col)));
   return false;
 }
 

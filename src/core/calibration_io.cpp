@@ -27,6 +27,10 @@ constexpr const char* kReflection =
     "determinant < 0: the matrix is a reflection (a swapped or negated axis), not a soft iron; give the axis "
     "mapping with --sensor-axes / sensor_axes instead";
 
+// Largest magnitude of a calibration parameter, in any data unit: far beyond any sensor (1e100 counts or nT), and
+// small enough that the corrected field of any finite reading stays finite.
+constexpr double kMaxParameter = 1e100;
+
 bool is_singular(const Mat3& m) {
   const Eigen::JacobiSVD<Mat3> svd(m);
   const Vec3& s = svd.singularValues();
@@ -49,6 +53,8 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
   CalibrationFile file;
   MagCalibration& cal = file.calibration;
   cal.hard_iron_b = o.vec3("hard_iron");
+  if (!(cal.hard_iron_b.cwiseAbs().maxCoeff() <= kMaxParameter))
+    o.fail("hard_iron", "a component beyond 1e100 is no sensor's offset in any unit (a corrupted file?)");
   const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
   Mat3 W = Mat3::Identity();  // a hard iron alone: no soft iron (W = I)
   if (has_w) W = o.mat3("soft_iron");
@@ -63,6 +69,8 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
       W = C.inverse();
     }
   }
+  if (!(W.cwiseAbs().maxCoeff() <= kMaxParameter))
+    o.fail(has_w ? "soft_iron" : "correction", "an element beyond 1e100 (a corrupted file?)");
   if (is_singular(W)) o.fail("soft_iron", "matrix is singular and cannot be inverted");
   if (W.determinant() < 0.0) o.fail("soft_iron", kReflection);
   cal.W = W;

@@ -53,6 +53,13 @@ TEST(CalibrationIo, ReflectionIsNotASoftIron) {
             std::string::npos);
 }
 
+TEST(CalibrationIo, MagnitudesNoSensorHasAreRejected) {
+  EXPECT_NE(error_of(R"({"hard_iron":[1e300,0,0]})").find("key 'hard_iron': a component beyond 1e100"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"hard_iron":[0,0,0],"soft_iron":[[1e200,0,0],[0,1,0],[0,0,1]]})").find("beyond 1e100"),
+            std::string::npos);
+}
+
 TEST(CalibrationIo, ARefusedCalibrationSaysSo) {
   // The shape `maghead calibrate --json` writes when it refuses (docs/calibration.md, "Refusal").
   const std::string e =
