@@ -1,7 +1,7 @@
 // `maghead grid` (issue 15 item 5): the streaming tiles of the CLI against its previous implementation, blocks of
 // 64 whole latitude rows held as strings (main at 54c4fbf, rebuilt here from the public geomag API and the same
 // number formatting), in the same run, on the same grid, both writing to a stream that discards the bytes (and
-// counts them: the two must write the same number).
+// counts them: they differ only by the float noise of the peer's coordinates, -163.04000000000002 for -163.04).
 //
 // Run:  build/bench/bench_grid --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 // Points per second are items_per_second. MAGHEAD_BENCH_GRID_LON sets the longitudes per row (default 9001, i.e.
