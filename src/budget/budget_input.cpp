@@ -2,8 +2,10 @@
 #include <fmt/format.h>
 
 #include "maghead/budget.hpp"
+#include "maghead/budget_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/json_input.hpp"
+#include "maghead/scenario_io.hpp"
 
 namespace maghead {
 

@@ -190,14 +190,13 @@ void check_query(const Model& m, double lat_deg, double lon_deg, double height_k
       const auto other = builtin_model(name);
       if (!other || lower(other->name()) == lower(m.name()) || name == lower(m.name())) continue;
       if (decimal_year >= other->valid_from_yr() && decimal_year <= other->valid_to_yr())
-        covered += fmt::format("{}the built-in {} covers it ({:.1f} to {:.1f}: --model {})",
-                               covered.empty() ? "" : "; ", name, other->valid_from_yr(), other->valid_to_yr(), name);
+        covered += fmt::format("the built-in {} covers it ({:.1f} to {:.1f}: --model {}); ", name,
+                               other->valid_from_yr(), other->valid_to_yr(), name);
     }
-    throw InputError(
-        fmt::format("{}: date {:.4f} outside the validity of {} ({:.1f} to {:.1f}); {}{}use --extrapolate (scenario: "
-                    "\"extrapolate\": true) to evaluate {} anyway",
-                    where, decimal_year, m.name(), m.valid_from_yr(), m.valid_to_yr(), covered,
-                    covered.empty() ? "" : "; or ", m.name()));
+    throw OutsideValidity(
+        fmt::format("{}: date {:.4f} outside the validity of {} ({:.1f} to {:.1f}); {}extrapolation "
+                    "not allowed",
+                    where, decimal_year, m.name(), m.valid_from_yr(), m.valid_to_yr(), covered));
   }
 }
 
