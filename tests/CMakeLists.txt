@@ -35,6 +35,7 @@ maghead_add_test(geomag_tests
   geomag/engine_test.cpp
   geomag/readers_test.cpp
   geomag/cli_field_test.cpp
+  geomag/robust_input_test.cpp
 )
 
 maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
@@ -42,6 +43,7 @@ maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
   pipeline/fast_trig_test.cpp
   pipeline/pipeline_test.cpp
   pipeline/cli_heading_test.cpp
+  pipeline/robust_input_test.cpp
 )
 target_include_directories(pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
 # Real-data validation on BROAD (prints docs/heading.md's figures; skips without ../shared).
@@ -72,3 +74,6 @@ set_tests_properties(layers.core_cannot_include_geomag PROPERTIES WILL_FAIL TRUE
 add_test(NAME layers.geomag_includes_geomag
          COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
                  -I${PROJECT_BINARY_DIR}/layers/geomag/include ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
+
+# Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
+add_subdirectory(fault)
