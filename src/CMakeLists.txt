@@ -9,6 +9,7 @@ add_library(maghead
   core/json_input.cpp
   core/csv.cpp
   core/scenario.cpp
+  core/deviation.cpp
 )
 add_library(maghead::maghead ALIAS maghead)
 target_compile_features(maghead PUBLIC cxx_std_20)

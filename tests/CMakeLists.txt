@@ -51,6 +51,7 @@ target_compile_definitions(validate_broad PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_
 add_test(NAME pipeline.validate_broad COMMAND validate_broad --check)
 set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 
-maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
+maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp
+  calibration/uncertainty_test.cpp)
 
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "maghead/deviation.hpp"
 #include "maghead/scenario.hpp"
 
 namespace maghead {
@@ -186,14 +187,6 @@ struct SweepPoint {
 /// InputError prefixed with `where`.
 std::vector<SweepPoint> run_sweep(const BudgetInput& in, SweepVariable v, const std::string& where);
 
-/// Coefficients of delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi (rad).
-struct DeviationCurve {
-  double A_rad = 0.0, B_rad = 0.0, C_rad = 0.0, D_rad = 0.0, E_rad = 0.0;
-  double rms_residual_rad = 0.0;  ///< RMS of delta - fit over the points
-};
-
-/// Least-squares fit (QR) of the deviation curve to points (psi_rad[i], delta_rad[i]). Needs at least 5 points at
-/// distinct headings spanning the circle; throws InputError("deviation fit: ...") otherwise.
-DeviationCurve fit_deviation_curve(std::span<const double> psi_rad, std::span<const double> delta_rad);
+// DeviationCurve and fit_deviation_curve: maghead/deviation.hpp (included above).
 
 }  // namespace maghead

@@ -16,6 +16,16 @@
 ///
 /// Units: the field values in any one consistent unit (uT, nT, counts); every field-valued output is in that unit.
 /// Poor data never throws: the result carries status, reason and a suggestion of a simpler model.
+///
+/// Every fit reports the 1-sigma of its parameters (hard_iron_sigma, soft_iron_sigma): the M-estimator's sandwich
+/// covariance with the scores summed over contiguous blocks in time (residuals correlated over a block, e.g. a
+/// disturbance passed slowly, count once per block, not once per sample). A fit whose hard-iron sigma is a large
+/// fraction of H, or that makes the dip and norm spread per heading sector worse (calibrate() with the down
+/// direction of each sample), has status poor.
+///
+/// A level swing (a vehicle or boat turned about the vertical, Groves 6.1.1) determines only the horizontal hard
+/// iron and the 2x2 horizontal soft iron: calibrate_horizontal() levels each sample with its down direction and
+/// fits an ellipse in the levelled plane; the vertical hard iron is unobservable and kept 0.
 #include <cstddef>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -23,6 +33,7 @@
 #include <string>
 #include <string_view>
 
+#include "maghead/deviation.hpp"
 #include "maghead/sensor_model.hpp"
 #include "maghead/types.hpp"
 
@@ -34,14 +45,16 @@ enum class CalibrationModel {
   diagonal,        ///< b_m and axis scales (W diagonal)
   ellipsoid,       ///< b_m and symmetric W (Li & Griffiths 2004 initial fit, robust Levenberg-Marquardt refinement)
   attitude_aided,  ///< b_m and the full W (9 elements) from m_m^b = b_m + W C_n^b m^n, linear least squares
+  horizontal,      ///< level swing: horizontal b_m and 2x2 soft iron in the levelled plane (vertical b_m kept 0)
 };
-/// "sphere", "diagonal", "ellipsoid", "attitude-aided".
+/// "sphere", "diagonal", "ellipsoid", "attitude-aided", "horizontal".
 const char* calibration_model_name(CalibrationModel m) noexcept;
 /// Inverse of calibration_model_name; nullopt for anything else.
 std::optional<CalibrationModel> parse_calibration_model(std::string_view name) noexcept;
 
-enum class CalibrationStatus { ok, refused };
-const char* calibration_status_name(CalibrationStatus s) noexcept;  ///< "ok", "refused"
+/// ok; poor: a calibration was computed but is not to be trusted (message says why); refused: none computed.
+enum class CalibrationStatus { ok, poor, refused };
+const char* calibration_status_name(CalibrationStatus s) noexcept;  ///< "ok", "poor", "refused"
 
 /// Why a calibration was refused.
 enum class RefusalReason {
@@ -51,6 +64,7 @@ enum class RefusalReason {
   low_coverage,          ///< the directions cover too little of the sphere for the model (kMinCoverage*)
   not_an_ellipsoid,      ///< the algebraic fit is not an ellipsoid (or the sphere radius^2 is not positive)
   ill_conditioned,       ///< the parameters are not determined by the data (condition number above the limit)
+  not_level,             ///< horizontal model: the tilt varies too much for a level swing
 };
 /// "too few samples", "rotation about one axis only", ...
 const char* refusal_reason_name(RefusalReason r) noexcept;
@@ -72,6 +86,26 @@ inline constexpr double kMinCoverageSphere = 0.10;
 inline constexpr double kMinCoverageDiagonal = 0.15;
 inline constexpr double kMinCoverageEllipsoid = 0.20;
 inline constexpr double kMinCoverageAttitudeAided = 0.05;
+/// Horizontal model: fraction of the 36 heading sectors of 10 deg that the corrected horizontal directions hit
+/// (an ellipse is determined by an arc, a swing through half the circle at least).
+inline constexpr double kMinCoverageHorizontal = 0.5;
+
+/// A hard-iron 1-sigma (norm of the three axes' sigmas) above this fraction of H makes a fit poor: it turns the
+/// heading by up to sigma / H = 0.05 rad = 2.9 deg (1 sigma), more than a magnetic compass is usually trusted for.
+inline constexpr double kMaxHardIronSigmaFractionOfH = 0.05;
+
+/// Level swing: the field directions lie in a plane (planar spread ratio below kMinPlanarSpreadRatio) whose normal
+/// is within kMaxSwingAxisTilt_deg of the mean down direction, and the down direction of 95 % of the samples is
+/// within kMaxLevelSwingTilt_deg of the mean: the default model is then horizontal.
+inline constexpr double kMaxSwingAxisTilt_deg = 10.0;
+inline constexpr double kMaxLevelSwingTilt_deg = 5.0;
+/// The horizontal model refuses recordings whose 95th-percentile tilt from the mean exceeds this: the unobservable
+/// vertical hard iron b_z turns the levelled horizontal field by b_z sin(tilt).
+inline constexpr double kMaxHorizontalTilt_deg = 15.0;
+
+/// Time blocks of the sandwich covariance: at most kMaxCovarianceBlocks, at least kMinBlockSamples samples each.
+inline constexpr int kMaxCovarianceBlocks = 64;
+inline constexpr std::size_t kMinBlockSamples = 8;
 /// Condition number (of the column-scaled Jacobian at the solution) above which a fit is refused. Simulated
 /// ellipsoid fits (3000 samples, 0.2 uT noise, partial rotations) give hard-iron errors of 0.02 uT at condition
 /// 13, 0.24 uT at 31, 0.8 uT at 66, 1.6 uT at 81 and tens of uT beyond 100.
@@ -90,6 +124,26 @@ struct CalibrationOptions {
   /// Attitude-aided: refine the linear least squares by reweighting (the same robust loss) when true.
   bool refine = true;
 };
+
+/// Dip and norm spread per heading sector before and after a calibration (consistency check). The spread of a
+/// quantity is sqrt(mean over the sectors hit of the mean square of (value - median over all samples)): each sector
+/// counts equally, whatever its sample count, so a swing with heading is not hidden by a well-sampled sector.
+struct ConsistencyCheck {
+  std::size_t samples = 0;                  ///< samples used (quasi-static: |f| near its median, finite down)
+  int sectors = 0;                          ///< heading sectors (of kConsistencySectors) with samples
+  double dip_spread_before_deg = 0.0;       ///< raw data
+  double dip_spread_after_deg = 0.0;        ///< calibrated data
+  double norm_spread_before_percent = 0.0;  ///< of the median norm
+  double norm_spread_after_percent = 0.0;
+  bool dip_worse = false;   ///< after > kWorseFactor before + kDipWorseMargin_deg
+  bool norm_worse = false;  ///< after > kWorseFactor before + kNormWorseMargin_percent
+};
+inline constexpr int kConsistencySectors = 12;
+/// Worse means more than 10 % and a margin above the raw spread (the margins are about the spread that the
+/// accelerometer's levelling noise and a good calibration's own residual leave: 0.5 deg of dip, 0.5 % of norm).
+inline constexpr double kWorseFactor = 1.1;
+inline constexpr double kDipWorseMargin_deg = 0.5;
+inline constexpr double kNormWorseMargin_percent = 0.5;
 
 struct CalibrationResult {
   CalibrationStatus status = CalibrationStatus::refused;
@@ -115,6 +169,24 @@ struct CalibrationResult {
   std::size_t samples_used = 0;         ///< samples_given - outliers
   std::size_t outliers = 0;             ///< samples whose residual exceeds kOutlierSigmas robust sigma
   int iterations = 0;                   ///< refinement iterations
+
+  // Parameter uncertainty (sandwich covariance over time blocks; see the file comment).
+  Vec3 hard_iron_sigma = Vec3::Zero();        ///< 1-sigma of b_m per axis, data unit (horizontal: z is 0, unobservable)
+  Mat3 soft_iron_sigma = Mat3::Zero();        ///< 1-sigma of each element of W (horizontal: third row/column 0)
+  int covariance_blocks = 0;                  ///< time blocks of the covariance estimate
+  double heading_error_residual_deg = 0.0;    ///< atan(residual_rms / H)
+  double heading_error_parameters_deg = 0.0;  ///< what the parameter 1-sigma does to heading at H (see docs)
+  bool vertical_hard_iron_observable = true;  ///< false for the horizontal model (b_m z kept 0)
+
+  std::optional<ConsistencyCheck> consistency;  ///< set by calibrate() when down directions are given
+  /// Horizontal model: the deviation curve of the raw data (before) and of the calibrated data (after). Against
+  /// the attitude's yaw when attitudes and the field are given (deviation_against_truth), else before is raw minus
+  /// calibrated heading and after is the 1-sigma of the coefficients that the parameter uncertainty leaves.
+  std::optional<DeviationCurve> deviation_before, deviation_after;
+  bool deviation_against_truth = false;
+
+  /// calibrate() with choose_model: which model was chosen and why (one line).
+  std::string model_choice;
 };
 
 /// Residuals beyond this many robust standard deviations (1.4826 MAD) count as outliers.
@@ -128,6 +200,49 @@ CalibrationResult calibrate_magnetometer(std::span<const Vec3> m_m_b, const Cali
 /// unit). The spans must have the same size (else refused with too_few_samples for the shorter).
 CalibrationResult calibrate_with_attitude(std::span<const Vec3> m_m_b, std::span<const Mat3> C_b_n, const Vec3& m_n,
                                           const CalibrationOptions& options);
+
+/// Horizontal (level-swing) calibration: down_b[i] is the down direction of sample i in body axes (any length
+/// > 0: -f_b from the accelerometer, or C_b_n e_3 from roll and pitch); m_n, when given, fixes H = |(N, E)| and
+/// the heading truth of the deviation curve together with C_b_n (empty: no truth). Vertical b_m is kept 0.
+CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<const Vec3> down_b,
+                                       const CalibrationOptions& options, std::span<const Mat3> C_b_n = {},
+                                       const std::optional<Vec3>& m_n = std::nullopt);
+
+/// What a recording offers to the calibration. Spans are empty when absent; non-empty spans have the size of m_m_b.
+struct CalibrationInput {
+  std::span<const Vec3> m_m_b;
+  std::span<const Mat3> C_b_n;   ///< attitudes (roll, pitch, yaw)
+  std::span<const Vec3> down_b;  ///< down direction per sample (accelerometer -f_b, or from roll and pitch)
+  std::optional<Vec3> m_n;       ///< nav-frame field (NED, data unit)
+};
+
+/// Level-swing test of a recording (see kMaxSwingAxisTilt_deg).
+struct LevelSwingTest {
+  bool level_swing = false;
+  double planar_spread_ratio = 0.0;  ///< of the field directions
+  double swing_axis_tilt_deg = 0.0;  ///< angle between the plane's normal and the mean down direction
+  double tilt_p95_deg = 0.0;         ///< 95th percentile of the angle between down_b[i] and the mean
+};
+LevelSwingTest level_swing_test(std::span<const Vec3> m_m_b, std::span<const Vec3> down_b);
+
+/// The default model for an input, and why: attitudes and m_n -> attitude-aided (unless the attitudes show a level
+/// swing, which determines only the horizontal parameters); a level swing (down directions given) -> horizontal;
+/// otherwise ellipsoid.
+struct ModelChoice {
+  CalibrationModel model = CalibrationModel::ellipsoid;
+  std::string reason;
+};
+ModelChoice choose_calibration_model(const CalibrationInput& in);
+
+/// Dip and norm spread per heading sector before and after applying `cal` (nullopt when fewer than 2 sectors or
+/// 20 samples are usable). Samples whose down vector's norm is more than 5 % off the median are not used (the
+/// accelerometer sees linear acceleration there).
+std::optional<ConsistencyCheck> consistency_check(std::span<const Vec3> m_m_b, std::span<const Vec3> down_b,
+                                                  const MagCalibration& cal);
+
+/// The whole calibration of a recording: the model (options.model, or chosen from the input when choose_model),
+/// the fit, and with down directions the consistency check; a fit that makes the spreads worse is poor.
+CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions& options, bool choose_model);
 
 /// Fraction of the 100 equal-area cells of the unit sphere (10 bands of equal height in z times 10 sectors of
 /// longitude) that the directions of the vectors hit. Zero vectors are ignored.

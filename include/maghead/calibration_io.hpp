@@ -8,7 +8,9 @@
 /// the fit, or the fitted F); `maghead heading` uses it as the reference of its `norm` check.
 /// Informative (type-checked, otherwise ignored): `method`, `residual_rms`, `fit_error_percent`,
 /// `coverage`, `condition_number`, `samples_used`, `status`, `notes`, `model`, `heading_error_deg`, `unit`,
-/// `raw_residual_rms`, `outliers`, `repeated_rows_removed`.
+/// `raw_residual_rms`, `outliers`, `repeated_rows_removed`, `heading_error_residual_deg`,
+/// `heading_error_parameters_deg`, `covariance_blocks`, `model_selection`, `reason`, `hard_iron_sigma`,
+/// `soft_iron_sigma`, `consistency`, `deviation`.
 /// Any other key is an error.
 #include <nlohmann/json.hpp>
 #include <optional>

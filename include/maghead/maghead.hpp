@@ -8,6 +8,7 @@
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
+#include "maghead/deviation.hpp"
 #include "maghead/error.hpp"
 #include "maghead/field.hpp"
 #include "maghead/geomag.hpp"

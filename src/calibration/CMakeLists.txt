@@ -6,4 +6,8 @@ target_sources(maghead PRIVATE
   geometric_fit.cpp
   checks.cpp
   robust.cpp
+  covariance.cpp
+  level.cpp
+  horizontal.cpp
+  consistency.cpp
 )

@@ -1,10 +1,12 @@
 // Attitude-aided calibration: m_m^b = b_m + W C_n^b m^n, all 12 parameters by (reweighted) linear least squares.
 #include <fmt/format.h>
 
+#include <array>
 #include <cmath>
 #include <vector>
 
 #include "checks.hpp"
+#include "covariance.hpp"
 #include "geometric_fit.hpp"
 #include "maghead/calibration.hpp"
 #include "robust.hpp"
@@ -126,6 +128,28 @@ CalibrationResult fit_with_attitude(std::span<const Vec3> m_m_b, std::span<const
 
   r.calibration.W = f.W;
   r.calibration.hard_iron_b = f.b;
+  // Sandwich covariance per axis k of (W row k, b_k): the design [v_i^T 1] and the weights are shared by the axes.
+  bool cov_ok = true;
+  {
+    const bool weighted = o.refine && o.loss != RobustLoss::squared && sigma > 0.0;
+    std::array<calib::Sandwich<4>, 3> sw{calib::Sandwich<4>(n), calib::Sandwich<4>(n), calib::Sandwich<4>(n)};
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector4d x(v[i].x(), v[i].y(), v[i].z(), 1.0);
+      const Vec3 e = m_m_b[i] - f.b - f.W * v[i];
+      const double wi = weighted ? calib::robust_weight(o.loss, e.norm() * kInvSqrt3, sigma) : 1.0;
+      for (int k = 0; k < 3; ++k) sw[static_cast<std::size_t>(k)].add(i, x, wi, e(k), wi);
+    }
+    r.covariance_blocks = sw[0].blocks();
+    for (int k = 0; k < 3 && cov_ok; ++k) {
+      const auto C = sw[static_cast<std::size_t>(k)].covariance();
+      if (!C) {
+        cov_ok = false;
+        break;
+      }
+      r.hard_iron_sigma(k) = std::sqrt(std::max((*C)(3, 3), 0.0));
+      for (int j = 0; j < 3; ++j) r.soft_iron_sigma(k, j) = std::sqrt(std::max((*C)(j, j), 0.0));
+    }
+  }
   r.rotation_observable = true;
   r.field_magnitude_given = true;
   r.field_magnitude = F;
@@ -137,7 +161,7 @@ CalibrationResult fit_with_attitude(std::span<const Vec3> m_m_b, std::span<const
   r.outliers = s.outliers;
   r.samples_used = n - s.outliers;
   calib::fill_derived_figures(r, o.horizontal_field.value_or(std::hypot(m_n.x(), m_n.y())));
-  r.status = CalibrationStatus::ok;
+  calib::set_status_from_uncertainty(r, cov_ok);
   return r;
 }
 

@@ -25,19 +25,29 @@ const char* calibration_model_name(CalibrationModel m) noexcept {
       return "ellipsoid";
     case CalibrationModel::attitude_aided:
       return "attitude-aided";
+    case CalibrationModel::horizontal:
+      return "horizontal";
   }
   return "ellipsoid";
 }
 
 std::optional<CalibrationModel> parse_calibration_model(std::string_view name) noexcept {
   for (const CalibrationModel m : {CalibrationModel::sphere, CalibrationModel::diagonal, CalibrationModel::ellipsoid,
-                                   CalibrationModel::attitude_aided})
+                                   CalibrationModel::attitude_aided, CalibrationModel::horizontal})
     if (name == calibration_model_name(m)) return m;
   return std::nullopt;
 }
 
 const char* calibration_status_name(CalibrationStatus s) noexcept {
-  return s == CalibrationStatus::ok ? "ok" : "refused";
+  switch (s) {
+    case CalibrationStatus::ok:
+      return "ok";
+    case CalibrationStatus::poor:
+      return "poor";
+    case CalibrationStatus::refused:
+      return "refused";
+  }
+  return "refused";
 }
 
 const char* refusal_reason_name(RefusalReason r) noexcept {
@@ -54,6 +64,8 @@ const char* refusal_reason_name(RefusalReason r) noexcept {
       return "not an ellipsoid";
     case RefusalReason::ill_conditioned:
       return "parameters not determined";
+    case RefusalReason::not_level:
+      return "not a level swing";
   }
   return "none";
 }
@@ -129,6 +141,9 @@ CalibrationResult fit_model(std::span<const Vec3> m_m_b, const CalibrationOption
   if (o.model == CalibrationModel::attitude_aided)
     return calib::refuse(r, RefusalReason::too_few_samples,
                          "the attitude-aided model needs an attitude for every sample (calibrate_with_attitude)");
+  if (o.model == CalibrationModel::horizontal)
+    return calib::refuse(r, RefusalReason::too_few_samples,
+                         "the horizontal model needs a down direction for every sample (calibrate_horizontal)");
   if (!calib::check_samples(r, m_m_b)) return r;
 
   const calib::Normalisation nrm = calib::normalisation(m_m_b);
@@ -180,8 +195,13 @@ CalibrationResult fit_model(std::span<const Vec3> m_m_b, const CalibrationOption
     for (std::size_t i = 0; i < d.size(); ++i) d[i] = C * (m_m_b[i] - g.b);
     r.coverage = direction_coverage(d);
   }
+  std::vector<Mat3> dS;
+  for (int k = 0; k < calib::shape_parameter_count(shape_of(o.model)); ++k)
+    dS.push_back(calib::shape_derivative(shape_of(o.model), k));
+  const bool cov_ok = calib::fill_sigmas(r, g.covariance, g.S.inverse(), dS, !r.field_magnitude_given);
+  r.covariance_blocks = g.covariance_blocks;
   calib::fill_derived_figures(r, o.horizontal_field);
-  r.status = CalibrationStatus::ok;
+  calib::set_status_from_uncertainty(r, cov_ok);
   return r;
 }
 
@@ -195,7 +215,7 @@ std::optional<CalibrationModel> simpler_supported_model(std::span<const Vec3> m_
     if (parameter_count(m) >= parameter_count(refused)) continue;
     CalibrationOptions simpler = o;
     simpler.model = m;
-    if (fit_model(m_m_b, simpler).status == CalibrationStatus::ok) return m;
+    if (fit_model(m_m_b, simpler).status != CalibrationStatus::refused) return m;
   }
   return std::nullopt;
 }
@@ -203,16 +223,31 @@ std::optional<CalibrationModel> simpler_supported_model(std::span<const Vec3> m_
 
 CalibrationResult calibrate_magnetometer(std::span<const Vec3> m_m_b, const CalibrationOptions& o) {
   CalibrationResult r = fit_model(m_m_b, o);
-  if (r.status == CalibrationStatus::refused && o.model != CalibrationModel::attitude_aided)
+  if (r.status == CalibrationStatus::refused && o.model != CalibrationModel::attitude_aided &&
+      o.model != CalibrationModel::horizontal)
     r.suggested_model = calib::simpler_supported_model(m_m_b, o, o.model);
   return r;
 }
 
+namespace {
+nlohmann::json deviation_json(const DeviationCurve& d) {
+  return {{"A_deg", rad_to_deg(d.A_rad)}, {"B_deg", rad_to_deg(d.B_rad)},
+          {"C_deg", rad_to_deg(d.C_rad)}, {"D_deg", rad_to_deg(d.D_rad)},
+          {"E_deg", rad_to_deg(d.E_rad)}, {"rms_residual_deg", rad_to_deg(d.rms_residual_rad)}};
+}
+nlohmann::json mat_rows_json(const Mat3& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2)});
+  return rows;
+}
+}  // namespace
+
 nlohmann::json calibration_result_json(const CalibrationResult& r) {
   nlohmann::json j =
-      r.status == CalibrationStatus::ok ? calibration_core_json(r.calibration) : nlohmann::json::object();
+      r.status != CalibrationStatus::refused ? calibration_core_json(r.calibration) : nlohmann::json::object();
   j["method"] = calibration_model_name(r.model);
   j["status"] = calibration_status_name(r.status);
+  if (!r.model_choice.empty()) j["model_selection"] = r.model_choice;
   if (r.status == CalibrationStatus::refused) {
     j["reason"] = r.message;
     j["suggested_model"] = r.suggested_model ? calibration_model_name(*r.suggested_model) : "none";
@@ -220,22 +255,58 @@ nlohmann::json calibration_result_json(const CalibrationResult& r) {
     if (r.coverage > 0.0) j["coverage"] = r.coverage;
     return j;
   }
+  if (r.status == CalibrationStatus::poor) j["reason"] = r.message;
   j["field_magnitude"] = r.field_magnitude;
+  j["hard_iron_sigma"] = {r.hard_iron_sigma.x(), r.hard_iron_sigma.y(), r.hard_iron_sigma.z()};
+  j["soft_iron_sigma"] = mat_rows_json(r.soft_iron_sigma);
   j["residual_rms"] = r.residual_rms;
   j["raw_residual_rms"] = r.raw_residual_rms;
   j["fit_error_percent"] = r.fit_error_percent;
   j["coverage"] = r.coverage;
   j["condition_number"] = r.condition_number;
   j["heading_error_deg"] = r.heading_error_deg;
+  j["heading_error_residual_deg"] = r.heading_error_residual_deg;
+  j["heading_error_parameters_deg"] = r.heading_error_parameters_deg;
+  j["covariance_blocks"] = r.covariance_blocks;
   j["samples_used"] = r.samples_used;
   j["outliers"] = r.outliers;
+  if (r.consistency) {
+    const ConsistencyCheck& k = *r.consistency;
+    j["consistency"] = {{"samples", k.samples},
+                        {"sectors", k.sectors},
+                        {"dip_spread_before_deg", k.dip_spread_before_deg},
+                        {"dip_spread_after_deg", k.dip_spread_after_deg},
+                        {"norm_spread_before_percent", k.norm_spread_before_percent},
+                        {"norm_spread_after_percent", k.norm_spread_after_percent},
+                        {"dip_worse", k.dip_worse},
+                        {"norm_worse", k.norm_worse}};
+  }
+  if (r.deviation_before && r.deviation_after) {
+    j["deviation"] = {{"reference", r.deviation_against_truth ? "attitude yaw minus declination"
+                                                              : "calibrated heading (after: 1-sigma left by the "
+                                                                "parameter uncertainty)"},
+                      {"before", deviation_json(*r.deviation_before)},
+                      {"after", deviation_json(*r.deviation_after)}};
+  }
   nlohmann::json notes = nlohmann::json::array();
-  notes.push_back(r.rotation_observable
-                      ? "W is the full 3x3 matrix (rotation observable from the attitude reference)"
-                      : "W is symmetric positive definite: its rotation part is not observable without an attitude "
-                        "reference");
-  if (!r.field_magnitude_given)
-    notes.push_back("no reference field magnitude: W is normalised to det W = 1 and field_magnitude is fitted");
+  switch (r.model) {
+    case CalibrationModel::attitude_aided:
+      notes.push_back("W is the full 3x3 matrix (rotation observable from the attitude reference)");
+      break;
+    case CalibrationModel::horizontal:
+      notes.push_back(
+          "level swing: the vertical hard iron is not observable and is kept 0 (hard_iron z, "
+          "hard_iron_sigma z = 0)");
+      notes.push_back(
+          "W acts on the levelled horizontal plane only (2x2 symmetric soft iron; vertical row and column "
+          "are those of I); good for headings near level");
+      break;
+    default:
+      notes.push_back("W is symmetric positive definite: its rotation part is not observable from field magnitudes");
+      if (!r.field_magnitude_given)
+        notes.push_back("no reference field magnitude: W is normalised to det W = 1 and field_magnitude is fitted");
+      break;
+  }
   if (!r.horizontal_field_given)
     notes.push_back(
         "heading_error_deg assumes a horizontal field equal to field_magnitude (the magnetic equator); "

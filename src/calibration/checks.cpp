@@ -19,6 +19,8 @@ int parameter_count(CalibrationModel m) noexcept {
       return 9;
     case CalibrationModel::attitude_aided:
       return 12;
+    case CalibrationModel::horizontal:
+      return 5;
   }
   return 12;
 }
@@ -33,6 +35,8 @@ double min_coverage(CalibrationModel m) noexcept {
       return kMinCoverageEllipsoid;
     case CalibrationModel::attitude_aided:
       return kMinCoverageAttitudeAided;
+    case CalibrationModel::horizontal:
+      return kMinCoverageHorizontal;
   }
   return 1.0;
 }
@@ -105,11 +109,77 @@ bool check_condition(CalibrationResult& r) {
   return false;
 }
 
+// Field error (data unit, RMS per direction that matters for heading) caused by the parameter uncertainty.
+//  - 3-D models, averaged over orientations: a hard-iron error db adds trace(Cov_b) / 3 per axis; a soft-iron
+//    error dW turns a field of magnitude F into dW u F, whose mean square per axis over directions u is
+//    F^2 sum_ij sigma_Wij^2 / 9.
+//  - Horizontal model, averaged over heading psi at level: the component of the error across the horizontal field
+//    H (cos psi, sin psi) turns the heading. Hard iron: (sigma_bx^2 + sigma_by^2) / 2. Symmetric 2x2 soft-iron
+//    error [[a, c], [c, d]]: across-field component H (c cos 2psi + (d - a) / 2 sin 2psi), mean square
+//    H^2 (c^2 + (d - a)^2 / 4) / 2, taken with a and d independent.
+double parameter_field_error(const CalibrationResult& r) {
+  const Vec3& sb = r.hard_iron_sigma;
+  const Mat3& sW = r.soft_iron_sigma;
+  if (r.model == CalibrationModel::horizontal) {
+    const double H = r.horizontal_field;
+    const double soft2 = sW(0, 1) * sW(0, 1) + 0.25 * (sW(0, 0) * sW(0, 0) + sW(1, 1) * sW(1, 1));
+    return std::sqrt(0.5 * (sb.x() * sb.x() + sb.y() * sb.y()) + 0.5 * H * H * soft2);
+  }
+  const double F = r.field_magnitude;
+  return std::sqrt(sb.squaredNorm() / 3.0 + F * F * sW.squaredNorm() / 9.0);
+}
+
 void fill_derived_figures(CalibrationResult& r, std::optional<double> horizontal_field) {
   r.fit_error_percent = r.field_magnitude > 0.0 ? 100.0 * r.residual_rms / r.field_magnitude : 0.0;
   r.horizontal_field_given = horizontal_field.has_value();
   r.horizontal_field = horizontal_field.value_or(r.field_magnitude);
-  r.heading_error_deg = r.horizontal_field > 0.0 ? rad_to_deg(std::atan(r.residual_rms / r.horizontal_field)) : 0.0;
+  const double H = r.horizontal_field;
+  if (!(H > 0.0)) return;
+  const double p = parameter_field_error(r);
+  r.heading_error_residual_deg = rad_to_deg(std::atan(r.residual_rms / H));
+  r.heading_error_parameters_deg = rad_to_deg(std::atan(p / H));
+  r.heading_error_deg = rad_to_deg(std::atan(std::hypot(r.residual_rms, p) / H));
+}
+
+void mark_poor(CalibrationResult& r, const std::string& reason) {
+  r.status = CalibrationStatus::poor;
+  r.message = r.message.empty() ? reason : r.message + "; " + reason;
+}
+
+void set_status_from_uncertainty(CalibrationResult& r, bool covariance_ok) {
+  r.status = CalibrationStatus::ok;
+  r.message.clear();
+  if (!covariance_ok) {
+    mark_poor(r, "the parameter covariance could not be estimated (singular): the parameters are not determined");
+    return;
+  }
+  const double s = r.hard_iron_sigma.norm(), H = r.horizontal_field;
+  if (H > 0.0 && s > kMaxHardIronSigmaFractionOfH * H)
+    mark_poor(r, fmt::format("the hard iron is poorly determined: 1-sigma {:.3g} is {:.1f} % of the horizontal "
+                             "field {:.4g}{} (maximum {:.0f} %)",
+                             s, 100.0 * s / H, H, r.horizontal_field_given ? "" : " (H = F assumed)",
+                             100.0 * kMaxHardIronSigmaFractionOfH));
+}
+
+bool fill_sigmas(CalibrationResult& r, const Eigen::MatrixXd& C, const Mat3& W_unnormalised, std::span<const Mat3> dS,
+                 bool normalised) {
+  const auto ns = static_cast<Eigen::Index>(dS.size());
+  if (C.rows() != 3 + ns || C.cols() != 3 + ns) return false;
+  for (int k = 0; k < 3; ++k) r.hard_iron_sigma(k) = std::sqrt(std::max(C(k, k), 0.0));
+  const Mat3& W = W_unnormalised;
+  const double c = std::cbrt(W.determinant());
+  const Mat3 Winv = W.inverse();
+  Eigen::MatrixXd G(9, ns);
+  for (Eigen::Index k = 0; k < ns; ++k) {
+    Mat3 dW = -W * dS[static_cast<std::size_t>(k)] * W;
+    if (normalised) dW = (dW - W * ((Winv * dW).trace() / 3.0)) / c;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) G(3 * i + j, k) = dW(i, j);
+  }
+  const Eigen::MatrixXd CW = G * C.bottomRightCorner(ns, ns) * G.transpose();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r.soft_iron_sigma(i, j) = std::sqrt(std::max(CW(3 * i + j, 3 * i + j), 0.0));
+  return r.hard_iron_sigma.allFinite() && r.soft_iron_sigma.allFinite();
 }
 
 }  // namespace maghead::calib

@@ -1,6 +1,8 @@
 #pragma once
 // Internal: the checks and quality figures shared by the magnetometer-only and the attitude-aided calibration.
+#include <Eigen/Dense>
 #include <span>
+#include <string>
 
 #include "maghead/calibration.hpp"
 
@@ -31,8 +33,20 @@ bool check_coverage(CalibrationResult& r);
 /// The condition number check. Returns false (r refused) when it fails.
 bool check_condition(CalibrationResult& r);
 
-/// fit_error_percent and heading_error_deg from residual_rms, field_magnitude and the horizontal field H
-/// (F when H is not known).
+/// fit_error_percent and heading_error_deg from residual_rms, the parameter sigmas, field_magnitude and the
+/// horizontal field H (F when H is not known).
 void fill_derived_figures(CalibrationResult& r, std::optional<double> horizontal_field);
+
+/// Sets r ok, or poor when the parameter covariance is missing or the hard-iron sigma is more than
+/// kMaxHardIronSigmaFractionOfH of H (fill_derived_figures first).
+void set_status_from_uncertainty(CalibrationResult& r, bool covariance_ok);
+
+/// Marks r poor (keeping an earlier reason) with the reason appended.
+void mark_poor(CalibrationResult& r, const std::string& reason);
+
+/// hard_iron_sigma and soft_iron_sigma from the covariance C of (b, s) where W = S(s)^-1, dS/ds_k = dS[k];
+/// normalised: W / cbrt(det W) is reported. Returns false when C is empty.
+bool fill_sigmas(CalibrationResult& r, const Eigen::MatrixXd& C, const Mat3& W_unnormalised, std::span<const Mat3> dS,
+                 bool normalised);
 
 }  // namespace maghead::calib

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "covariance.hpp"
 #include "robust.hpp"
 
 namespace maghead::calib {
@@ -135,7 +136,7 @@ double sigma_of(const std::vector<double>& r, std::vector<double>& scratch, doub
 // geometry of the data, not the robust weights).
 template <int NP>
 void finish(std::span<const Vec3> m, const Eigen::Matrix<double, NP, 1>& theta, double F, ShapeParameters params,
-            GeometricFit& out) {
+            RobustLoss loss, GeometricFit& out) {
   const Params q = unpack(params, theta);
   out.b = q.b;
   out.S = q.S;
@@ -146,6 +147,22 @@ void finish(std::span<const Vec3> m, const Eigen::Matrix<double, NP, 1>& theta, 
   std::vector<double> scratch;
   out.robust_sigma = sigma_of(out.residuals, scratch, kSigmaFloorRel * F);
   out.condition_number = scaled_condition_number<NP>(H);
+
+  Sandwich<NP> sw(m.size());
+  Eigen::Matrix<double, NP, 1> J;
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    const Vec3 y = m[i] - q.b;
+    const Vec3 z = q.S * y;
+    const double n = z.norm();
+    if (!(n > 0.0)) continue;
+    const Vec3 u = z / n;
+    J.template head<3>() = -(q.S.transpose() * u);
+    shape_jacobian(params, u, y, J.data() + 3);
+    const double ri = out.residuals[i];
+    sw.add(i, J, robust_weight(loss, ri, out.robust_sigma), ri, robust_psi_derivative(loss, ri, out.robust_sigma));
+  }
+  out.covariance_blocks = sw.blocks();
+  if (const auto C = sw.covariance()) out.covariance = *C;
 }
 
 template <int NP>
@@ -192,7 +209,7 @@ GeometricFit refine_on(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, 
     sigma = new_sigma;
     if (converged) break;
   }
-  finish<NP>(m, theta, F, params, out);
+  finish<NP>(m, theta, F, params, loss, out);
   return out;
 }
 
@@ -222,11 +239,18 @@ GeometricFit refine(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, dou
     sigma = sigma_of(r, scratch, kSigmaFloorRel * F);
     ++out.iterations;
   }
-  finish<NP>(m, theta, F, params, out);
+  finish<NP>(m, theta, F, params, loss, out);
   return out;
 }
 
 }  // namespace
+
+Mat3 shape_derivative(ShapeParameters p, int k) {
+  double s[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  s[k] = 1.0;
+  if (p == ShapeParameters::scalar) return Mat3::Identity();
+  return shape_from(p, s);
+}
 
 int shape_parameter_count(ShapeParameters p) noexcept {
   switch (p) {

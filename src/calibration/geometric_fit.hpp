@@ -27,7 +27,13 @@ struct GeometricFit {
   double robust_sigma = 0.0;      ///< 1.4826 MAD of the final residuals
   int iterations = 0;
   std::vector<double> residuals;  ///< final r_i
+  /// Sandwich covariance (covariance.hpp) of (b, shape parameters), empty when singular.
+  Eigen::MatrixXd covariance;
+  int covariance_blocks = 0;
 };
+
+/// dS / d s_k for shape parameter k.
+Mat3 shape_derivative(ShapeParameters p, int k);
 
 /// Refines (b0, S0). F > 0 in the unit of m.
 GeometricFit refine_geometric(std::span<const Vec3> m, const Vec3& b0, const Mat3& S0, double F, ShapeParameters params,

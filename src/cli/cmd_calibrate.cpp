@@ -2,7 +2,9 @@
 // calibrate_with_attitude, calibration.hpp), written as the calibration file of calibration_io.hpp.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <fstream>
+#include <initializer_list>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -29,10 +31,10 @@ constexpr std::size_t kMaxRowMessages = 10;
 constexpr double kNanoteslaPerMicrotesla = 1000.0;
 
 struct CalibrateOptions {
-  std::string input, output, columns, model_name = "ellipsoid", loss = "cauchy", field_ned, date;
+  std::string input, output, columns, model_name, loss = "cauchy", field_ned, date;
   std::string geomag_model{geomag::kDefaultModel};
   double field_magnitude = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0;
-  bool json = false, keep_repeated = false, extrapolate = false;
+  bool json = false, keep_repeated = false, extrapolate = false, accept_poor = false;
   CLI::Option *model_opt = nullptr, *magnitude_opt = nullptr, *ned_opt = nullptr, *lat_opt = nullptr,
               *lon_opt = nullptr, *date_opt = nullptr;
 };
@@ -40,7 +42,8 @@ struct CalibrateOptions {
 // The rows read from the file.
 struct Recording {
   std::vector<Vec3> m_m_b;
-  std::vector<Mat3> C_b_n;  // empty unless attitudes are read
+  std::vector<Mat3> C_b_n;   // empty unless the file has roll_deg, pitch_deg, yaw_deg
+  std::vector<Vec3> down_b;  // -f_b, empty unless the file has ax, ay, az
   std::size_t rows = 0, bad_rows = 0, repeated_rows = 0;
 };
 
@@ -83,19 +86,31 @@ bool read_fields(const CsvReader& csv, const std::vector<std::size_t>& cols, con
   return false;
 }
 
-Recording read_recording(const CalibrateOptions& o, bool with_attitude, std::ostream& err) {
+// True when every one of the columns is in the file.
+bool has_columns(const CsvReader& csv, const ColumnMap& map, std::initializer_list<const char*> names) {
+  for (const char* n : names)
+    if (!find_column(csv, map, n)) return false;
+  return true;
+}
+
+Recording read_recording(const CalibrateOptions& o, std::ostream& err) {
   std::ifstream in(o.input, std::ios::binary);
   if (!in) throw InputError(o.input + ": cannot open");
   CsvReader csv(in, o.input);
   const ColumnMap map = parse_column_map(o.columns);
   std::vector<const char*> names = {"mx", "my", "mz"};
+  // Attitudes (attitude-aided fit, level-swing test) and the accelerometer (down direction: level-swing test,
+  // horizontal fit, consistency check) when the file has them.
+  const bool with_attitude = has_columns(csv, map, {"roll_deg", "pitch_deg", "yaw_deg"});
+  const bool with_accel = has_columns(csv, map, {"ax", "ay", "az"});
   if (with_attitude) names.insert(names.end(), {"roll_deg", "pitch_deg", "yaw_deg"});
+  if (with_accel) names.insert(names.end(), {"ax", "ay", "az"});
   std::vector<std::size_t> cols;
   cols.reserve(names.size());
   for (const char* n : names) cols.push_back(require_column(csv, map, n));
 
   Recording rec;
-  double v[6] = {};
+  double v[9] = {};
   while (csv.next()) {
     ++rec.rows;
     if (!read_fields(csv, cols, names, v, rec, err)) continue;
@@ -107,6 +122,8 @@ Recording read_recording(const CalibrateOptions& o, bool with_attitude, std::ost
     }
     rec.m_m_b.push_back(m);
     if (with_attitude) rec.C_b_n.push_back(dcm_body_from_nav({deg_to_rad(v[3]), deg_to_rad(v[4]), deg_to_rad(v[5])}));
+    const std::size_t a = with_attitude ? 6 : 3;
+    if (with_accel) rec.down_b.push_back(-Vec3(v[a], v[a + 1], v[a + 2]));  // specific force points up
   }
   if (rec.bad_rows > kMaxRowMessages)
     err << "maghead: " << o.input << ": " << rec.bad_rows - kMaxRowMessages << " more bad rows skipped\n";
@@ -156,54 +173,125 @@ void print_matrix(std::ostream& out, const char* title, const Mat3& m) {
                        fixed(m(i, 2), 6));
 }
 
-void print_table(std::ostream& out, const CalibrateOptions& o, const CalibrationResult& r, const Reference& ref) {
+void print_deviation(std::ostream& out, const char* title, const DeviationCurve& d) {
+  out << fmt::format("  {:<26}A {:>8}  B {:>8}  C {:>8}  D {:>8}  E {:>8} deg\n", title, fixed(rad_to_deg(d.A_rad), 3),
+                     fixed(rad_to_deg(d.B_rad), 3), fixed(rad_to_deg(d.C_rad), 3), fixed(rad_to_deg(d.D_rad), 3),
+                     fixed(rad_to_deg(d.E_rad), 3));
+}
+
+void print_table(std::ostream& out, const CalibrateOptions& o, const CalibrationResult& r, const Reference& ref,
+                 const nlohmann::json& j) {
   out << fmt::format("Calibration of {} (model {}): {}\n", o.input, calibration_model_name(r.model),
                      calibration_status_name(r.status));
+  if (!r.model_choice.empty()) out << fmt::format("  {:<26}{}\n", "model chosen", r.model_choice);
+  if (r.status == CalibrationStatus::poor) out << fmt::format("  {:<26}{}\n", "POOR", r.message);
   out << fmt::format("  {:<26}{}\n", "hard iron b_m", vec_fixed(r.calibration.hard_iron_b, 4));
+  out << fmt::format("  {:<26}{}{}\n", "hard iron 1-sigma", vec_fixed(r.hard_iron_sigma, 4),
+                     r.vertical_hard_iron_observable ? "" : " (vertical: not observable, kept 0)");
   print_matrix(out, "soft iron W = I + M_m", r.calibration.W);
+  print_matrix(out, "soft iron 1-sigma", r.soft_iron_sigma);
   print_matrix(out, "correction W^-1", r.calibration.correction());
   out << fmt::format("  {:<26}{} ({})\n", "field magnitude F", fixed(r.field_magnitude, 4),
-                     r.field_magnitude_given ? "reference: " + ref.source : "fitted, det W = 1");
+                     r.model == CalibrationModel::horizontal ? "median norm of the calibrated data"
+                     : r.field_magnitude_given               ? "reference: " + ref.source
+                                                             : "fitted, det W = 1");
   out << fmt::format("  {:<26}{} (raw data: {})\n", "residual RMS", fixed(r.residual_rms, 4),
                      fixed(r.raw_residual_rms, 4));
   out << fmt::format("  {:<26}{} %\n", "fit error", fixed(r.fit_error_percent, 3));
-  out << fmt::format("  {:<26}{} % of the sphere of directions\n", "coverage", fixed(100.0 * r.coverage, 0));
+  if (r.model == CalibrationModel::horizontal)
+    out << fmt::format("  {:<26}{} % of the 36 heading sectors\n", "coverage", fixed(100.0 * r.coverage, 0));
+  else
+    out << fmt::format("  {:<26}{} % of the sphere of directions\n", "coverage", fixed(100.0 * r.coverage, 0));
   out << fmt::format("  {:<26}{}\n", "condition number", fixed(r.condition_number, 2));
-  out << fmt::format("  {:<26}{} deg (1 sigma per sample{})\n", "expected heading error", fixed(r.heading_error_deg, 3),
+  out << fmt::format("  {:<26}{} deg (1 sigma per sample: residual {}, parameters {}{})\n", "expected heading error",
+                     fixed(r.heading_error_deg, 3), fixed(r.heading_error_residual_deg, 3),
+                     fixed(r.heading_error_parameters_deg, 3),
                      r.horizontal_field_given ? "" : "; H = F assumed, divide by cos(dip)");
   out << fmt::format("  {:<26}{} ({} outliers)\n", "samples used", r.samples_used, r.outliers);
-  if (!r.rotation_observable) out << "  note: W is symmetric (rotation not observable without attitudes)\n";
+  if (r.consistency) {
+    const ConsistencyCheck& k = *r.consistency;
+    out << fmt::format("  {:<26}dip {} -> {} deg{}, norm {} -> {} %{} ({} samples, {} heading sectors)\n",
+                       "spread before -> after", fixed(k.dip_spread_before_deg, 2), fixed(k.dip_spread_after_deg, 2),
+                       k.dip_worse ? " WORSE" : "", fixed(k.norm_spread_before_percent, 2),
+                       fixed(k.norm_spread_after_percent, 2), k.norm_worse ? " WORSE" : "", k.samples, k.sectors);
+  }
+  if (r.deviation_before && r.deviation_after) {
+    out << fmt::format(
+        "  deviation curve delta(psi) = A + B sin psi + C cos psi + D sin 2psi + E cos 2psi, against "
+        "{}\n",
+        r.deviation_against_truth ? "the attitude's yaw minus declination" : "the calibrated heading");
+    print_deviation(out, "  before (raw)", *r.deviation_before);
+    print_deviation(out, r.deviation_against_truth ? "  after (calibrated)" : "  after (1-sigma left)",
+                    *r.deviation_after);
+  }
+  for (const auto& note : j["notes"]) out << "  note: " << note.get<std::string>() << '\n';
+}
+
+// Plausibility hint (stderr, never changes the result): field norms far off the reference magnitude usually mean
+// a unit mix-up (nT data against a model in uT, gauss, milligauss).
+void unit_hint(std::ostream& err, const Reference& ref, const std::vector<Vec3>& m) {
+  if (!ref.magnitude || m.empty()) return;
+  std::vector<double> norms(m.size());
+  for (std::size_t i = 0; i < m.size(); ++i) norms[i] = m[i].norm();
+  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
+  std::nth_element(norms.begin(), mid, norms.end());
+  const double ratio = *mid / *ref.magnitude;
+  // A calibration changes norms by tens of percent at most: a factor 3 off is a unit question.
+  constexpr double kPlausibleFactor = 3.0;
+  if (ratio <= kPlausibleFactor && ratio >= 1.0 / kPlausibleFactor) return;
+  std::string guess;
+  if (ratio > 300.0 && ratio < 3000.0) guess = "; the data look like nT against a reference in uT: divide by 1000";
+  if (ratio > 3.0 && ratio < 30.0) guess = "; the data may be in milligauss (1 mG = 0.1 uT)";
+  if (ratio > 0.003 && ratio < 0.03) guess = "; the data may be in gauss (1 G = 100 uT)";
+  err << fmt::format(
+      "maghead: hint: the field norms (median {:.4g}) are {:.3g} times the reference magnitude {:.4g} "
+      "({}){}\n",
+      *mid, ratio, *ref.magnitude, ref.source, guess);
 }
 
 int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   const Reference ref = reference_field(o);
-  const auto model = parse_calibration_model(o.model_name);
-  if (!model)
-    throw InputError("--model: '" + o.model_name + "' is not one of sphere, diagonal, ellipsoid, attitude-aided");
-  const bool aided = *model == CalibrationModel::attitude_aided;
-  if (aided && !ref.m_n) throw InputError("--model attitude-aided needs --field-ned N,E,D or --lat/--lon/--date");
+  const bool forced = o.model_opt->count() > 0;
   CalibrationOptions opt;
-  opt.model = *model;
+  if (forced) {
+    const auto model = parse_calibration_model(o.model_name);
+    if (!model)
+      throw InputError("--model: '" + o.model_name +
+                       "' is not one of sphere, diagonal, ellipsoid, attitude-aided, horizontal");
+    if (*model == CalibrationModel::attitude_aided && !ref.m_n)
+      throw InputError("--model attitude-aided needs --field-ned N,E,D or --lat/--lon/--date");
+    opt.model = *model;
+  }
   opt.loss = parse_loss(o.loss);
   opt.field_magnitude = ref.magnitude;
   if (ref.m_n) opt.horizontal_field = std::hypot(ref.m_n->x(), ref.m_n->y());
 
-  const Recording rec = read_recording(o, aided, ctx.err);
+  const Recording rec = read_recording(o, ctx.err);
   ctx.err << fmt::format(
       "maghead: {}: {} rows, {} bad rows skipped, {} repeated magnetometer rows removed, {} samples\n", o.input,
       rec.rows, rec.bad_rows, rec.repeated_rows, rec.m_m_b.size());
-  const CalibrationResult r =
-      aided ? calibrate_with_attitude(rec.m_m_b, rec.C_b_n, *ref.m_n, opt) : calibrate_magnetometer(rec.m_m_b, opt);
+  unit_hint(ctx.err, ref, rec.m_m_b);
+  if (forced && opt.model == CalibrationModel::attitude_aided && rec.C_b_n.empty())
+    throw InputError(o.input + ": --model attitude-aided needs the columns roll_deg, pitch_deg, yaw_deg");
+  if (forced && opt.model == CalibrationModel::horizontal && rec.down_b.empty() && rec.C_b_n.empty())
+    throw InputError(o.input + ": --model horizontal needs the columns ax, ay, az (or roll_deg, pitch_deg, yaw_deg)");
+  CalibrationInput in;
+  in.m_m_b = rec.m_m_b;
+  in.C_b_n = rec.C_b_n;
+  in.down_b = rec.down_b;
+  in.m_n = ref.m_n;
+  const CalibrationResult r = calibrate(in, opt, !forced);
   nlohmann::json j = calibration_result_json(r);
   j["repeated_rows_removed"] = rec.repeated_rows;
-  if (r.status != CalibrationStatus::ok) {
+  if (r.status == CalibrationStatus::refused) {
     if (o.json) write_json(ctx.out, j);
     ctx.err << "maghead: calibration refused: " << r.message;
     if (r.suggested_model) ctx.err << "; the data support --model " << calibration_model_name(*r.suggested_model);
     ctx.err << '\n';
     return kExitUndetermined;
   }
-  if (!o.output.empty()) {
+  const bool poor = r.status == CalibrationStatus::poor;
+  if (!o.output.empty() && (!poor || o.accept_poor)) {
     std::ofstream f(o.output, std::ios::binary);
     if (!f) throw InputError("--output " + o.output + ": cannot write");
     write_json(f, j);
@@ -212,7 +300,14 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   if (o.json) {
     write_json(ctx.out, j);
   } else {
-    print_table(ctx.out, o, r, ref);
+    print_table(ctx.out, o, r, ref, j);
+  }
+  if (poor) {
+    ctx.err << "maghead: calibration poor: " << r.message
+            << (o.accept_poor ? " (accepted: --accept-poor)\n"
+                              : (o.output.empty() ? "; --accept-poor to use it anyway\n"
+                                                  : "; " + o.output + " not written (--accept-poor to write it)\n"));
+    return o.accept_poor ? kExitOk : kExitUndetermined;
   }
   return kExitOk;
 }
@@ -222,10 +317,12 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
 void register_calibrate_command(CLI::App& app, Context& ctx) {
   auto o = std::make_shared<CalibrateOptions>();
   CLI::App* c = app.add_subcommand("calibrate", "Estimate hard iron and soft iron from a magnetometer recording");
-  c->add_option("--input", o->input, "CSV with columns mx,my,mz (any one unit), optionally roll_deg,pitch_deg,yaw_deg")
+  c->add_option("--input", o->input,
+                "CSV with columns mx,my,mz (any one unit), optionally roll_deg,pitch_deg,yaw_deg and ax,ay,az")
       ->required();
-  o->model_opt =
-      c->add_option("--model", o->model_name, "sphere | diagonal | ellipsoid | attitude-aided")->capture_default_str();
+  o->model_opt = c->add_option("--model", o->model_name,
+                               "sphere | diagonal | ellipsoid | attitude-aided | horizontal (default: chosen from "
+                               "the input, and the output says which and why)");
   o->magnitude_opt = c->add_option("--field-magnitude", o->field_magnitude,
                                    "Reference field magnitude F, in the unit of the data (else det W = 1)");
   o->ned_opt = c->add_option("--field-ned", o->field_ned, "Nav-frame field N,E,D in the unit of the data");
@@ -239,6 +336,8 @@ void register_calibrate_command(CLI::App& app, Context& ctx) {
   c->add_option("--robust", o->loss, "Robust loss of the refinement: cauchy | huber | none")->capture_default_str();
   c->add_flag("--keep-repeated", o->keep_repeated, "Keep rows that repeat the previous magnetometer value");
   c->add_flag("--json", o->json, "Print the calibration JSON instead of the table");
+  c->add_flag("--accept-poor", o->accept_poor,
+              "Exit 0 and write --output for a calibration whose status is poor (it is still marked poor)");
   c->add_option("--output", o->output, "Write the calibration JSON file (for maghead heading --calibration)");
   c->callback([&ctx, o] { ctx.exit_code = run_calibrate(ctx, *o); });
 }

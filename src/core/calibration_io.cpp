@@ -56,11 +56,13 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
   }
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
   for (const char* k : {"residual_rms", "fit_error_percent", "coverage", "condition_number", "samples_used",
-                        "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed"})
+                        "heading_error_deg", "raw_residual_rms", "outliers", "repeated_rows_removed",
+                        "heading_error_residual_deg", "heading_error_parameters_deg", "covariance_blocks"})
     if (o.has(k)) (void)o.number(k);
-  for (const char* k : {"method", "status", "model", "unit"})
+  for (const char* k : {"method", "status", "model", "unit", "model_selection", "reason"})
     if (o.has(k)) (void)o.string(k);
-  if (o.has("notes")) (void)o.raw("notes");
+  for (const char* k : {"notes", "hard_iron_sigma", "soft_iron_sigma", "consistency", "deviation"})
+    if (o.has(k)) (void)o.raw(k);
   o.finish();
   return file;
 }

@@ -71,8 +71,9 @@ TEST_P(EllipsoidNoise, RecoversHardIronSymmetricSoftIronAndNoise) {
   EXPECT_GT(r.coverage, 0.95);  // 4000 uniform directions miss a 1 % cell with probability e^-40
   EXPECT_LT(r.condition_number, 10.0);
   EXPECT_EQ(r.samples_used + r.outliers, kN);
-  // Heading error: atan(residual / H) with H = F assumed.
-  EXPECT_NEAR(r.heading_error_deg, rad_to_deg(std::atan(r.residual_rms / m_n.norm())), 1e-12);
+  // Heading error: the residual part is atan(residual / H) with H = F assumed; the total adds the parameters' part.
+  EXPECT_NEAR(r.heading_error_residual_deg, rad_to_deg(std::atan(r.residual_rms / m_n.norm())), 1e-12);
+  EXPECT_GT(r.heading_error_deg, r.heading_error_residual_deg);
 }
 
 INSTANTIATE_TEST_SUITE_P(NoiseLevels_uT, EllipsoidNoise, ::testing::Values(0.05, 0.2, 0.5));

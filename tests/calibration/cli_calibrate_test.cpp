@@ -4,8 +4,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <random>
+#include <sstream>
 #include <string>
+#include <vector>
 
+#include "level_swing.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/field.hpp"
@@ -88,13 +94,15 @@ TEST(CliCalibrate, GeomagneticReferenceMagnitudeInMicrotesla) {
   const auto model = geomag::resolve_model(std::string(geomag::kDefaultModel));
   const geomag::FieldPoint fp = geomag::evaluate(*model, 52.5, 13.3, 0.0, geomag::parse_date("2026-03-01", ""));
   TempFile in(recording_csv(uniform_recording()), "rec.csv");
-  const auto r =
-      run_cli({"calibrate", "--input", in.path(), "--lat", "52.5", "--lon", "13.3", "--date", "2026-03-01", "--json"});
+  // --model ellipsoid: the simulated attitudes belong to another field than the model's (the default would take
+  // the attitude-aided fit, the file having attitude columns and the model giving a nav-frame field).
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--lat", "52.5", "--lon", "13.3", "--date", "2026-03-01",
+                          "--model", "ellipsoid", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_DOUBLE_EQ(j["field_magnitude"].get<double>(), fp.F_nT / 1000.0);
-  // The heading error uses the model's horizontal field H.
-  EXPECT_NEAR(j["heading_error_deg"].get<double>(),
+  // The heading error's residual part uses the model's horizontal field H.
+  EXPECT_NEAR(j["heading_error_residual_deg"].get<double>(),
               rad_to_deg(std::atan(j["residual_rms"].get<double>() / (fp.H_nT / 1000.0))), 1e-12);
 }
 
@@ -151,7 +159,8 @@ TEST(CliCalibrate, RefusalExits3WithTheReasonAndNoOutputFile) {
   });
   TempFile in(recording_csv(rec), "rec.csv");
   const std::string out_path = in.dir() + "/cal.json";
-  const auto r = run_cli({"calibrate", "--input", in.path(), "--json", "--output", out_path});
+  // Forced: by default the level swing (attitudes level, directions in a plane) takes the horizontal model.
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "ellipsoid", "--json", "--output", out_path});
   EXPECT_EQ(r.code, 3);
   EXPECT_NE(r.err.find("calibration refused: rotation about one axis only"), std::string::npos) << r.err;
   const auto j = nlohmann::json::parse(r.out);
@@ -191,6 +200,194 @@ TEST(CliCalibrate, FusionSensorDataCalibratesWithTheSphere) {
   EXPECT_LT(j["residual_rms"].get<double>(), 0.5 * j["raw_residual_rms"].get<double>());
   EXPECT_NEAR(j["field_magnitude"].get<double>(), 40.0, 3.0);
   EXPECT_EQ(j["repeated_rows_removed"].get<int>(), 13514 - 2669);  // 2669 magnetometer updates in 13514 rows
+}
+
+// ---- issue 14 item 2: the default fit is chosen from the input ----
+
+TEST(CliCalibrate, AttitudeColumnsAndFieldNedChooseTheAttitudeAidedFit) {
+  TempFile in(recording_csv(uniform_recording()), "rec.csv");
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--field-ned",
+                          fmt::format("{},{},{}", kField_n.x(), kField_n.y(), kField_n.z()), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["method"], "attitude-aided");
+  EXPECT_NE(j["model_selection"].get<std::string>().find("attitude columns"), std::string::npos);
+  // The full, non-symmetric W; no note that the rotation is unobservable.
+  for (const auto& n : j["notes"]) EXPECT_EQ(n.get<std::string>().find("not observable"), std::string::npos) << n;
+  const auto t = run_cli({"calibrate", "--input", in.path(), "--field-ned",
+                          fmt::format("{},{},{}", kField_n.x(), kField_n.y(), kField_n.z())});
+  EXPECT_NE(t.out.find("model chosen"), std::string::npos) << t.out;
+  // --model still forces a fit.
+  const auto f = run_cli({"calibrate", "--input", in.path(), "--model", "ellipsoid", "--field-ned",
+                          fmt::format("{},{},{}", kField_n.x(), kField_n.y(), kField_n.z()), "--json"});
+  ASSERT_EQ(f.code, 0) << f.err;
+  EXPECT_EQ(nlohmann::json::parse(f.out)["method"], "ellipsoid");
+}
+
+TEST(CliCalibrate, JsonCarriesTheParameterSigmas) {
+  TempFile in(recording_csv(uniform_recording()), "rec.csv");
+  const auto r =
+      run_cli({"calibrate", "--input", in.path(), "--field-magnitude", fmt::format("{}", kField_n.norm()), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["hard_iron_sigma"].size(), 3U);
+  // Uniform attitudes, white noise 0.1 uT, N = 1500: sigma of each hard-iron axis ~ 0.1 sqrt(3 / N) = 0.0045 uT
+  // (the per-axis information of a sphere fit is N / 3); within a factor 2 either way.
+  const double expected = 0.1 * std::sqrt(3.0 / 1500.0);
+  for (const auto& s : j["hard_iron_sigma"]) {
+    EXPECT_GT(s.get<double>(), 0.5 * expected);
+    EXPECT_LT(s.get<double>(), 2.0 * expected);
+  }
+  ASSERT_EQ(j["soft_iron_sigma"].size(), 3U);
+}
+
+// ---- issue 16: the level swing ----
+
+// A vehicle's level swing as a CSV: t_s, the magnetometer, the accelerometer (g) and the true heading, passed
+// through by `heading`.
+std::string level_swing_csv(const LevelSwing& s) {
+  std::string csv = "t_s,mx,my,mz,ax,ay,az,true_yaw_deg\n";
+  for (std::size_t i = 0; i < s.m_m_b.size(); ++i)
+    csv += fmt::format("{},{},{},{},{},{},{},{}\n", 0.1 * static_cast<double>(i), s.m_m_b[i].x(), s.m_m_b[i].y(),
+                       s.m_m_b[i].z(), s.f_b[i].x(), s.f_b[i].y(), s.f_b[i].z(), rad_to_deg(s.yaw_rad[i]));
+  return csv;
+}
+
+// Issue 16 target: roll and pitch within 2 deg, hard iron of several uT, 0.1 uT noise. The default calibrate
+// gives the horizontal hard iron within 0.1 uT, and heading with that calibration is within 0.5 deg rms of truth.
+TEST(CliCalibrate, LevelSwingDefaultsToTheHorizontalModelAndHeadingUsesIt) {
+  const double D_deg = 3.0;  // kField_n's declination
+  const Vec3 b(6.0, -4.5, 3.0);
+  Mat3 M = Mat3::Zero();
+  M(0, 0) = 0.04, M(1, 1) = -0.02, M(0, 1) = M(1, 0) = 0.015;
+  const LevelSwing s = simulate_level_swing(3000, kField_n, b, M, 0.1, deg_to_rad(2.0), 77);
+  TempFile in(level_swing_csv(s), "swing.csv");
+  const std::string cal_path = in.dir() + "/cal.json";
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--json", "--output", cal_path});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["method"], "horizontal");
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_NE(j["model_selection"].get<std::string>().find("level swing"), std::string::npos);
+  constexpr double kSwingHardIronTol_uT = 0.1;  // the issue's target
+  EXPECT_NEAR(j["hard_iron"][0].get<double>(), b.x(), kSwingHardIronTol_uT);
+  EXPECT_NEAR(j["hard_iron"][1].get<double>(), b.y(), kSwingHardIronTol_uT);
+  EXPECT_NEAR(j["hard_iron"][2].get<double>(), 0.0, 0.02);  // unobservable, kept 0 along the mean vertical
+  EXPECT_TRUE(j.contains("deviation"));
+  bool said = false;
+  for (const auto& n : j["notes"]) said = said || n.get<std::string>().find("vertical hard iron") != std::string::npos;
+  EXPECT_TRUE(said);
+
+  const std::string out_path = in.dir() + "/heading.csv";
+  const auto h = run_cli({"heading", "--input", in.path(), "--calibration", cal_path, "--declination-deg",
+                          fmt::format("{}", D_deg), "--output", out_path});
+  ASSERT_EQ(h.code, 0) << h.err;
+  std::istringstream lines(read_file(out_path));
+  std::string line;
+  std::getline(lines, line);
+  const auto header = [&] {
+    std::vector<std::string> cols;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+    return cols;
+  }();
+  const auto col = [&](const char* name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t ch = col("true_heading_deg"), ct = col("true_yaw_deg");
+  ASSERT_LT(ch, header.size());
+  ASSERT_LT(ct, header.size());
+  double sum2 = 0.0;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+    const double e = std::remainder(std::stod(f[ch]) - std::stod(f[ct]), 360.0);
+    sum2 += e * e;
+    ++n;
+  }
+  ASSERT_EQ(n, 3000);
+  constexpr double kHeadingRmsTol_deg = 0.5;  // the issue's target
+  EXPECT_LT(std::sqrt(sum2 / n), kHeadingRmsTol_deg);
+
+  // The table prints the deviation curve before and after.
+  const auto t = run_cli({"calibrate", "--input", in.path()});
+  ASSERT_EQ(t.code, 0) << t.err;
+  for (const char* k : {"deviation curve", "before (raw)", "after", "hard iron 1-sigma", "not observable"})
+    EXPECT_NE(t.out.find(k), std::string::npos) << k << "\n" << t.out;
+}
+
+TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {
+  TempFile in("mx,my,mz\n1,2,3\n", "rec.csv");
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "horizontal"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("ax, ay, az"), std::string::npos) << r.err;
+}
+
+// ---- issue 16: poor calibrations ----
+
+TEST(CliCalibrate, PoorExits3UnlessAccepted) {
+  // Well-spread directions but 10 uT of noise on 100 samples: the hard-iron sigma (~1.7 uT per axis) is far above
+  // 5 % of H = 20 uT.
+  const Recording rec = simulate_uniform(100, Vec3(20.0, 0.0, 46.0), Vec3(1, 2, 3), Mat3::Zero(), 10.0, 3);
+  std::string csv = "mx,my,mz\n";
+  for (const Vec3& m : rec.m_m_b) csv += fmt::format("{},{},{}\n", m.x(), m.y(), m.z());
+  TempFile in(csv, "rec.csv");
+  const std::string out_path = in.dir() + "/cal.json";
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "sphere", "--field-ned", "20,0,46", "--json",
+                          "--output", out_path});
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("calibration poor"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "poor");
+  EXPECT_NE(j["reason"].get<std::string>().find("poorly determined"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(out_path));
+  const auto a = run_cli({"calibrate", "--input", in.path(), "--model", "sphere", "--field-ned", "20,0,46",
+                          "--accept-poor", "--output", out_path});
+  EXPECT_EQ(a.code, 0) << a.err;
+  ASSERT_TRUE(std::filesystem::exists(out_path));
+  EXPECT_NO_THROW((void)load_calibration_file(out_path));  // heading reads a poor calibration written on request
+}
+
+// ---- issue 14 item 8: unit hint ----
+
+TEST(CliCalibrate, NanoteslaDataAgainstTheModelGetAHint) {
+  const Recording rec = uniform_recording(300);
+  std::string csv = "mx,my,mz\n";
+  for (const Vec3& m : rec.m_m_b) csv += fmt::format("{},{},{}\n", 1000.0 * m.x(), 1000.0 * m.y(), 1000.0 * m.z());
+  TempFile in(csv, "rec.csv");
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--lat", "48", "--lon", "2", "--date", "2026-01-01"});
+  EXPECT_NE(r.err.find("hint"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("nT"), std::string::npos) << r.err;
+  // uT data: no hint.
+  const Recording ok = uniform_recording(300);
+  std::string csv2 = "mx,my,mz\n";
+  for (const Vec3& m : ok.m_m_b) csv2 += fmt::format("{},{},{}\n", m.x(), m.y(), m.z());
+  TempFile in2(csv2, "rec2.csv");
+  const auto r2 = run_cli({"calibrate", "--input", in2.path(), "--lat", "48", "--lon", "2", "--date", "2026-01-01"});
+  EXPECT_EQ(r2.err.find("hint"), std::string::npos) << r2.err;
+}
+
+// ---- issue 16: the Fusion log's sphere is not ok with a hard-iron sigma under 1 uT ----
+
+TEST(CliCalibrate, FusionSphereIsNotOkWithASmallSigma) {
+  const std::string path = shared_file("data/fusion_sensor_data.csv");
+  if (path.empty()) GTEST_SKIP() << "../shared/data/fusion_sensor_data.csv is absent";
+  const std::string cols =
+      std::string(kFusionColumns) + ",ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g)";
+  for (const auto& columns : {std::string(kFusionColumns), cols}) {
+    const auto r = run_cli({"calibrate", "--input", path, "--columns", columns, "--model", "sphere", "--json"});
+    const auto j = nlohmann::json::parse(r.out);
+    const bool ok = j["status"] == "ok";
+    double sigma = 0.0;
+    if (j.contains("hard_iron_sigma"))
+      for (const auto& s : j["hard_iron_sigma"]) sigma = std::max(sigma, s.get<double>());
+    EXPECT_FALSE(ok && sigma < 1.0) << columns << ": " << r.out;
+    if (!ok) {
+      EXPECT_EQ(r.code, 3);
+    }
+  }
 }
 
 }  // namespace
