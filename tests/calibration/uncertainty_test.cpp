@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <vector>
 
 #include "level_swing.hpp"
@@ -55,11 +56,14 @@ TEST(CalibrationUncertainty, EllipsoidSigmasCoverTheTruthOver200Recordings) {
   }
   EXPECT_EQ(ok, kRecordings);
   EXPECT_GE(covered, kMinCoveredFraction * kRecordings);
+  std::cout << covered << " of " << kRecordings << " recordings have all three errors within 4 sigma\n";
   for (int a = 0; a < 3; ++a) {
     const double mean = sum_err(a) / kRecordings;
     const double spread = std::sqrt(sum_err2(a) / kRecordings - mean * mean);
     const double sigma = sum_sigma(a) / kRecordings;
     EXPECT_NEAR(sigma / spread, 1.0, kSigmaSpreadTol) << "axis " << a << ": sigma " << sigma << ", spread " << spread;
+    std::cout << "hard iron axis " << a << ": mean sigma " << sigma << " uT, spread of the errors " << spread
+              << " uT\n";
   }
   for (int i = 0; i < 3; ++i) {
     const double sigma = sum_sW(i, i) / kRecordings, rms = std::sqrt(sum_eW2(i, i) / kRecordings);
