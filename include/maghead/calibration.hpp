@@ -27,7 +27,6 @@
 /// iron and the 2x2 horizontal soft iron: calibrate_horizontal() levels each sample with its down direction and
 /// fits an ellipse in the levelled plane; the vertical hard iron is unobservable and kept 0.
 #include <cstddef>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
@@ -248,8 +247,6 @@ CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions
 /// longitude) that the directions of the vectors hit. Zero vectors are ignored.
 double direction_coverage(std::span<const Vec3> v);
 
-/// The calibration file / `--json` object: the required keys of calibration_io.hpp when status is ok, and the
-/// informative keys (method, status, quality figures, notes; reason and suggested_model when refused).
-nlohmann::json calibration_result_json(const CalibrationResult& r);
+/// The result as JSON (the calibration file): calibration_result_json in maghead/calibration_json.hpp.
 
 }  // namespace maghead
