@@ -61,7 +61,7 @@ std::vector<double> tilt_from_mean(std::span<const Vec3> down_b) {
 
 double quantile(std::vector<double>& v, double p) {
   if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(std::clamp(p, 0.0, 1.0) * static_cast<double>(v.size() - 1) + 0.5);
+  const auto k = static_cast<std::size_t>(std::lround(std::clamp(p, 0.0, 1.0) * static_cast<double>(v.size() - 1)));
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
   return v[k];
 }
