@@ -11,6 +11,7 @@ maghead_layer(core
     json_input.cpp
     csv.cpp
     scenario.cpp
+    deviation.cpp
   HEADERS
     types.hpp
     error.hpp
@@ -23,5 +24,6 @@ maghead_layer(core
     json_input.hpp
     csv.hpp
     scenario.hpp
+    deviation.hpp
 )
 target_link_libraries(maghead_core PUBLIC nlohmann_json::nlohmann_json)
