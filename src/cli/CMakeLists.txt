@@ -7,6 +7,7 @@ add_library(maghead_cli STATIC
   io.cpp
   csv_writer.cpp
   log_input.cpp
+  hints.cpp
   cmd_scenario.cpp
   cmd_field.cpp
   cmd_heading.cpp

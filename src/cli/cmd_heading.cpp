@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "csv_writer.hpp"
 #include "heading_options.hpp"
+#include "hints.hpp"
 #include "io.hpp"
 #include "log_input.hpp"
 #include "maghead/calibration_io.hpp"
@@ -149,6 +150,7 @@ class HeadingRun {
   void write_batch(const RowBatch& b);
   void bad_row(const RowBatch& b, const ReadRow& row, std::string_view reason);
   void compute_block(const RowBatch& b);
+  HintContext hint_context(std::optional<double> calibration_F) const;
 
   const HeadingOptions& o_;
   Context& ctx_;
@@ -160,6 +162,7 @@ class HeadingRun {
   std::unique_ptr<CsvWriter> out_;
   std::string reason_;  // reader stage
   Summary summary_;
+  PlausibilityEvidence evidence_;
   // The good rows of the current batch not yet computed (writer stage).
   std::vector<Vec3> m_, f_;
   std::vector<double> roll_, pitch_;
@@ -280,6 +283,7 @@ void HeadingRun::compute_block(const RowBatch& b) {
     }
     summary_.stats.add(r);
     summary_.stats.count_flags(r.flags);
+    evidence_.add(r);
     if (!out_->enabled()) continue;
     buf.append(b.text, row.text_begin, row.text_mid - row.text_begin);
     char line[std::size_t{8} * 420 + kMaxFlagsText];  // 8 numbers of up to 420 chars (put_fixed), the flags
@@ -343,8 +347,26 @@ void HeadingRun::write_batch(const RowBatch& b) {
   compute_block(b);  // the batch's text is released after this
 }
 
+// What the plausibility hints compare the samples with: the fixed norm reference (given, or the calibration's,
+// scaled to the last model point) and the model's inclination (unless --dip-deg replaced it).
+HintContext HeadingRun::hint_context(std::optional<double> calibration_F) const {
+  HintContext c;
+  if (o_.field_norm_opt->count()) {
+    c.reference_norm = o_.field_norm;
+    c.reference_norm_source = "--field-norm";
+  } else if (calibration_F) {
+    c.reference_norm = pipeline_->reference_field_norm();
+    c.reference_norm_source = "the calibration's field_magnitude";
+  }
+  if (refs_->uses_model() && !o_.dip_opt->count()) c.site_dip_rad = pipeline_->reference_dip_rad();
+  c.accelerometer = L_.accelerometer;
+  c.sensor_axes = pipeline_->settings().axes.spec;
+  return c;
+}
+
 int HeadingRun::run() {
   // Everything that can fail for the whole file is checked before the first output byte.
+  check_heading_options(o_);
   refuse_same_file(o_.input, o_.output);
   std::optional<double> calibration_F;
   PipelineSettings settings = make_settings(calibration_F);
@@ -394,6 +416,7 @@ int HeadingRun::run() {
   out_->flush();
   output.finish();
   bad_.finish(summary_.rows, "flagged bad_row");
+  write_hints(ctx_.err, evidence_.hints(hint_context(calibration_F)));
   if (o_.json_summary) write_json(ctx_.out, summary_json(summary_, bad_.count(), o_, o_.input, *pipeline_, *refs_));
   return bad_.count() > 0 ? kExitBadInput : kExitOk;
 }
