@@ -46,6 +46,17 @@ constexpr ElementColumn kRates[] = {
     {"Zdot_nT_per_yr", &FieldPoint::Zdot_nT_per_yr},  {"Hdot_nT_per_yr", &FieldPoint::Hdot_nT_per_yr},
     {"Fdot_nT_per_yr", &FieldPoint::Fdot_nT_per_yr},  {"Idot_deg_per_yr", &FieldPoint::Idot_deg_per_yr},
     {"Ddot_deg_per_yr", &FieldPoint::Ddot_deg_per_yr}};
+// The uncertainty columns of field --input: the --json object's `uncertainty` block flattened ("uncertainty_D_deg"
+// for uncertainty.D_deg), empty for a model without an error model.
+struct UncertaintyColumn {
+  const char* key;
+  double geomag::Uncertainty::*member;
+};
+constexpr UncertaintyColumn kUncertainty[] = {
+    {"uncertainty_X_nT", &geomag::Uncertainty::X_nT},  {"uncertainty_Y_nT", &geomag::Uncertainty::Y_nT},
+    {"uncertainty_Z_nT", &geomag::Uncertainty::Z_nT},  {"uncertainty_H_nT", &geomag::Uncertainty::H_nT},
+    {"uncertainty_F_nT", &geomag::Uncertainty::F_nT},  {"uncertainty_I_deg", &geomag::Uncertainty::I_deg},
+    {"uncertainty_D_deg", &geomag::Uncertainty::D_deg}};
 constexpr const char* kGvKey = "GV_deg";
 constexpr const char* kZoneKey = "zone";
 
@@ -67,6 +78,8 @@ std::string element_text(const FieldPoint& p, const std::string& key) {
     if (key == c.key) return round_trip(p.*c.member);
   for (const auto& c : kRates)
     if (key == c.key) return round_trip(p.*c.member);
+  for (const auto& c : kUncertainty)
+    if (key == c.key) return p.uncertainty.available ? round_trip(p.uncertainty.*c.member) : std::string();
   throw InputError("unknown element '" + key + "'");
 }
 
@@ -124,6 +137,7 @@ struct FieldOptions {
   double height_km = 0.0;
   std::string date, model{geomag::kDefaultModel}, input, output, columns;
   bool json = false, extrapolate = false;
+  CLI::Option *date_opt = nullptr, *height_opt = nullptr;
 };
 
 nlohmann::json point_json(const geomag::Model& m, double year, double lat, double lon, double h, const FieldPoint& p) {
@@ -195,19 +209,30 @@ int run_point(Context& ctx, const FieldOptions& o) {
 constexpr std::string_view kBatchRoles[] = {"date", "lat_deg", "lon_deg", "height_km"};
 
 // Bad rows get an empty result row (the input's fields, empty elements), so that output rows line up with input
-// rows; they are reported and make the command exit 2 at the end.
+// rows; they are reported and make the command exit 2 at the end. --date and --height-km are the values of every
+// row when the input has no such column (as in point mode: date today, height 0 when neither is given).
 int run_batch(Context& ctx, const FieldOptions& o) {
-  if (o.lat_deg || o.lon_deg || !o.date.empty())
-    throw InputError("field: --input takes the position and date from its columns: drop --lat/--lon/--date");
+  if (o.lat_deg || o.lon_deg) throw InputError("field: --input takes the positions from its columns: drop --lat/--lon");
   if (o.json) throw InputError("field: --json is for one point; --input writes CSV");
   refuse_same_file(o.input, o.output);
   const auto model = geomag::resolve_model(o.model);
   LogInput in(o.input, o.columns, kBatchRoles);
-  const std::size_t c_date = in.require("date"), c_lat = in.require("lat_deg"), c_lon = in.require("lon_deg"),
-                    c_h = in.require("height_km");
+  const std::size_t c_lat = in.require("lat_deg"), c_lon = in.require("lon_deg");
+  const std::optional<std::size_t> c_date = in.find("date"), c_h = in.find("height_km");
+  if (c_date && o.date_opt->count())
+    throw InputError(in.name() + ": has a date column: drop --date (it is the date of rows without one)");
+  if (c_h && o.height_opt->count())
+    throw InputError(in.name() + ": has a height_km column: drop --height-km (it is the height of rows without one)");
+  std::string date_text;  // the date of every row without a date column, checked once here
+  if (!c_date) {
+    const double year = o.date.empty() ? today_decimal_year() : geomag::parse_date(o.date, "--date");
+    geomag::check_query(*model, 0.0, 0.0, c_h ? 0.0 : o.height_km, year, o.extrapolate, "field");
+    date_text = o.date.empty() ? round_trip(year) : o.date;
+  }
   Output output(o.output, ctx.out);
   CsvWriter out(output.stream(), output.name(), in.live());
-  const std::vector<std::string> keys = all_element_keys();
+  std::vector<std::string> keys = all_element_keys();
+  for (const auto& c : kUncertainty) keys.insert(keys.end() - 1, c.key);  // before zone, as in --json
   std::vector<std::string> header = in.header();
   header.insert(header.end(), keys.begin(), keys.end());
   out.header(header);
@@ -219,13 +244,14 @@ int run_batch(Context& ctx, const FieldOptions& o) {
     ++rows;
     const std::string where = in.name() + ":" + std::to_string(in.line());
     std::optional<FieldPoint> p;
-    double lat = 0, lon = 0, h = 0;
+    double lat = 0, lon = 0, h = o.height_km;
     if (!in.complete()) {
       reason = in.problem();
     } else if (in.number(c_lat, "lat_deg", lat, reason) && in.number(c_lon, "lon_deg", lon, reason) &&
-               in.number(c_h, "height_km", h, reason)) {
+               (!c_h || in.number(*c_h, "height_km", h, reason))) {
       try {
-        p = geomag::lookup(model, lat, lon, h, in.field(c_date), o.extrapolate, where).point;
+        const std::string_view date = c_date ? in.field(*c_date) : std::string_view(date_text);
+        p = geomag::lookup(model, lat, lon, h, date, o.extrapolate, where).point;
       } catch (const InputError& e) {
         reason = std::string(e.what()).substr(where.size() + 2);  // the message without its "FILE:LINE: "
       }
@@ -344,12 +370,17 @@ void register_field_commands(CLI::App& app, Context& ctx) {
   CLI::App* f = app.add_subcommand("field", "Geomagnetic field, rates, uncertainty and zone at a point or for a CSV");
   f->add_option("--lat", o->lat_deg, "Geodetic latitude, deg (WGS84), -90 to 90");
   f->add_option("--lon", o->lon_deg, "Longitude, deg, positive east");
-  f->add_option("--height-km", o->height_km, "Height above the WGS84 ellipsoid, km (default 0; -10 to 1000)");
-  f->add_option("--date", o->date, "Decimal year (2025.5) or YYYY-MM-DD (default: today, UTC)");
+  o->height_opt = f->add_option("--height-km", o->height_km,
+                                "Height above the WGS84 ellipsoid, km (default 0; -10 to 1000); with --input, of the "
+                                "rows when it has no height_km column");
+  o->date_opt = f->add_option("--date", o->date,
+                              "Decimal year (2025.5) or YYYY-MM-DD (default: today, UTC); with --input, of the rows "
+                              "when it has no date column");
   f->add_option("--geomag-model,--model", o->model,
                 "wmm2025 (default), wmmhr2025, igrf14, or a .COF / igrfNNcoeffs.txt file");
   f->add_option("--input", o->input,
-                "CSV ('-': standard input) with columns date,lat_deg,lon_deg,height_km (others passed through)");
+                "CSV ('-': standard input) with columns lat_deg,lon_deg and date,height_km (or --date, --height-km); "
+                "others passed through");
   f->add_option("--output", o->output, "Output CSV for --input (default or '-': standard output)");
   f->add_option("--columns", o->columns, "Column names for --input: canonical=Header Name,...");
   f->add_flag("--json", o->json, "Print one JSON object");
