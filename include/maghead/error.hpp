@@ -22,4 +22,10 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Throws InputError "PATH: is a directory, not a file" when `path` names a directory; else does nothing (an
+/// opening error is the opener's, see cannot_open()).
+void refuse_directory(const std::string& path);
+/// The InputError "cannot open PATH: REASON" for a failed open, REASON from errno (std::strerror), read at once.
+InputError cannot_open(const std::string& path);
+
 }  // namespace maghead

@@ -16,13 +16,15 @@ class HeadingStatistics {
  public:
   /// Accumulates one computed sample (its heading, field norm and dip); does not count its flags.
   void add(const SampleResult& r) noexcept;
-  /// Counts the flags of one row (computed or not: a bad row counts kFlagBadRow).
+  /// Counts the flags of one row (computed or not: a bad row counts kFlagBadRow); see flagged().
   void count_flags(std::uint32_t flags) noexcept;
 
   std::size_t computed() const noexcept { return computed_; }  ///< samples passed to add()
   std::size_t headed() const noexcept { return headed_; }      ///< of them, with a heading (not NaN)
   std::size_t dipped() const noexcept { return dipped_; }      ///< of them, with a dip (not NaN)
-  std::size_t flagged() const noexcept { return flagged_; }    ///< rows with any flag
+  /// Rows with a flag other than `stale` (norm, dip, tilt, weak_h or bad_row): a held magnetometer value is a
+  /// property of the sensor's output rate, not a disturbance or an unreadable row, so it alone does not count.
+  std::size_t flagged() const noexcept { return flagged_; }
   std::size_t flag_count(int index) const noexcept { return per_flag_[static_cast<std::size_t>(index)]; }
   /// Circular mean of the true heading, deg in [0, 360) (headed() > 0).
   double circular_mean_heading_deg() const noexcept;

@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <ostream>
+#include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "io.hpp"
@@ -26,6 +28,49 @@ int flushed(std::ostream& out, std::ostream& err, int code) {
 }
 
 int run_unflushed(const std::vector<std::string>& args, Context& ctx);
+
+bool is_command(CLI::App& app, const std::string& word) {
+  for (const CLI::App* c : app.get_subcommands({}))
+    if (c->check_name(word)) return true;
+  return false;
+}
+
+// Levenshtein distance (insertions, deletions, substitutions), for suggesting a command.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// "unknown command 'headings' (did you mean 'heading'?)": the nearest command within a third of its length (at
+// least 1 edit, at most 3), or one the word starts or is the start of; else the list of commands.
+std::string unknown_command_message(CLI::App& app, const std::string& word) {
+  std::string best, all;
+  std::size_t best_d = std::string::npos;
+  for (const CLI::App* c : app.get_subcommands({})) {
+    const std::string& name = c->get_name();
+    all += (all.empty() ? "" : ", ") + name;
+    std::size_t d = edit_distance(word, name);
+    if (word.size() >= 3 && (name.rfind(word, 0) == 0 || word.rfind(name, 0) == 0)) d = std::min<std::size_t>(d, 1);
+    if (d < best_d) {
+      best_d = d;
+      best = name;
+    }
+  }
+  constexpr std::size_t kMaxEdits = 3;
+  const std::size_t allowed = std::clamp<std::size_t>(best.size() / 3, 1, kMaxEdits);
+  if (!best.empty() && best_d <= allowed) return "unknown command '" + word + "' (did you mean '" + best + "'?)";
+  return "unknown command '" + word + "' (commands: " + all + ")";
+}
 
 }  // namespace
 
@@ -53,6 +98,10 @@ int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
     register_budget_command(app, ctx);
     register_calibrate_command(app, ctx);
 
+    if (!args.empty() && !args.front().empty() && args.front()[0] != '-' && !is_command(app, args.front())) {
+      err << "maghead: usage error: " << unknown_command_message(app, args.front()) << " (see 'maghead --help')\n";
+      return kExitBadInput;
+    }
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments in reverse order
     try {
       app.parse(reversed);

@@ -1,6 +1,11 @@
 // The options and the --json-summary of `maghead heading` (heading_options.hpp).
 #include "heading_options.hpp"
 
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "maghead/error.hpp"
 #include "output.hpp"
 
 namespace maghead::cli {
@@ -51,11 +56,34 @@ nlohmann::json summary_json(const Summary& s, std::size_t bad_rows, const Headin
           {"flags", flags}, {"heading", heading},   {"settings", settings}};
 }
 
+namespace {
+
+void require_positive(double v, const char* option) {
+  if (!(std::isfinite(v) && v > 0.0))
+    throw InputError(fmt::format("{} must be a finite number > 0 (got {})", option, round_trip(v)));
+}
+
+}  // namespace
+
+void check_heading_options(const HeadingOptions& o) {
+  require_positive(o.thresholds.norm_rel, "--norm-tol");
+  require_positive(o.dip_tol_deg, "--dip-tol-deg");
+  require_positive(o.thresholds.tilt_rel, "--tilt-tol");
+  require_positive(o.thresholds.weak_h_rel, "--weak-h");
+  if (o.field_norm_opt->count()) require_positive(o.field_norm, "--field-norm");
+  if (o.gravity_opt->count()) require_positive(o.gravity, "--gravity");
+  if (o.dip_opt->count() && !(std::abs(o.dip_deg) <= 90.0))
+    throw InputError(fmt::format("--dip-deg must be in [-90, 90] (got {})", round_trip(o.dip_deg)));
+  if (o.declination_opt->count() && !std::isfinite(o.declination_deg))
+    throw InputError(fmt::format("--declination-deg must be finite (got {})", round_trip(o.declination_deg)));
+}
+
 CLI::App* add_heading_options(CLI::App& app, HeadingOptions& o) {
   CLI::App* c =
       app.add_subcommand("heading", "True heading, roll, pitch and disturbance flags for every row of a CSV log");
-  c->add_option("--input", o.input,
-                "Input CSV ('-': standard input): mx,my,mz and ax,ay,az or roll_deg,pitch_deg (docs/heading.md)")
+  c->add_option("--input,input", o.input,
+                "Input CSV ('-': standard input): mx,my,mz and ax,ay,az or roll_deg,pitch_deg (docs/heading.md); "
+                "also the first positional argument")
       ->required();
   c->add_option("--output", o.output,
                 "Output CSV (default or '-': stdout; with --json-summary and no --output, no CSV)");

@@ -38,6 +38,10 @@ constexpr std::array<std::string_view, 9> kOutputColumns = {
 constexpr std::array<std::string_view, 13> kRoles = {
     "t_s", "mx", "my", "mz", "ax", "ay", "az", "roll_deg", "pitch_deg", "lat_deg", "lon_deg", "height_km", "date"};
 
+/// Checks the ranges of the numeric options, naming the option ("--norm-tol must be a finite number > 0 (got
+/// -1)"), before the pipeline's own checks (which name its settings) can see them. Throws InputError.
+void check_heading_options(const HeadingOptions& o);
+
 /// Registers the `heading` subcommand and its options (the callback is the caller's).
 CLI::App* add_heading_options(CLI::App& app, HeadingOptions& o);
 

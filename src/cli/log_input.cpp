@@ -80,9 +80,10 @@ class LiveInBuf : public std::streambuf {
 LogInput::LogInput(const std::string& path, const std::string& columns, std::span<const std::string_view> roles)
     : name_(path == "-" ? kStdinName : path), live_(is_live_input(path)), map_(parse_column_map(columns)) {
   check_roles(map_, roles);
+  if (path != "-") refuse_directory(path);
   if (live_) {
     const int fd = path == "-" ? STDIN_FILENO : ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw InputError(path + ": cannot open");
+    if (fd < 0) throw cannot_open(path);
     live_buf_ = std::make_unique<LiveInBuf>(fd);
     file_ = std::make_unique<std::istream>(live_buf_.get());
     csv_ = std::make_unique<CsvReader>(*file_, name_);
@@ -95,8 +96,9 @@ LogInput::LogInput(const std::string& path, const std::string& columns, std::spa
   buffer_.resize(kFileBuffer);
   auto f = std::make_unique<std::ifstream>();
   f->rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+  errno = 0;
   f->open(path, std::ios::binary);
-  if (!*f) throw InputError(path + ": cannot open");
+  if (!*f) throw cannot_open(path);
   file_ = std::move(f);
   csv_ = std::make_unique<CsvReader>(*file_, name_);
 }
@@ -106,10 +108,22 @@ LogInput::~LogInput() = default;
 Passthrough LogInput::passthrough(std::span<const std::size_t> used, std::span<const std::string_view> outputs) const {
   Passthrough p;
   const auto& h = header();
+  // A renamed column must not clash either: with another output column, another input column or an earlier
+  // renamed one ("flags" and "input_flags" in one input give "input_input_flags" and "input_flags").
+  auto taken = [&](const std::string& name, std::size_t self) {
+    if (std::find(outputs.begin(), outputs.end(), name) != outputs.end()) return true;
+    if (std::find(p.names.begin(), p.names.end(), name) != p.names.end()) return true;
+    for (std::size_t j = 0; j < h.size(); ++j)
+      if (j != self && h[j] == name && std::find(used.begin(), used.end(), j) == used.end()) return true;
+    return false;
+  };
   for (std::size_t i = 0; i < h.size(); ++i) {
     if (std::find(used.begin(), used.end(), i) != used.end()) continue;
     std::string name = h[i];
-    if (std::find(outputs.begin(), outputs.end(), name) != outputs.end()) name.insert(0, "input_");
+    if (std::find(outputs.begin(), outputs.end(), name) != outputs.end()) {
+      name.insert(0, "input_");
+      while (taken(name, i)) name.insert(0, "input_");
+    }
     p.columns.push_back(i);
     p.names.push_back(std::move(name));
   }

@@ -26,7 +26,7 @@ inline constexpr double kMaxSensorValue = 1e150;
 inline constexpr const char* kTooLarge = "values too large (beyond 1e150, the field norm would overflow)";
 
 /// The pass-through columns of an output: input columns that play no role, renamed "input_NAME" when NAME is
-/// also an output column.
+/// also an output column (prefixed again while the new name is still taken, so every output name is unique).
 struct Passthrough {
   std::vector<std::size_t> columns;
   std::vector<std::string> names;

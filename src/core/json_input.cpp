@@ -1,6 +1,10 @@
 #include "maghead/json_input.hpp"
 
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -42,9 +46,21 @@ nlohmann::json parse_json_text(std::string_view text, const std::string& source)
   }
 }
 
+void refuse_directory(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not a file");
+}
+
+InputError cannot_open(const std::string& path) {
+  const int e = errno;
+  return InputError("cannot open " + path + ": " + (e != 0 ? std::strerror(e) : "unknown reason"));
+}
+
 nlohmann::json load_json_file(const std::string& path) {
+  refuse_directory(path);
+  errno = 0;
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file");
+  if (!in) throw cannot_open(path);
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw InputError(path + ": read error");

@@ -1,6 +1,7 @@
 // NOAA .COF and IAGA igrfNNcoeffs.txt readers.
 #include "maghead/geomag/readers.hpp"
 
+#include <cerrno>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -211,8 +212,10 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
 }
 
 ModelData read_model_file(const std::string& path) {
+  refuse_directory(path);
+  errno = 0;
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the model file");
+  if (!in) throw cannot_open(path);
   std::string first;
   while (std::getline(in, first) && split_ws(first).empty()) {
   }

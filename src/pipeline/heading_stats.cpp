@@ -29,7 +29,7 @@ void HeadingStatistics::add(const SampleResult& r) noexcept {
 }
 
 void HeadingStatistics::count_flags(std::uint32_t flags) noexcept {
-  if (flags) ++flagged_;
+  flagged_ += static_cast<std::size_t>((flags & ~std::uint32_t{kFlagStale}) != 0);
   for (int i = 0; i < kFlagCount; ++i)
     if (flags & (1u << i)) ++per_flag_[static_cast<std::size_t>(i)];
 }

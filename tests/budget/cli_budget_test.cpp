@@ -136,7 +136,7 @@ TEST(CliBudget, BadInputExitsTwoWithTheReason) {
   expect_bad({"budget", ok.path(), "--sweep", "latitude"}, "needs an earth_field taken from a geomagnetic model");
   TempFile plain(example_with(""), "plain.json");
   expect_bad({"budget", plain.path(), "--monte-carlo", "10"}, "needs a 'sigma' block");
-  expect_bad({"budget", "/nonexistent/budget.json"}, "cannot open file");
+  expect_bad({"budget", "/nonexistent/budget.json"}, "cannot open /nonexistent/budget.json: No such file or directory");
 }
 
 TEST(CliBudget, UndefinedHeadingExitsThree) {

@@ -61,7 +61,8 @@ TEST(JsonInput, MissingFileIsNamed) {
     load_json_file("/nonexistent/dir/s.json");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/s.json: cannot open"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("cannot open /nonexistent/dir/s.json: No such file or directory"),
+              std::string::npos);
   }
 }
 
