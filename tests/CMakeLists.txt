@@ -56,8 +56,8 @@ maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)
 
 # The I/O guarantees of every command (tests/cli): runs the real binary for stdout redirections.
-maghead_add_test(cli_tests cli/cli_io_test.cpp)
-target_include_directories(cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/cli)
+maghead_add_test(cli_tests cli/cli_io_test.cpp cli/cli_newcomer_test.cpp)
+target_include_directories(cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/cli ${CMAKE_CURRENT_SOURCE_DIR}/pipeline)
 target_compile_definitions(cli_tests PRIVATE MAGHEAD_BINARY="$<TARGET_FILE:maghead_app>"
                                              MAGHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(cli_tests maghead_app)
