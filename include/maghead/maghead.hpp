@@ -10,6 +10,7 @@
 #include "maghead/calibration_json.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
+#include "maghead/deviation.hpp"
 #include "maghead/error.hpp"
 #include "maghead/field.hpp"
 #include "maghead/geomag.hpp"
