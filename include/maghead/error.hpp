@@ -24,6 +24,11 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Throws InputError "PATH: is a directory, not a file" when `path` names a directory; else does nothing (an
+/// opening error is the opener's, see cannot_open()).
+void refuse_directory(const std::string& path);
+/// The InputError "cannot open PATH: REASON" for a failed open, REASON from errno (std::strerror), read at once.
+InputError cannot_open(const std::string& path);
 /// Input text quoted in a message, cut to at most `max_chars` bytes (at a UTF-8 character boundary) followed by
 /// "... (N bytes)" when longer: a 100 MB header line is not echoed whole.
 std::string excerpt(std::string_view text, std::size_t max_chars = 80);

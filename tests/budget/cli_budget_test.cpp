@@ -138,7 +138,7 @@ TEST(CliBudget, BadInputExitsTwoWithTheReason) {
   expect_bad({"budget", ok.path(), "--sweep", "latitude"}, "needs an earth_field taken from a geomagnetic model");
   TempFile plain(example_with(""), "plain.json");
   expect_bad({"budget", plain.path(), "--monte-carlo", "10"}, "needs a 'sigma' block");
-  expect_bad({"budget", "/nonexistent/budget.json"}, "cannot open file");
+  expect_bad({"budget", "/nonexistent/budget.json"}, "cannot open /nonexistent/budget.json: No such file or directory");
 }
 
 // Issue 15 item 4: sigmas near 1e155 overflowed the propagation (inf, then "internal error", or -nan with
