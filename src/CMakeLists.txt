@@ -51,6 +51,7 @@ add_subdirectory(geomag)
 add_subdirectory(calibration)
 add_subdirectory(pipeline)
 add_subdirectory(budget)
+add_subdirectory(ahrs)
 
 # Every public header belongs to exactly one layer (or is the umbrella header).
 file(GLOB_RECURSE all_headers RELATIVE ${PROJECT_SOURCE_DIR}/include/maghead ${PROJECT_SOURCE_DIR}/include/maghead/*.hpp)

@@ -52,6 +52,7 @@ int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
     register_heading_command(app, ctx);
     register_budget_command(app, ctx);
     register_calibrate_command(app, ctx);
+    register_ahrs_command(app, ctx);
 
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments in reverse order
     try {
