@@ -22,7 +22,8 @@ from . import _maghead as _core
 __all__ = [
     "__version__", "InputError", "CalibrationRefused", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
-    "budget_samples", "decimal_year", "HeadingPipeline",
+    "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
+    "ahrs_flag_names",
 ]
 
 __version__: str = _core.__version__
@@ -664,3 +665,276 @@ class HeadingPipeline:
         """The check references now (field_norm in the data's unit, dip_deg, gravity) and their sources."""
         f, d, g = self._p.references()
         return {"field_norm": f, "dip_deg": d, "gravity": g, "sources": dict(self._sources)}
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# AHRS (gyro-aided attitude and heading, the ``maghead ahrs`` filter)
+
+#: Flag bits of :func:`ahrs`'s ``flags`` array, by name (as in the ``maghead ahrs`` CLI's ``flags`` column).
+AHRS_FLAGS: dict = dict(_core.AHRS_FLAGS)
+#: The filter's tuning parameters (keyword arguments of :func:`ahrs` and :class:`Ahrs`) with their defaults; units
+#: in the names (docs/ahrs.md explains each).
+AHRS_PARAMS: dict = dict(_core.AHRS_DEFAULT_PARAMS)
+
+_AHRS_OPTIONS = {"calibration", "declination_deg", "lat_deg", "lon_deg", "height_km", "date", "model",
+                 "extrapolate", "sensor_axes", "gyro_unit", "field_norm", "dip_deg"}
+# Rates beyond 2000 deg/s (the largest full scale of MEMS gyros) are not rad/s readings of a real motion (as the CLI).
+_MAX_RATE_RAD_S = 2000.0 * _DEG
+_STANDARD_GRAVITY = 9.80665
+
+
+def ahrs_flag_names(flags) -> list:
+    """Names of the AHRS flag bits set in one ``flags`` value (e.g. ``['init', 'rest']``), in bit order."""
+    f = int(flags)
+    return [name for name, bit in AHRS_FLAGS.items() if f & bit]
+
+
+class _AhrsConfig:
+    """The settings shared by ahrs() and Ahrs: calibration, declination/reference, axes, units, parameters."""
+
+    def __init__(self, func, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
+                 date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z", gyro_unit="rad/s",
+                 field_norm=None, dip_deg=None, params=None):
+        params = params or {}
+        unknown = sorted(set(params) - set(AHRS_PARAMS))
+        if unknown:
+            raise InputError(f"{func}: unknown keyword argument(s) {', '.join(unknown)} (options: "
+                             f"{', '.join(sorted(_AHRS_OPTIONS))}; filter parameters: see maghead.AHRS_PARAMS)")
+        self.params = {k: _scalar(k, v) for k, v in params.items()}
+        if gyro_unit == "rad/s":
+            self.gyro_scale = 1.0
+        elif gyro_unit == "deg/s":
+            self.gyro_scale = _DEG
+        else:
+            raise InputError(f"gyro_unit {gyro_unit!r}: use 'rad/s' or 'deg/s'")
+        self.gyro_unit = gyro_unit
+        cal = _calibration_of(calibration)
+        self.cal = cal
+        self.b, self.W = (_ZERO3, _EYE3) if cal is None else (cal.hard_iron, cal.soft_iron)
+        # References as the CLI: F from the calibration's field_magnitude, dip (and declination) from the model.
+        self.field_norm = None if cal is None else cal.field_magnitude
+        self.dip_rad = None
+        self.declination_rad = 0.0
+        self.declination_source = "none (true heading = magnetic heading)"
+        if declination_deg is not None:
+            if lat_deg is not None or lon_deg is not None or date is not None:
+                raise InputError("give either declination_deg or lat_deg/lon_deg/date, not both")
+            self.declination_rad = _scalar("declination_deg", declination_deg) * _DEG
+            self.declination_source = "declination_deg"
+        elif lat_deg is not None or lon_deg is not None or date is not None:
+            if lat_deg is None or lon_deg is None or date is None:
+                raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
+            for name, v in (("lat_deg", lat_deg), ("lon_deg", lon_deg), ("height_km", height_km)):
+                if _np.ndim(v) != 0:
+                    raise InputError(f"{name}: the AHRS takes one position (one value)")
+            f = field(_scalar("lat_deg", lat_deg), _scalar("lon_deg", lon_deg), _scalar("height_km", height_km),
+                      date=date, model=model, extrapolate=extrapolate)
+            if _np.ndim(f["D_deg"]) != 0:
+                raise InputError("date: the AHRS takes one date")
+            self.declination_rad = float(f["D_deg"]) * _DEG
+            self.dip_rad = float(f["I_deg"]) * _DEG
+            self.declination_source = f"model {model}"
+        if field_norm is not None:
+            self.field_norm = _scalar("field_norm", field_norm, positive=True)
+        if dip_deg is not None:
+            self.dip_rad = _scalar("dip_deg", dip_deg) * _DEG
+        if not isinstance(sensor_axes, str):
+            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
+        self.sensor_axes = sensor_axes
+        self.acc_scale = None  # m/s^2 (1) or g (9.80665), detected on the first sample as the CLI does
+        self.cal_checked = False
+
+    def core(self):
+        return _core.Ahrs(self.b, self.W, self.sensor_axes, self.declination_rad, self.field_norm, self.dip_rad,
+                          self.params)
+
+    def arrays(self, gyr, acc, mag, n_expected=None):
+        """gyr (rad/s), acc (m/s^2), mag as float64 (N, 3) (converted only when the unit needs it), checked."""
+        g = _array("gyr", gyr, 2, 3)
+        a = _array("acc", acc, 2, 3)
+        m = None if mag is None else _array("mag", mag, 2, 3)
+        if len(a) != len(g):
+            raise InputError(f"acc: {len(a)} rows, gyr has {len(g)}")
+        if m is not None and len(m) != len(g):
+            raise InputError(f"mag: {len(m)} rows, gyr has {len(g)}")
+        if len(g) == 0:
+            return g, a, m
+        if self.gyro_scale != 1.0:
+            g = g * self.gyro_scale
+        with _np.errstate(invalid="ignore"):
+            big = _np.abs(g).max(axis=1) > _MAX_RATE_RAD_S
+        if big.any():
+            i = int(_np.argmax(big))
+            hint = ("is the gyro in deg/s? use gyro_unit='deg/s'" if self.gyro_unit == "rad/s"
+                    else "check the gyro columns and unit")
+            raise InputError(f"gyr: row {i}: gyro rate {_np.abs(g[i]).max():.17g} rad/s is implausible "
+                             f"(above 2000 deg/s = 34.9 rad/s): {hint}")
+        if self.acc_scale is None:
+            n0 = float(_np.linalg.norm(a[0]))
+            if not _np.isfinite(n0):
+                raise InputError("acc: row 0: not a finite number")
+            self.acc_scale = 1.0 if n0 > 3.0 else _STANDARD_GRAVITY
+        if self.acc_scale != 1.0:
+            a = a * self.acc_scale
+        if not self.cal_checked and m is not None and self.cal is not None and self.cal.field_magnitude:
+            have = ~_np.isnan(m).all(axis=1)
+            if have.any():
+                self.cal_checked = True
+                i = int(_np.argmax(have))
+                F = float(self.cal.field_magnitude)
+                nrm = float(_np.linalg.norm(self.cal.apply(m[i:i + 1])[0]))
+                if not (0.5 * F < nrm < 2.0 * F):
+                    raise InputError(f"mag: row {i}: the calibration does not fit the data: calibrated |m| = "
+                                     f"{nrm:.3f} against its field_magnitude {F:.3f} (another sensor, unit or file?)")
+        return g, a, m
+
+
+def _dt_of(n, t_s, rate_hz, t_prev):
+    """Per-sample dt (N,) from t_s (s, strictly increasing) or rate_hz; dt[0] from t_prev (None: first sample)."""
+    if t_s is not None:
+        t = _array("t_s", t_s, 1)
+        if len(t) != n:
+            raise InputError(f"t_s: {len(t)} values, gyr has {n} rows")
+        if n and not _np.isfinite(t).all():
+            raise InputError(f"t_s: row {int(_np.argmax(~_np.isfinite(t)))}: not a finite number")
+        dt = _np.empty(n)
+        if n:
+            dt[0] = 0.0 if t_prev is None else t[0] - t_prev
+            dt[1:] = _np.diff(t)
+            bad = dt <= 0.0
+            if t_prev is None:
+                bad[0] = False
+            if bad.any():
+                i = int(_np.argmax(bad))
+                prev = t[i - 1] if i > 0 else t_prev
+                raise InputError(f"t_s: row {i}: t_s = {t[i]!r} does not increase (previous {prev!r})")
+        return dt, (float(t[-1]) if n else t_prev)
+    if rate_hz is None:
+        raise InputError("give the sample times t_s (N,) or the sample rate rate_hz")
+    dt = _np.full(n, 1.0 / rate_hz)
+    return dt, None
+
+
+_AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_heading_deg, true_heading_deg ([0, 360)),
+    declination_deg, heading_sigma_deg and inclination_sigma_deg (1-sigma, deg), q (N, 4): Hamilton, scalar first,
+    q_w >= 0, rotating body FRD vectors into NED with true north (v_n = q v_b q*), gyro_bias_x_rad_s ..
+    gyro_bias_z_rad_s (rad/s, body axes), flags (uint32, bits named by :data:`AHRS_FLAGS`); t_s first when given."""
+
+
+def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None,
+         lon_deg=None, height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
+         gyro_unit="rad/s", field_norm=None, dip_deg=None, smooth=False, **params) -> dict:
+    """Attitude and heading through motion (the ``maghead ahrs`` filter) for every sample of a recording.
+
+    gyr: (N, 3) angular rate, sensor axes, rad/s (or gyro_unit="deg/s"); acc: (N, 3) specific force, sensor axes,
+    m/s^2 or g (detected from the first row, as the CLI); mag: (N, 3) magnetometer, sensor axes, any one unit, a row
+    of three NaN = no magnetometer sample at that time (the CLI's empty cells), or None. t_s: (N,) sample times, s,
+    strictly increasing; or rate_hz (Hz). calibration: a Calibration, dict or file (sensor axes, the data's unit).
+    sensor_axes: the sensor axis along body forward, right, down (e.g. "x,-y,-z"). Declination: declination_deg
+    (deg, + east) or lat_deg/lon_deg/height_km/date (one position) from ``model``, which also gives the dip
+    reference; the field-norm reference is the calibration's field_magnitude (field_norm, dip_deg override both;
+    otherwise they are learned over the first seconds). smooth: offline forward filter and backward pass over the
+    whole recording; else causal (row i depends on rows <= i only). Further keyword arguments: the filter's
+    parameters, by the names of :data:`AHRS_PARAMS`.
+
+    Returns a dict of arrays (the CLI's output columns): """
+    cfg = _AhrsConfig("ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model, extrapolate,
+                      sensor_axes, gyro_unit, field_norm, dip_deg, params)
+    if rate_hz is not None:
+        rate_hz = _scalar("rate_hz", rate_hz, positive=True)
+    g, a, m = cfg.arrays(gyr, acc, mag)
+    dt, _ = _dt_of(len(g), t_s, rate_hz, None)
+    out = {}
+    if t_s is not None:
+        out["t_s"] = _array("t_s", t_s, 1)
+    if smooth:
+        _core.ahrs_smooth(out, g, a, m, dt, cfg.b, cfg.W, cfg.sensor_axes, cfg.declination_rad, cfg.field_norm,
+                          cfg.dip_rad, cfg.params)
+    else:
+        cfg.core().update_batch(out, g, a, m, dt)
+    return out
+
+
+ahrs.__doc__ += _AHRS_DOC_COLUMNS
+
+
+class Ahrs:
+    """The AHRS as a stream (a real-time loop): one sample or a batch at a time, the filter's state kept between
+    calls; the same numbers as :func:`ahrs` (causal) on the concatenated samples.
+
+    Takes the keyword arguments of :func:`ahrs` except the data and ``smooth`` (rate_hz: the default sample
+    interval when no time is given to update). ``update(gyr, acc, mag=None, *, t_s=None, dt_s=None)``: one sample
+    (3 values each; mag None or three NaN = no magnetometer sample), the time as t_s (s, increasing), dt_s (s since
+    the previous sample) or 1 / rate_hz; returns a dict of floats (q a (4,) array, flags an int).
+    ``update_batch(gyr, acc, mag=None, *, t_s=None)``: (N, 3) arrays, returns the dict of arrays of :func:`ahrs`.
+    ``set_declination_deg(d)`` changes the declination from the next sample; ``reset()`` re-initialises.
+    """
+
+    def __init__(self, *, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None,
+                 height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
+                 gyro_unit="rad/s", field_norm=None, dip_deg=None, **params):
+        self._cfg = _AhrsConfig("Ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model,
+                                extrapolate, sensor_axes, gyro_unit, field_norm, dip_deg, params)
+        self._rate = None if rate_hz is None else _scalar("rate_hz", rate_hz, positive=True)
+        self._f = self._cfg.core()
+        self._t_prev = None
+
+    def update(self, gyr, acc, mag=None, *, t_s=None, dt_s=None) -> dict:
+        """One sample; see the class docstring."""
+        def one(name, x):
+            v = _array(name, x)
+            if v.shape != (3,):
+                raise InputError(f"{name}: expected 3 values, got shape {v.shape}")
+            return v.reshape(1, 3)
+
+        g, a, m = self._cfg.arrays(one("gyr", gyr), one("acc", acc), None if mag is None else one("mag", mag))
+        if t_s is not None and dt_s is not None:
+            raise InputError("update: give t_s or dt_s, not both")
+        if t_s is not None:
+            t = _scalar("t_s", t_s)
+            dt = 0.0 if self._t_prev is None else t - self._t_prev
+            if self._t_prev is not None and not dt > 0:
+                raise InputError(f"t_s: t_s = {t!r} does not increase (previous {self._t_prev!r})")
+            self._t_prev = t
+        elif dt_s is not None:
+            dt = _scalar("dt_s", dt_s, positive=True)
+        elif self._rate is not None:
+            dt = 1.0 / self._rate
+        elif not self._f.initialized():
+            dt = 0.0  # the first sample's dt is not used
+        else:
+            raise InputError("update: give t_s or dt_s (or rate_hz when constructing Ahrs)")
+        return self._f.update(g[0], a[0], None if m is None else m[0], dt)
+
+    def update_batch(self, gyr, acc, mag=None, *, t_s=None) -> dict:
+        """(N, 3) arrays in order, continuing the stream; returns the dict of arrays of :func:`ahrs`."""
+        g, a, m = self._cfg.arrays(gyr, acc, mag)
+        if t_s is None and self._rate is None:
+            raise InputError("update_batch: give t_s (N,) (or rate_hz when constructing Ahrs)")
+        dt, t_last = _dt_of(len(g), t_s, self._rate, self._t_prev if t_s is not None else None)
+        if t_s is None and len(g) and not self._f.initialized():
+            dt[0] = 0.0
+        out = {}
+        if t_s is not None:
+            out["t_s"] = _array("t_s", t_s, 1)
+        self._f.update_batch(out, g, a, m, dt)
+        if t_s is not None:
+            self._t_prev = t_last
+        return out
+
+    def set_declination_deg(self, declination_deg: float) -> None:
+        """Declination (deg, + east) from the next sample."""
+        self._f.set_declination_rad(_scalar("declination_deg", declination_deg) * _DEG)
+
+    def reset(self) -> None:
+        """Back to the uninitialised state: the next sample initialises (levelling + compass)."""
+        self._f.reset()
+        self._t_prev = None
+
+    @property
+    def references(self) -> dict:
+        """The magnetic references now (field_norm in the data's unit, dip_deg; 0 until known) and the estimated
+        hard-iron change (body axes, the data's unit)."""
+        f, d, x, y, z = self._f.references()
+        return {"field_norm": f, "dip_deg": d, "hard_iron_change": _np.array([x, y, z]),
+                "declination": self._cfg.declination_source}

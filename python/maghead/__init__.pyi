@@ -109,3 +109,35 @@ class HeadingPipeline:
     def set_declination_deg(self, declination_deg: float) -> None: ...
     @property
     def references(self) -> dict[str, Any]: ...
+
+AHRS_FLAGS: dict[str, int]
+AHRS_PARAMS: dict[str, float]
+def ahrs_flag_names(flags: int) -> list[str]: ...
+
+def ahrs(gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s: Optional[ArrayLike] = ...,
+         rate_hz: Optional[float] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
+         declination_deg: Optional[float] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
+         height_km: float = ..., date: Optional[DateLike] = ..., model: str = ..., extrapolate: bool = ...,
+         sensor_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ..., field_norm: Optional[float] = ...,
+         dip_deg: Optional[float] = ..., smooth: bool = ..., **params: float) -> dict[str, np.ndarray]:
+    """gyr (N, 3) rad/s (or deg/s), acc (N, 3) m/s^2 or g, mag (N, 3) any unit (NaN row = no sample), sensor axes;
+    t_s (N,) s or rate_hz. Returns (N,) roll_deg, pitch_deg, magnetic_heading_deg, true_heading_deg,
+    declination_deg, heading_sigma_deg, inclination_sigma_deg, gyro_bias_{x,y,z}_rad_s (body), flags (uint32, bits
+    in AHRS_FLAGS), q (N, 4) Hamilton scalar-first body FRD -> NED (true north), q_w >= 0; t_s when given."""
+
+class Ahrs:
+    """The AHRS as a stream (state kept between calls); the same numbers as ahrs() on the concatenated samples."""
+    def __init__(self, *, rate_hz: Optional[float] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
+                 declination_deg: Optional[float] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
+                 height_km: float = ..., date: Optional[DateLike] = ..., model: str = ..., extrapolate: bool = ...,
+                 sensor_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ..., field_norm: Optional[float] = ...,
+                 dip_deg: Optional[float] = ..., **params: float) -> None: ...
+    def update(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s: Optional[float] = ...,
+               dt_s: Optional[float] = ...) -> dict[str, Any]:
+        """One sample (3 values each); the columns of ahrs() as floats, q a (4,) array, flags an int."""
+    def update_batch(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *,
+                     t_s: Optional[ArrayLike] = ...) -> dict[str, np.ndarray]: ...
+    def set_declination_deg(self, declination_deg: float) -> None: ...
+    def reset(self) -> None: ...
+    @property
+    def references(self) -> dict[str, Any]: ...

@@ -352,8 +352,9 @@ def ahrs(result, *, t_s=None, reference=None, title="AHRS") -> Figure:
     ax = axs[3]
     flags = np.asarray(c["flags"])
     if flags.dtype.kind in "iu":
-        names = sorted({n for v in np.unique(flags) for n in maghead.flag_names(v)})
-        masks = _flag_masks(flags, {k: maghead.FLAGS[k] for k in names})
+        # maghead.ahrs's uint32 flags: the AHRS bits (not the heading pipeline's FLAGS)
+        names = sorted({n for v in np.unique(flags) for n in maghead.ahrs_flag_names(v)})
+        masks = _flag_masks(flags, {k: maghead.AHRS_FLAGS[k] for k in names})
     else:
         names = sorted({p for v in np.unique(flags.astype(str)) for p in v.split("|") if p})
         masks = _flag_masks(flags, {k: 0 for k in names})

@@ -88,4 +88,5 @@ PYBIND11_MODULE(_maghead, m) {
   bind_field(m);
   bind_heading(m);
   bind_models(m);
+  bind_ahrs(m);
 }

@@ -1,0 +1,319 @@
+// maghead._maghead.Ahrs / ahrs_smooth: the AHRS (maghead/ahrs.hpp) over numpy arrays. Gyro rad/s, specific force
+// m/s^2, magnetometer any unit (a row of three NaN = no magnetometer sample), all in sensor axes; dt per sample.
+// The Python package (maghead/__init__.py) converts times, units and declinations and checks the arguments; this
+// file checks shapes and values again (it is reachable directly) and runs the filter with the GIL released.
+#include <fmt/format.h>
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common.hpp"
+#include "maghead/ahrs.hpp"
+#include "maghead/axes.hpp"
+#include "maghead/conventions.hpp"
+#include "maghead/error.hpp"
+
+namespace maghead::python {
+
+namespace {
+
+// Largest magnitude accepted for a sensor value (as the CLIs).
+constexpr double kMaxSensorValue = 1e150;
+
+// The AhrsParams fields by their C++ (and Python keyword) names.
+struct ParamField {
+  const char* name;
+  double AhrsParams::*member;
+};
+constexpr std::array<ParamField, 34> kParams = {{
+    {"gyro_noise_rad_s_sqrt_hz", &AhrsParams::gyro_noise_rad_s_sqrt_hz},
+    {"gyro_bias_rw_rad_s2_sqrt_hz", &AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
+    {"gyro_bias_sigma0_rad_s", &AhrsParams::gyro_bias_sigma0_rad_s},
+    {"gyro_scale_sigma", &AhrsParams::gyro_scale_sigma},
+    {"gyro_scale_tau_s", &AhrsParams::gyro_scale_tau_s},
+    {"acc_tau_s", &AhrsParams::acc_tau_s},
+    {"acc_sigma_rad", &AhrsParams::acc_sigma_rad},
+    {"acc_lin_gain", &AhrsParams::acc_lin_gain},
+    {"acc_rate_gain_s", &AhrsParams::acc_rate_gain_s},
+    {"acc_reject_rel", &AhrsParams::acc_reject_rel},
+    {"gravity_m_s2", &AhrsParams::gravity_m_s2},
+    {"mag_heading_sigma_rad", &AhrsParams::mag_heading_sigma_rad},
+    {"mag_corr_time_s", &AhrsParams::mag_corr_time_s},
+    {"mag_vector_sigma_rel", &AhrsParams::mag_vector_sigma_rel},
+    {"mag_norm_tol", &AhrsParams::mag_norm_tol},
+    {"mag_dip_tol_rad", &AhrsParams::mag_dip_tol_rad},
+    {"mag_new_field_s", &AhrsParams::mag_new_field_s},
+    {"mag_iron_rw_rel", &AhrsParams::mag_iron_rw_rel},
+    {"mag_iron_open_rel", &AhrsParams::mag_iron_open_rel},
+    {"mag_iron_rotation_rad", &AhrsParams::mag_iron_rotation_rad},
+    {"mag_iron_open_after_s", &AhrsParams::mag_iron_open_after_s},
+    {"mag_bias_gain", &AhrsParams::mag_bias_gain},
+    {"mag_lag_s", &AhrsParams::mag_lag_s},
+    {"mag_iron_observable_rel", &AhrsParams::mag_iron_observable_rel},
+    {"mag_reference_time_s", &AhrsParams::mag_reference_time_s},
+    {"rest_gyro_rad_s", &AhrsParams::rest_gyro_rad_s},
+    {"rest_acc_m_s2", &AhrsParams::rest_acc_m_s2},
+    {"rest_time_s", &AhrsParams::rest_time_s},
+    {"rest_filter_tau_s", &AhrsParams::rest_filter_tau_s},
+    {"init_tilt_sigma_rad", &AhrsParams::init_tilt_sigma_rad},
+    {"init_heading_sigma_rad", &AhrsParams::init_heading_sigma_rad},
+    {"init_time_s", &AhrsParams::init_time_s},
+    {"max_dt_s", &AhrsParams::max_dt_s},
+    {"update_interval_s", &AhrsParams::update_interval_s},
+}};
+
+py::dict default_params() {
+  const AhrsParams p;
+  py::dict d;
+  for (const ParamField& f : kParams) d[py::str(f.name)] = p.*f.member;
+  return d;
+}
+
+AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                           double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
+                           const py::dict& params) {
+  if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("calibration: hard_iron must have shape (3,)");
+  if (W.ndim() != 2 || W.shape(0) != 3 || W.shape(1) != 3)
+    throw InputError("calibration: soft_iron must have shape (3, 3)");
+  AhrsSettings s;
+  for (int i = 0; i < 3; ++i) {
+    s.calibration.hard_iron_b(i) = hard_iron.data()[i];
+    for (int k = 0; k < 3; ++k) s.calibration.W(i, k) = W.data()[3 * i + k];
+  }
+  if (!s.calibration.hard_iron_b.allFinite()) throw InputError("calibration: hard_iron is not finite");
+  if (!s.calibration.W.allFinite()) throw InputError("calibration: soft_iron is not finite");
+  s.axes = parse_sensor_axes(sensor_axes);
+  if (!std::isfinite(declination_rad)) throw InputError("declination_deg: must be finite");
+  s.declination_rad = declination_rad;
+  if (field_norm && !(std::isfinite(*field_norm) && *field_norm > 0.0))
+    throw InputError("field_norm: must be a finite number > 0");
+  if (dip_rad && !std::isfinite(*dip_rad)) throw InputError("dip_deg: must be finite");
+  s.reference.field_norm = field_norm;
+  s.reference.dip_rad = dip_rad;
+  for (const auto& item : params) {
+    const auto key = item.first.cast<std::string>();
+    const ParamField* found = nullptr;
+    for (const ParamField& f : kParams)
+      if (key == f.name) found = &f;
+    if (found == nullptr) throw InputError(fmt::format("ahrs: unknown parameter '{}'", key));
+    s.params.*(found->member) = item.second.cast<double>();
+  }
+  return s;  // AhrsFilter's constructor validates the values (InputError naming the parameter)
+}
+
+// Checks gyr, acc (N, 3), mag (N, 3) or None, dt (N,); fills samples. Rows of mag that are all NaN have no
+// magnetometer sample; a partly NaN row, or a non-finite gyro/accelerometer value, is an InputError naming it.
+std::vector<AhrsSample> read_samples(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag,
+                                     const F64Array& dt, bool first_dt_used) {
+  const std::size_t n = rows_of_n3(gyr, "gyr");
+  if (rows_of_n3(acc, "acc") != n) throw InputError(fmt::format("acc: {} rows, gyr has {}", acc.shape(0), n));
+  if (mag && rows_of_n3(*mag, "mag") != n) throw InputError(fmt::format("mag: {} rows, gyr has {}", mag->shape(0), n));
+  if (length_of_n(dt, "dt_s") != n) throw InputError(fmt::format("t_s: {} values, gyr has {} rows", dt.shape(0), n));
+  std::vector<AhrsSample> in(n);
+  const Vec3* g = as_vec3(gyr);
+  const Vec3* a = as_vec3(acc);
+  const Vec3* m = mag ? as_vec3(*mag) : nullptr;
+  const double* d = dt.data();
+  const auto ok = [](const Vec3& v) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSensorValue; };
+  std::string problem;
+  {
+    const py::gil_scoped_release release;
+    for (std::size_t i = 0; i < n && problem.empty(); ++i) {
+      AhrsSample& s = in[i];
+      s.gyr_s = g[i];
+      s.acc_s = a[i];
+      s.dt_s = d[i];
+      if (!ok(s.gyr_s)) {
+        problem = fmt::format("gyr: row {}: not a finite number (or too large)", i);
+      } else if (!ok(s.acc_s)) {
+        problem = fmt::format("acc: row {}: not a finite number (or too large)", i);
+      } else if ((i > 0 || first_dt_used) && !(std::isfinite(s.dt_s) && s.dt_s > 0.0)) {
+        problem = fmt::format("t_s: row {}: the time does not increase (dt = {})", i, s.dt_s);
+      } else if (m == nullptr) {
+        s.has_mag = false;
+      } else if (m[i].array().isNaN().all()) {
+        s.has_mag = false;  // as an empty cell in the CLI: no magnetometer sample
+      } else if (!ok(m[i])) {
+        problem = fmt::format("mag: row {}: not a finite number (or too large; all three NaN = no sample)", i);
+      } else {
+        s.mag_s = m[i];
+      }
+    }
+  }
+  if (!problem.empty()) throw InputError(problem);
+  return in;
+}
+
+// The outputs as the CLI's columns (degrees at the edge), q as (N, 4), into out_dict.
+void write_columns(const py::dict& out_dict, const std::vector<AhrsOutput>& res) {
+  const std::size_t n = res.size();
+  constexpr std::array<const char*, 7> kDeg = {
+      "roll_deg",        "pitch_deg",         "magnetic_heading_deg", "true_heading_deg",
+      "declination_deg", "heading_sigma_deg", "inclination_sigma_deg"};
+  std::array<py::array_t<double>, 7> deg;
+  std::array<double*, 7> dp{};
+  for (std::size_t k = 0; k < deg.size(); ++k) {
+    deg[k] = new_f64(n);
+    dp[k] = deg[k].mutable_data();
+  }
+  py::array_t<double> q({static_cast<py::ssize_t>(n), py::ssize_t{4}});
+  std::array<py::array_t<double>, 3> bias{new_f64(n), new_f64(n), new_f64(n)};
+  py::array_t<std::uint32_t> flags(static_cast<py::ssize_t>(n));
+  double* qp = q.mutable_data();
+  std::array<double*, 3> bp{bias[0].mutable_data(), bias[1].mutable_data(), bias[2].mutable_data()};
+  std::uint32_t* fp = flags.mutable_data();
+  {
+    const py::gil_scoped_release release;
+    for (std::size_t i = 0; i < n; ++i) {
+      const AhrsOutput& r = res[i];
+      dp[0][i] = rad_to_deg(r.roll_rad);
+      dp[1][i] = rad_to_deg(r.pitch_rad);
+      dp[2][i] = rad_to_deg(r.magnetic_heading_rad);
+      dp[3][i] = rad_to_deg(r.true_heading_rad);
+      dp[4][i] = rad_to_deg(r.declination_rad);
+      dp[5][i] = rad_to_deg(r.heading_sigma_rad);
+      dp[6][i] = rad_to_deg(r.inclination_sigma_rad);
+      qp[4 * i + 0] = r.q_n_b.w();
+      qp[4 * i + 1] = r.q_n_b.x();
+      qp[4 * i + 2] = r.q_n_b.y();
+      qp[4 * i + 3] = r.q_n_b.z();
+      for (int k = 0; k < 3; ++k) bp[k][i] = r.gyro_bias_b(k);
+      fp[i] = r.flags;
+    }
+  }
+  for (std::size_t k = 0; k < deg.size(); ++k) out_dict[kDeg[k]] = deg[k];
+  out_dict["q"] = q;
+  out_dict["gyro_bias_x_rad_s"] = bias[0];
+  out_dict["gyro_bias_y_rad_s"] = bias[1];
+  out_dict["gyro_bias_z_rad_s"] = bias[2];
+  out_dict["flags"] = flags;
+}
+
+py::dict output_dict(const AhrsOutput& r) {
+  py::dict d;
+  d["roll_deg"] = rad_to_deg(r.roll_rad);
+  d["pitch_deg"] = rad_to_deg(r.pitch_rad);
+  d["magnetic_heading_deg"] = rad_to_deg(r.magnetic_heading_rad);
+  d["true_heading_deg"] = rad_to_deg(r.true_heading_rad);
+  d["declination_deg"] = rad_to_deg(r.declination_rad);
+  d["heading_sigma_deg"] = rad_to_deg(r.heading_sigma_rad);
+  d["inclination_sigma_deg"] = rad_to_deg(r.inclination_sigma_rad);
+  py::array_t<double> q(4);
+  double* qp = q.mutable_data();
+  qp[0] = r.q_n_b.w();
+  qp[1] = r.q_n_b.x();
+  qp[2] = r.q_n_b.y();
+  qp[3] = r.q_n_b.z();
+  d["q"] = q;
+  d["gyro_bias_x_rad_s"] = r.gyro_bias_b.x();
+  d["gyro_bias_y_rad_s"] = r.gyro_bias_b.y();
+  d["gyro_bias_z_rad_s"] = r.gyro_bias_b.z();
+  d["flags"] = r.flags;
+  return d;
+}
+
+// maghead.Ahrs: the causal filter, one sample or a batch at a time, its state kept between calls.
+class Streaming {
+ public:
+  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, double declination_rad,
+            std::optional<double> field_norm, std::optional<double> dip_rad, const py::dict& params)
+      : filter_(make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params)) {}
+
+  void update_batch(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
+                    const std::optional<F64Array>& mag, const F64Array& dt) {
+    const std::vector<AhrsSample> in = read_samples(gyr, acc, mag, dt, filter_.get_state().initialized);
+    std::vector<AhrsOutput> res(in.size());
+    {
+      const py::gil_scoped_release release;
+      filter_.update(in, res);
+    }
+    write_columns(out_dict, res);
+  }
+
+  py::dict update(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag, double dt) {
+    const auto three = [](const F64Array& a, const char* name) {
+      if (a.size() != 3) throw InputError(fmt::format("{}: expected 3 values, got {}", name, a.size()));
+      const Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
+      if (!(v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSensorValue))
+        throw InputError(fmt::format("{}: not a finite number (or too large)", name));
+      return v;
+    };
+    AhrsSample s;
+    s.gyr_s = three(gyr, "gyr");
+    s.acc_s = three(acc, "acc");
+    s.has_mag = false;
+    if (mag) {
+      if (mag->size() != 3) throw InputError(fmt::format("mag: expected 3 values, got {}", mag->size()));
+      const Vec3 v(mag->data()[0], mag->data()[1], mag->data()[2]);
+      if (!v.array().isNaN().all()) {
+        s.mag_s = three(*mag, "mag");
+        s.has_mag = true;
+      }
+    }
+    if (filter_.get_state().initialized && !(std::isfinite(dt) && dt > 0.0))
+      throw InputError(fmt::format("dt_s: the time does not increase (dt = {})", dt));
+    s.dt_s = dt;
+    return output_dict(filter_.update(s));
+  }
+
+  bool initialized() const { return filter_.get_state().initialized; }
+  void set_declination_rad(double d) {
+    if (!std::isfinite(d)) throw InputError("declination_deg: must be finite");
+    filter_.set_declination_rad(d);
+  }
+  void reset() { filter_.reset(); }
+  py::tuple references() const {
+    const AhrsState& st = filter_.get_state();
+    return py::make_tuple(st.field_ref, rad_to_deg(st.dip_ref), st.iron_b.x(), st.iron_b.y(), st.iron_b.z());
+  }
+
+ private:
+  AhrsFilter filter_;
+};
+
+// maghead.ahrs(..., smooth=True): the two-filter smoother over the whole recording.
+void ahrs_smooth(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag,
+                 const F64Array& dt, const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                 double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
+                 const py::dict& params) {
+  const AhrsSettings s = make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params);
+  { const AhrsFilter check(s); }  // validates the settings (InputError naming the parameter)
+  const std::vector<AhrsSample> in = read_samples(gyr, acc, mag, dt, false);
+  std::vector<AhrsOutput> res(in.size());
+  if (!in.empty()) {
+    const py::gil_scoped_release release;
+    smooth_ahrs(s, in, res);
+  }
+  write_columns(out_dict, res);
+}
+
+}  // namespace
+
+void bind_ahrs(py::module_& m) {
+  py::dict flags;
+  for (int i = 0; i < kAhrsFlagCount; ++i) flags[py::str(ahrs_flag_name(i))] = 1u << i;
+  m.attr("AHRS_FLAGS") = flags;
+  m.attr("AHRS_DEFAULT_PARAMS") = default_params();
+  m.def("ahrs_smooth", &ahrs_smooth, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
+        py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
+        py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"));
+  py::class_<Streaming>(m, "Ahrs")
+      .def(py::init<const F64Array&, const F64Array&, const std::string&, double, std::optional<double>,
+                    std::optional<double>, const py::dict&>(),
+           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
+           py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"))
+      .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"))
+      .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"),
+           py::arg("dt"))
+      .def("initialized", &Streaming::initialized)
+      .def("set_declination_rad", &Streaming::set_declination_rad, py::arg("declination_rad"))
+      .def("reset", &Streaming::reset)
+      .def("references", &Streaming::references);
+}
+
+}  // namespace maghead::python

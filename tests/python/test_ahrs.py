@@ -1,0 +1,317 @@
+"""maghead.ahrs / maghead.Ahrs: the AHRS on numpy arrays, against trajectories simulated from known truth (numpy
+only, simulate.py), the streaming object against the batch call, causality, and the CLI on the same CSV."""
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import maghead
+from simulate import angle_diff_deg, dcm_body_from_nav, field_ned
+
+CLI = os.environ.get("MAGHEAD_CLI", "")
+G = 9.80665
+
+# Example 6.1's Earth field (Groves): B_E = 45 uT, declination 10 deg, dip 40 deg.
+F_uT, D_deg, I_deg = 45.0, 10.0, 40.0
+M_N = field_ned(F_uT, D_deg, I_deg)
+RATE_HZ = 100.0
+BIAS = np.array([0.002, -0.003, 0.005])  # rad/s: a MEMS turn-on bias (0.1 to 0.3 deg/s), within the filter's prior
+
+# The level is learned from the accelerometer, whose quiet direction noise the filter assumes to be acc_sigma_rad
+# = 0.01 rad (0.57 deg): once converged the tilt must be within that one-reading noise.
+kTiltTol_deg = np.degrees(maghead.AHRS_PARAMS["acc_sigma_rad"])
+# The bias is learned to 80 % of the smallest injected component (0.002 rad/s).
+kBiasTol_rad_s = 0.2 * 0.002
+# A tilt error delta shows in the magnetic heading as up to delta tan(dip) (Groves 6.1.3); a residual yaw-bias error
+# integrates over the magnetometer's correlation time mag_corr_time_s before the magnetometer corrects it.
+kHeadingTol_deg = kTiltTol_deg * np.tan(np.radians(I_deg)) + np.degrees(
+    kBiasTol_rad_s * maghead.AHRS_PARAMS["mag_corr_time_s"])
+kConvergedAfter_s = 20.0  # "converging within a few seconds" for the level; the bias needs some turning first
+# The horizontal bias components show only through the tilt they cause, seen through the accelerometer's low-pass
+# (acc_tau_s = 3 s) while the turn modulates them: they are learned later than the vertical one (magnetometer).
+kHorizontalBiasAfter_s = 40.0
+
+
+def turn(seconds=60.0, rate_deg_s=10.0, yaw0_deg=30.0):
+    """A level constant-rate yaw turn: gyro (with BIAS), specific force and field (error-free), times, true yaw."""
+    n = int(seconds * RATE_HZ)
+    t = np.arange(n) / RATE_HZ
+    r = np.radians(rate_deg_s)
+    yaw = np.radians(yaw0_deg) + r * t
+    C = dcm_body_from_nav(np.zeros(n), np.zeros(n), yaw)
+    gyr = np.tile([0.0, 0.0, r], (n, 1)) + BIAS  # level turn about down: w_b = (0, 0, psi_dot)
+    acc = np.tile([0.0, 0.0, -G], (n, 1))  # no linear acceleration at the sensor
+    return gyr, acc, C @ M_N, t, np.degrees(yaw)
+
+
+def bias_of(o):
+    return np.c_[o["gyro_bias_x_rad_s"], o["gyro_bias_y_rad_s"], o["gyro_bias_z_rad_s"]]
+
+
+def quat_rotate(q, v):
+    """v_n = q v_b q* for Hamilton scalar-first quaternions q (N, 4), vectors v (N, 3)."""
+    w, u = q[:, :1], q[:, 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+@pytest.fixture(scope="module")
+def turning():
+    gyr, acc, mag, t, yaw = turn()
+    return gyr, acc, mag, t, yaw, maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg)
+
+
+def test_turn_heading_and_bias_converge(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    assert set(o) == {"t_s", "roll_deg", "pitch_deg", "magnetic_heading_deg", "true_heading_deg", "declination_deg",
+                      "heading_sigma_deg", "inclination_sigma_deg", "q", "gyro_bias_x_rad_s", "gyro_bias_y_rad_s",
+                      "gyro_bias_z_rad_s", "flags"}
+    assert o["q"].shape == (len(t), 4) and o["flags"].dtype == np.uint32
+    late = t >= kConvergedAfter_s
+    err = angle_diff_deg(o["true_heading_deg"], yaw)
+    assert np.abs(err[late]).max() < kHeadingTol_deg
+    assert np.abs(o["roll_deg"][late]).max() < kTiltTol_deg
+    assert np.abs(o["pitch_deg"][late]).max() < kTiltTol_deg
+    assert np.abs(bias_of(o)[late, 2] - BIAS[2]).max() < kBiasTol_rad_s
+    assert np.abs(bias_of(o)[t >= kHorizontalBiasAfter_s, :2] - BIAS[:2]).max() < kBiasTol_rad_s
+    # The declination is added: true = magnetic + D.
+    np.testing.assert_allclose(angle_diff_deg(o["true_heading_deg"], o["magnetic_heading_deg"]), D_deg, atol=1e-9)
+    # Honest sigma: every error after the first seconds within 3 sigma, and the sigma shrinks as the turn goes on.
+    assert np.all(np.abs(err[t > 3.0]) < 3.0 * o["heading_sigma_deg"][t > 3.0])
+    assert o["heading_sigma_deg"][-1] < o["heading_sigma_deg"][int(5 * RATE_HZ)]
+    # The init flag only at the start (init_time_s), then no flag on this clean turn.
+    init = (o["flags"] & maghead.AHRS_FLAGS["init"]) != 0
+    assert init[0] and not init[late].any()
+    assert (o["flags"][late] == 0).all()
+
+
+def test_quaternion_convention(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    q = o["q"]
+    assert (q[:, 0] >= 0).all()
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+    # v_n = q v_b q*: the body forward axis points along the true heading, the body down axis along NED down.
+    fwd = quat_rotate(q, np.tile([1.0, 0.0, 0.0], (len(q), 1)))
+    np.testing.assert_allclose(angle_diff_deg(np.degrees(np.arctan2(fwd[:, 1], fwd[:, 0])), o["true_heading_deg"]),
+                               0.0, atol=1e-6)
+    down = quat_rotate(q, np.tile([0.0, 0.0, 1.0], (len(q), 1)))
+    tilt_deg = np.degrees(np.arccos(np.clip(down[:, 2], -1, 1)))
+    assert tilt_deg[t >= kConvergedAfter_s].max() < np.sqrt(2) * kTiltTol_deg  # roll and pitch each within the tol
+
+
+def test_rest_measures_the_bias():
+    n = int(30 * RATE_HZ)
+    gyr = np.tile(BIAS, (n, 1))
+    acc = np.tile([0.0, 0.0, -1.0], (n, 1))  # in g: detected from the first row, as the CLI does
+    m = dcm_body_from_nav(0.0, 0.0, np.radians(30.0)) @ M_N
+    o = maghead.ahrs(gyr, acc, np.tile(m, (n, 1)), rate_hz=RATE_HZ, declination_deg=D_deg)
+    rest = (o["flags"] & maghead.AHRS_FLAGS["rest"]) != 0
+    at_rest = np.arange(n) / RATE_HZ >= 10.0  # after rest_time_s and a few rest_filter_tau_s
+    assert rest[at_rest].all()
+    # At rest the gyro reads the bias itself: learned far better than in motion.
+    assert np.abs(bias_of(o)[at_rest] - BIAS).max() < 0.1 * kBiasTol_rad_s
+    assert np.abs(angle_diff_deg(o["true_heading_deg"][at_rest], 30.0)).max() < kHeadingTol_deg
+    assert np.abs(o["roll_deg"][at_rest]).max() < kTiltTol_deg and np.abs(o["pitch_deg"][at_rest]).max() < kTiltTol_deg
+
+
+def test_smooth(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    s = maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg, smooth=True)
+    assert set(s) == set(o)
+    err = angle_diff_deg(s["true_heading_deg"], yaw)
+    # The backward pass brings the converged knowledge to the start: the whole recording within the bound.
+    assert np.abs(err).max() < kHeadingTol_deg
+    assert np.abs(bias_of(s) - BIAS).max() < kBiasTol_rad_s
+
+
+def test_causal_prefix(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    k = 1234
+    p = maghead.ahrs(gyr[:k], acc[:k], mag[:k], t_s=t[:k], declination_deg=D_deg)
+    for key in o:
+        np.testing.assert_array_equal(p[key], o[key][:k], err_msg=key)
+
+
+def test_streaming_equals_batch(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    k = 700
+    # One sample at a time, with times (against the batch with times) and with the rate (against the batch with
+    # the rate: 1/rate and the differences of t differ by an ulp, which can move a measurement epoch by a sample).
+    o_rate = maghead.ahrs(gyr[:k], acc[:k], mag[:k], rate_hz=RATE_HZ, declination_deg=D_deg)
+    a, b = maghead.Ahrs(declination_deg=D_deg), maghead.Ahrs(declination_deg=D_deg, rate_hz=RATE_HZ)
+    keys = ("roll_deg", "pitch_deg", "magnetic_heading_deg", "true_heading_deg", "heading_sigma_deg",
+            "inclination_sigma_deg", "gyro_bias_x_rad_s", "gyro_bias_z_rad_s", "flags")
+    for i in range(k):
+        r = a.update(gyr[i], acc[i], mag[i], t_s=t[i])
+        rb = b.update(gyr[i], acc[i], mag[i])
+        for key in keys:
+            assert r[key] == o[key][i], (i, key)
+            assert rb[key] == o_rate[key][i], (i, key)
+        np.testing.assert_array_equal(r["q"], o["q"][i])
+        np.testing.assert_array_equal(rb["q"], o_rate["q"][i])
+    # Then batches, continuing the same state.
+    rest = a.update_batch(gyr[k:2000], acc[k:2000], mag[k:2000], t_s=t[k:2000])
+    more = a.update_batch(gyr[2000:], acc[2000:], mag[2000:], t_s=t[2000:])
+    for key in o:
+        np.testing.assert_array_equal(np.concatenate([rest[key], more[key]]), o[key][k:], err_msg=key)
+    assert a.references["field_norm"] == pytest.approx(F_uT, rel=1e-6)  # learned from the clean start
+    # The dip is measured through the estimated level while the bias is still unknown: within the tilt tolerance.
+    assert a.references["dip_deg"] == pytest.approx(I_deg, abs=kTiltTol_deg)
+
+
+def test_missing_magnetometer_samples(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    m = mag.copy()
+    m[1::5] = np.nan  # a 20 Hz magnetometer in a 100 Hz stream: rows of NaN = no sample
+    r = maghead.ahrs(gyr, acc, m, t_s=t, declination_deg=D_deg)
+    no_mag = (r["flags"] & maghead.AHRS_FLAGS["no_mag"]) != 0
+    np.testing.assert_array_equal(no_mag, np.isnan(m[:, 0]))
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[t >= kConvergedAfter_s]).max() < kHeadingTol_deg
+    # No magnetometer at all: still an attitude, the heading unreferenced (from the gyro), never NaN.
+    g = maghead.ahrs(gyr[:500], acc[:500], None, t_s=t[:500])
+    assert all(np.isfinite(v).all() for v in g.values())
+
+
+def test_sensor_axes_and_units(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    flip = np.array([1.0, -1.0, -1.0])  # an FLU sensor: body FRD = (x, -y, -z)
+    r = maghead.ahrs(np.degrees(gyr * flip), acc * flip / G, mag * flip, t_s=t, declination_deg=D_deg,
+                     sensor_axes="x,-y,-z", gyro_unit="deg/s")
+    late = t >= kConvergedAfter_s
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[late]).max() < kHeadingTol_deg
+
+
+def test_calibration_and_model(turning, examples_dir):
+    gyr, acc, mag, t, yaw, o = turning
+    # Hard and soft iron of Example 6.1 (eq. 6.9, sensor = body axes), removed by the calibration.
+    b = np.array([-1.0, -0.5, 1.0])
+    W = np.eye(3) + np.array([[0.012, -0.014, 0.006], [-0.008, 0.007, 0.017], [0.003, -0.019, -0.011]])
+    raw = b + mag @ W.T
+    cal = maghead.Calibration(b, W, F_uT)
+    r = maghead.ahrs(gyr, acc, raw, t_s=t, calibration=cal, declination_deg=D_deg)
+    late = t >= kConvergedAfter_s
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[late]).max() < kHeadingTol_deg
+    # Declination from the model at a place and date: the model's D (maghead.field) is added.
+    f = maghead.field(48.85, 2.35, 0.1, date="2026-06-21")
+    r2 = maghead.ahrs(gyr[:300], acc[:300], mag[:300], t_s=t[:300], lat_deg=48.85, lon_deg=2.35, height_km=0.1,
+                      date="2026-06-21")
+    np.testing.assert_allclose(r2["declination_deg"], float(f["D_deg"]), atol=1e-12)
+    with pytest.raises(maghead.InputError, match="calibration does not fit"):
+        maghead.ahrs(gyr, acc, raw * 1000.0, t_s=t, calibration=cal)  # nT data with a uT calibration
+
+
+def test_parameters():
+    assert maghead.AHRS_PARAMS["acc_tau_s"] == 3.0 and maghead.AHRS_PARAMS["max_dt_s"] == 0.1  # ahrs.hpp defaults
+    gyr, acc, mag, t, yaw = turn(5.0)
+    a = maghead.ahrs(gyr, acc, mag, t_s=t)
+    b = maghead.ahrs(gyr, acc, mag, t_s=t, mag_heading_sigma_rad=0.5)  # trust the magnetometer less
+    assert b["heading_sigma_deg"][-1] > a["heading_sigma_deg"][-1]
+    with pytest.raises(maghead.InputError, match="acc_tau_s"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, acc_tau_s=-1.0)
+
+
+def test_bad_input():
+    gyr, acc, mag, t, yaw = turn(2.0)
+    E = maghead.InputError
+    with pytest.raises(E, match=r"gyr: expected an array of shape \(N, 3\)"):
+        maghead.ahrs(gyr[:, :2], acc, mag, t_s=t)
+    with pytest.raises(E, match="acc: 10 rows, gyr has 200"):
+        maghead.ahrs(gyr, acc[:10], mag, t_s=t)
+    a = acc.copy()
+    a[17, 1] = np.nan
+    with pytest.raises(E, match="acc: row 17: not a finite number"):
+        maghead.ahrs(gyr, a, mag, t_s=t)
+    m = mag.copy()
+    m[5, 0] = np.nan
+    with pytest.raises(E, match="mag: row 5"):
+        maghead.ahrs(gyr, acc, m, t_s=t)
+    tt = t.copy()
+    tt[50] = tt[49]
+    with pytest.raises(E, match="t_s: row 50: .* does not increase"):
+        maghead.ahrs(gyr, acc, mag, t_s=tt)
+    with pytest.raises(E, match="t_s: 3 values"):
+        maghead.ahrs(gyr, acc, mag, t_s=t[:3])
+    with pytest.raises(E, match="give the sample times t_s"):
+        maghead.ahrs(gyr, acc, mag)
+    with pytest.raises(E, match="rate_hz"):
+        maghead.ahrs(gyr, acc, mag, rate_hz=0.0)
+    with pytest.raises(E, match="gyro_unit='deg/s'"):
+        maghead.ahrs(np.degrees(gyr) * 300, acc, mag, t_s=t)  # a deg/s gyro declared as rad/s: implausible rate
+    with pytest.raises(E, match="unknown keyword argument.*acc_tau"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, acc_tau=1.0)
+    with pytest.raises(E, match="gyro_unit"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, gyro_unit="rpm")
+    with pytest.raises(E, match="not both"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=1.0, lat_deg=1.0, lon_deg=2.0, date=2026.0)
+    s = maghead.Ahrs(rate_hz=RATE_HZ)
+    with pytest.raises(E, match=r"gyr: expected 3 values, got shape \(2,\)"):
+        s.update([0.0, 0.0], acc[0])
+    s.update(gyr[0], acc[0], mag[0])
+    with pytest.raises(E, match="dt_s"):
+        s.update(gyr[1], acc[1], mag[1], dt_s=-0.01)
+    with pytest.raises(E, match="unknown keyword"):
+        maghead.Ahrs(rate=100.0)
+
+
+def test_no_copy_and_conversions(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    # float32 and Fortran-ordered inputs are converted: the same numbers as the float64 C-contiguous call on the
+    # same (float32-representable) values.
+    g32 = gyr.astype(np.float32)
+    a = maghead.ahrs(g32, np.asfortranarray(acc), mag, t_s=t, declination_deg=D_deg)
+    b = maghead.ahrs(g32.astype(np.float64), acc, mag, t_s=t, declination_deg=D_deg)
+    np.testing.assert_array_equal(a["true_heading_deg"], b["true_heading_deg"])
+    # float64 C-contiguous arrays are passed through as they are (the argument conversion returns the same object).
+    assert maghead._array("gyr", gyr, 2, 3) is gyr
+
+
+def test_releases_the_gil():
+    from test_gil import check  # the same check as heading and field: another thread keeps running
+    gyr, acc, mag, t, yaw = turn(1000.0)  # 100 000 samples, ~30 ms of filter on an idle core
+    check(lambda: maghead.ahrs(gyr, acc, mag, t_s=t))
+
+
+def _write_csv(path, t, gyr, acc, mag):
+    with open(path, "w") as f:
+        f.write("t_s,gx,gy,gz,ax,ay,az,mx,my,mz\n")
+        for i in range(len(t)):
+            m = "" if np.isnan(mag[i]).all() else ",".join(f"{v:.17g}" for v in mag[i])
+            f.write(",".join(f"{v:.17g}" for v in (t[i], *gyr[i], *acc[i])) + "," + (m or ",,") + "\n")
+
+
+def _read_cli(path):
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+        rows = [line.rstrip("\n").split(",") for line in f]
+    cols = {h: [r[k] for r in rows] for k, h in enumerate(header)}
+    return {h: (np.array(v, dtype=float) if h != "flags" else v) for h, v in cols.items()}
+
+
+@pytest.mark.skipif(not (CLI and os.path.exists(CLI)), reason="the maghead CLI binary is not available")
+@pytest.mark.parametrize("smooth", [False, True])
+def test_same_numbers_as_the_cli(tmp_path, smooth):
+    gyr, acc, mag, t, yaw = turn(15.0)
+    rng = np.random.default_rng(3)
+    gyr = gyr + rng.normal(0, 1e-3, gyr.shape)
+    mag = mag + rng.normal(0, 0.05, mag.shape)
+    mag[2::4] = np.nan  # empty cells in the CSV
+    src, out = tmp_path / "log.csv", tmp_path / "out.csv"
+    _write_csv(src, t, gyr, acc, mag)
+    args = [CLI, "ahrs", "--input", str(src), "--output", str(out), "--declination-deg", str(D_deg)]
+    r = subprocess.run(args + (["--smooth"] if smooth else []), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    c = _read_cli(out)
+    p = maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg, smooth=smooth)
+    # The CLI prints angles with 6 decimals and quaternions / biases with 9: half a unit of the last digit (plus the
+    # rounding of the decimal value itself).
+    kDegPrint, kQPrint = 0.5e-6 + 1e-12, 0.5e-9 + 1e-15
+    np.testing.assert_array_equal(c["t_s"], t)
+    for key in ("roll_deg", "pitch_deg", "magnetic_heading_deg", "true_heading_deg", "declination_deg",
+                "heading_sigma_deg", "inclination_sigma_deg"):
+        assert np.abs(angle_diff_deg(c[key], p[key])).max() <= kDegPrint, key
+    for k, key in enumerate(("q_w", "q_x", "q_y", "q_z")):
+        assert np.abs(c[key] - p["q"][:, k]).max() <= kQPrint, key
+    for key in ("gyro_bias_x_rad_s", "gyro_bias_y_rad_s", "gyro_bias_z_rad_s"):
+        assert np.abs(c[key] - p[key]).max() <= kQPrint, key
+    assert c["flags"] == ["|".join(maghead.ahrs_flag_names(f)) for f in p["flags"]]
