@@ -678,8 +678,6 @@ AHRS_PARAMS: dict = dict(_core.AHRS_DEFAULT_PARAMS)
 
 _AHRS_OPTIONS = {"calibration", "declination_deg", "lat_deg", "lon_deg", "height_km", "date", "model",
                  "extrapolate", "sensor_axes", "gyro_unit", "field_norm", "dip_deg"}
-# Rates beyond 2000 deg/s (the largest full scale of MEMS gyros) are not rad/s readings of a real motion (as the CLI).
-_MAX_RATE_RAD_S = 2000.0 * _DEG
 _STANDARD_GRAVITY = 9.80665
 
 
@@ -749,7 +747,8 @@ class _AhrsConfig:
                           self.params)
 
     def arrays(self, gyr, acc, mag, n_expected=None):
-        """gyr (rad/s), acc (m/s^2), mag as float64 (N, 3) (converted only when the unit needs it), checked."""
+        """gyr, acc, mag as float64 (N, 3) (no copy when they already are; the units are converted in C++ as the
+        samples are staged: self.gyro_scale to rad/s, self.acc_scale to m/s^2, detected here), shapes checked."""
         g = _array("gyr", gyr, 2, 3)
         a = _array("acc", acc, 2, 3)
         m = None if mag is None else _array("mag", mag, 2, 3)
@@ -759,23 +758,11 @@ class _AhrsConfig:
             raise InputError(f"mag: {len(m)} rows, gyr has {len(g)}")
         if len(g) == 0:
             return g, a, m
-        if self.gyro_scale != 1.0:
-            g = g * self.gyro_scale
-        with _np.errstate(invalid="ignore"):
-            big = _np.abs(g).max(axis=1) > _MAX_RATE_RAD_S
-        if big.any():
-            i = int(_np.argmax(big))
-            hint = ("is the gyro in deg/s? use gyro_unit='deg/s'" if self.gyro_unit == "rad/s"
-                    else "check the gyro columns and unit")
-            raise InputError(f"gyr: row {i}: gyro rate {_np.abs(g[i]).max():.17g} rad/s is implausible "
-                             f"(above 2000 deg/s = 34.9 rad/s): {hint}")
         if self.acc_scale is None:
             n0 = float(_np.linalg.norm(a[0]))
             if not _np.isfinite(n0):
                 raise InputError("acc: row 0: not a finite number")
             self.acc_scale = 1.0 if n0 > 3.0 else _STANDARD_GRAVITY
-        if self.acc_scale != 1.0:
-            a = a * self.acc_scale
         if not self.cal_checked and m is not None and self.cal is not None and self.cal.field_magnitude:
             have = ~_np.isnan(m).all(axis=1)
             if have.any():
@@ -815,8 +802,8 @@ def _dt_of(n, t_s, rate_hz, t_prev):
     return dt, None
 
 
-_AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_heading_deg, true_heading_deg ([0, 360)),
-    declination_deg, heading_sigma_deg and inclination_sigma_deg (1-sigma, deg), q (N, 4): Hamilton, scalar first,
+_AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_heading_deg and
+    true_heading_deg ([0, 360)), declination_deg, heading_sigma_deg and inclination_sigma_deg (1-sigma, deg), q (N, 4): Hamilton, scalar first,
     q_w >= 0, rotating body FRD vectors into NED with true north (v_n = q v_b q*), gyro_bias_x_rad_s ..
     gyro_bias_z_rad_s (rad/s, body axes), flags (uint32, bits named by :data:`AHRS_FLAGS`); t_s first when given."""
 
@@ -848,10 +835,10 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     if t_s is not None:
         out["t_s"] = _array("t_s", t_s, 1)
     if smooth:
-        _core.ahrs_smooth(out, g, a, m, dt, cfg.b, cfg.W, cfg.sensor_axes, cfg.declination_rad, cfg.field_norm,
-                          cfg.dip_rad, cfg.params)
+        _core.ahrs_smooth(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
+                          cfg.declination_rad, cfg.field_norm, cfg.dip_rad, cfg.params)
     else:
-        cfg.core().update_batch(out, g, a, m, dt)
+        cfg.core().update_batch(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0)
     return out
 
 
@@ -904,7 +891,8 @@ class Ahrs:
             dt = 0.0  # the first sample's dt is not used
         else:
             raise InputError("update: give t_s or dt_s (or rate_hz when constructing Ahrs)")
-        return self._f.update(g[0], a[0], None if m is None else m[0], dt)
+        c = self._cfg
+        return self._f.update(g[0], a[0], None if m is None else m[0], dt, c.gyro_scale, c.acc_scale)
 
     def update_batch(self, gyr, acc, mag=None, *, t_s=None) -> dict:
         """(N, 3) arrays in order, continuing the stream; returns the dict of arrays of :func:`ahrs`."""
@@ -917,7 +905,7 @@ class Ahrs:
         out = {}
         if t_s is not None:
             out["t_s"] = _array("t_s", t_s, 1)
-        self._f.update_batch(out, g, a, m, dt)
+        self._f.update_batch(out, g, a, m, dt, self._cfg.gyro_scale, self._cfg.acc_scale or 1.0)
         if t_s is not None:
             self._t_prev = t_last
         return out

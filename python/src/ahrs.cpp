@@ -4,11 +4,13 @@
 // file checks shapes and values again (it is reachable directly) and runs the filter with the GIL released.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -106,42 +108,71 @@ AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const s
   return s;  // AhrsFilter's constructor validates the values (InputError naming the parameter)
 }
 
-// Checks gyr, acc (N, 3), mag (N, 3) or None, dt (N,); fills samples. Rows of mag that are all NaN have no
-// magnetometer sample; a partly NaN row, or a non-finite gyro/accelerometer value, is an InputError naming it.
-std::vector<AhrsSample> read_samples(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag,
-                                     const F64Array& dt, bool first_dt_used) {
-  const std::size_t n = rows_of_n3(gyr, "gyr");
+// The rows of one batch call, read in place (no copy): gyr, acc (N, 3), mag (N, 3) or None, dt (N,), and the unit
+// factors (gyro to rad/s, accelerometer to m/s^2) applied as the samples are staged.
+struct Inputs {
+  const Vec3* g = nullptr;
+  const Vec3* a = nullptr;
+  const Vec3* m = nullptr;
+  const double* dt = nullptr;
+  std::size_t n = 0;
+  double gyro_scale = 1.0, acc_scale = 1.0;
+
+  AhrsSample sample(std::size_t i) const noexcept {
+    AhrsSample s;
+    s.gyr_s = g[i] * gyro_scale;
+    s.acc_s = a[i] * acc_scale;
+    s.dt_s = dt[i];
+    s.has_mag = m != nullptr && !m[i].array().isNaN().all();
+    if (s.has_mag) s.mag_s = m[i];
+    return s;
+  }
+};
+
+// Rates beyond 2000 deg/s (the largest full scale of MEMS gyros) are not readings of a real motion (as the CLI).
+constexpr double kMaxPlausibleRate_rad_s = 2000.0 * kRadPerDeg;
+
+bool sensor_ok(const Vec3& v) noexcept { return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSensorValue; }
+
+std::string implausible_rate(double rate_rad_s, double gyro_scale) {
+  return fmt::format(
+      "gyro rate {:.17g} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", rate_rad_s,
+      gyro_scale == 1.0 ? "is the gyro in deg/s? use gyro_unit='deg/s'" : "check the gyro columns and unit");
+}
+
+// Checks shapes and values (the GIL released for the pass over the rows); throws InputError naming the argument and
+// row. Rows of mag that are all NaN have no magnetometer sample (the CLI's empty cells); a partly NaN row, a
+// non-finite gyro/accelerometer value, an implausible rate or a time that does not increase are errors.
+Inputs check_inputs(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag, const F64Array& dt,
+                    bool first_dt_used, double gyro_scale, double acc_scale) {
+  Inputs in;
+  in.n = rows_of_n3(gyr, "gyr");
+  const std::size_t n = in.n;
   if (rows_of_n3(acc, "acc") != n) throw InputError(fmt::format("acc: {} rows, gyr has {}", acc.shape(0), n));
   if (mag && rows_of_n3(*mag, "mag") != n) throw InputError(fmt::format("mag: {} rows, gyr has {}", mag->shape(0), n));
   if (length_of_n(dt, "dt_s") != n) throw InputError(fmt::format("t_s: {} values, gyr has {} rows", dt.shape(0), n));
-  std::vector<AhrsSample> in(n);
-  const Vec3* g = as_vec3(gyr);
-  const Vec3* a = as_vec3(acc);
-  const Vec3* m = mag ? as_vec3(*mag) : nullptr;
-  const double* d = dt.data();
-  const auto ok = [](const Vec3& v) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSensorValue; };
+  if (!(std::isfinite(gyro_scale) && gyro_scale > 0.0 && std::isfinite(acc_scale) && acc_scale > 0.0))
+    throw InputError("gyro_scale and acc_scale must be finite numbers > 0");
+  in.g = as_vec3(gyr);
+  in.a = as_vec3(acc);
+  in.m = mag ? as_vec3(*mag) : nullptr;
+  in.dt = dt.data();
+  in.gyro_scale = gyro_scale;
+  in.acc_scale = acc_scale;
   std::string problem;
   {
     const py::gil_scoped_release release;
     for (std::size_t i = 0; i < n && problem.empty(); ++i) {
-      AhrsSample& s = in[i];
-      s.gyr_s = g[i];
-      s.acc_s = a[i];
-      s.dt_s = d[i];
-      if (!ok(s.gyr_s)) {
+      if (!sensor_ok(in.g[i])) {
         problem = fmt::format("gyr: row {}: not a finite number (or too large)", i);
-      } else if (!ok(s.acc_s)) {
+      } else if (const double rate = in.g[i].cwiseAbs().maxCoeff() * gyro_scale; rate > kMaxPlausibleRate_rad_s) {
+        problem = fmt::format("gyr: row {}: {}", i, implausible_rate(rate, gyro_scale));
+      } else if (!sensor_ok(in.a[i])) {
         problem = fmt::format("acc: row {}: not a finite number (or too large)", i);
-      } else if ((i > 0 || first_dt_used) && !(std::isfinite(s.dt_s) && s.dt_s > 0.0)) {
-        problem = fmt::format("t_s: row {}: the time does not increase (dt = {})", i, s.dt_s);
-      } else if (m == nullptr) {
-        s.has_mag = false;
-      } else if (m[i].array().isNaN().all()) {
-        s.has_mag = false;  // as an empty cell in the CLI: no magnetometer sample
-      } else if (!ok(m[i])) {
+      } else if ((i > 0 || first_dt_used) && !(std::isfinite(in.dt[i]) && in.dt[i] > 0.0)) {
+        problem = fmt::format("t_s: row {}: the time does not increase (dt = {})", i, in.dt[i]);
+      } else if (in.m != nullptr && !in.m[i].array().isNaN().all() && !sensor_ok(in.m[i])) {
         problem = fmt::format("mag: row {}: not a finite number (or too large; all three NaN = no sample)", i);
-      } else {
-        s.mag_s = m[i];
       }
     }
   }
@@ -149,50 +180,61 @@ std::vector<AhrsSample> read_samples(const F64Array& gyr, const F64Array& acc, c
   return in;
 }
 
-// The outputs as the CLI's columns (degrees at the edge), q as (N, 4), into out_dict.
-void write_columns(const py::dict& out_dict, const std::vector<AhrsOutput>& res) {
-  const std::size_t n = res.size();
-  constexpr std::array<const char*, 7> kDeg = {
+// The output columns (the CLI's, degrees at the edge; q as (N, 4)), filled chunk by chunk with the GIL released.
+struct OutputColumns {
+  static constexpr std::array<const char*, 7> kDeg = {
       "roll_deg",        "pitch_deg",         "magnetic_heading_deg", "true_heading_deg",
       "declination_deg", "heading_sigma_deg", "inclination_sigma_deg"};
   std::array<py::array_t<double>, 7> deg;
+  py::array_t<double> q;
+  std::array<py::array_t<double>, 3> bias;
+  py::array_t<std::uint32_t> flags;
   std::array<double*, 7> dp{};
-  for (std::size_t k = 0; k < deg.size(); ++k) {
-    deg[k] = new_f64(n);
-    dp[k] = deg[k].mutable_data();
-  }
-  py::array_t<double> q({static_cast<py::ssize_t>(n), py::ssize_t{4}});
-  std::array<py::array_t<double>, 3> bias{new_f64(n), new_f64(n), new_f64(n)};
-  py::array_t<std::uint32_t> flags(static_cast<py::ssize_t>(n));
-  double* qp = q.mutable_data();
-  std::array<double*, 3> bp{bias[0].mutable_data(), bias[1].mutable_data(), bias[2].mutable_data()};
-  std::uint32_t* fp = flags.mutable_data();
-  {
-    const py::gil_scoped_release release;
-    for (std::size_t i = 0; i < n; ++i) {
-      const AhrsOutput& r = res[i];
-      dp[0][i] = rad_to_deg(r.roll_rad);
-      dp[1][i] = rad_to_deg(r.pitch_rad);
-      dp[2][i] = rad_to_deg(r.magnetic_heading_rad);
-      dp[3][i] = rad_to_deg(r.true_heading_rad);
-      dp[4][i] = rad_to_deg(r.declination_rad);
-      dp[5][i] = rad_to_deg(r.heading_sigma_rad);
-      dp[6][i] = rad_to_deg(r.inclination_sigma_rad);
-      qp[4 * i + 0] = r.q_n_b.w();
-      qp[4 * i + 1] = r.q_n_b.x();
-      qp[4 * i + 2] = r.q_n_b.y();
-      qp[4 * i + 3] = r.q_n_b.z();
-      for (int k = 0; k < 3; ++k) bp[k][i] = r.gyro_bias_b(k);
-      fp[i] = r.flags;
+  std::array<double*, 3> bp{};
+  double* qp = nullptr;
+  std::uint32_t* fp = nullptr;
+
+  explicit OutputColumns(std::size_t n)
+      : q({static_cast<py::ssize_t>(n), py::ssize_t{4}}),
+        bias{new_f64(n), new_f64(n), new_f64(n)},
+        flags(static_cast<py::ssize_t>(n)) {
+    for (std::size_t k = 0; k < deg.size(); ++k) {
+      deg[k] = new_f64(n);
+      dp[k] = deg[k].mutable_data();
     }
+    for (std::size_t k = 0; k < 3; ++k) bp[k] = bias[k].mutable_data();
+    qp = q.mutable_data();
+    fp = flags.mutable_data();
   }
-  for (std::size_t k = 0; k < deg.size(); ++k) out_dict[kDeg[k]] = deg[k];
-  out_dict["q"] = q;
-  out_dict["gyro_bias_x_rad_s"] = bias[0];
-  out_dict["gyro_bias_y_rad_s"] = bias[1];
-  out_dict["gyro_bias_z_rad_s"] = bias[2];
-  out_dict["flags"] = flags;
-}
+
+  void put(std::size_t i, const AhrsOutput& r) noexcept {
+    dp[0][i] = rad_to_deg(r.roll_rad);
+    dp[1][i] = rad_to_deg(r.pitch_rad);
+    dp[2][i] = rad_to_deg(r.magnetic_heading_rad);
+    dp[3][i] = rad_to_deg(r.true_heading_rad);
+    dp[4][i] = rad_to_deg(r.declination_rad);
+    dp[5][i] = rad_to_deg(r.heading_sigma_rad);
+    dp[6][i] = rad_to_deg(r.inclination_sigma_rad);
+    qp[4 * i + 0] = r.q_n_b.w();
+    qp[4 * i + 1] = r.q_n_b.x();
+    qp[4 * i + 2] = r.q_n_b.y();
+    qp[4 * i + 3] = r.q_n_b.z();
+    for (int k = 0; k < 3; ++k) bp[k][i] = r.gyro_bias_b(k);
+    fp[i] = r.flags;
+  }
+
+  void store(const py::dict& out_dict) const {
+    for (std::size_t k = 0; k < deg.size(); ++k) out_dict[kDeg[k]] = deg[k];
+    out_dict["q"] = q;
+    out_dict["gyro_bias_x_rad_s"] = bias[0];
+    out_dict["gyro_bias_y_rad_s"] = bias[1];
+    out_dict["gyro_bias_z_rad_s"] = bias[2];
+    out_dict["flags"] = flags;
+  }
+};
+
+// Samples staged per span call: AhrsSample and AhrsOutput chunks that stay in the L2 cache.
+constexpr std::size_t kChunk = 1024;
 
 py::dict output_dict(const AhrsOutput& r) {
   py::dict d;
@@ -224,28 +266,38 @@ class Streaming {
             std::optional<double> field_norm, std::optional<double> dip_rad, const py::dict& params)
       : filter_(make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params)) {}
 
+  // The whole batch is checked before the filter moves: an InputError leaves the state as it was.
   void update_batch(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
-                    const std::optional<F64Array>& mag, const F64Array& dt) {
-    const std::vector<AhrsSample> in = read_samples(gyr, acc, mag, dt, filter_.get_state().initialized);
-    std::vector<AhrsOutput> res(in.size());
+                    const std::optional<F64Array>& mag, const F64Array& dt, double gyro_scale, double acc_scale) {
+    const Inputs in = check_inputs(gyr, acc, mag, dt, filter_.get_state().initialized, gyro_scale, acc_scale);
+    OutputColumns out(in.n);
     {
       const py::gil_scoped_release release;
-      filter_.update(in, res);
+      std::array<AhrsSample, kChunk> s;
+      std::array<AhrsOutput, kChunk> r;
+      for (std::size_t i = 0; i < in.n; i += kChunk) {
+        const std::size_t len = std::min(kChunk, in.n - i);
+        for (std::size_t k = 0; k < len; ++k) s[k] = in.sample(i + k);
+        filter_.update(std::span<const AhrsSample>(s.data(), len), std::span<AhrsOutput>(r.data(), len));
+        for (std::size_t k = 0; k < len; ++k) out.put(i + k, r[k]);
+      }
     }
-    write_columns(out_dict, res);
+    out.store(out_dict);
   }
 
-  py::dict update(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag, double dt) {
+  py::dict update(const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag, double dt,
+                  double gyro_scale, double acc_scale) {
     const auto three = [](const F64Array& a, const char* name) {
       if (a.size() != 3) throw InputError(fmt::format("{}: expected 3 values, got {}", name, a.size()));
       const Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
-      if (!(v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxSensorValue))
-        throw InputError(fmt::format("{}: not a finite number (or too large)", name));
+      if (!sensor_ok(v)) throw InputError(fmt::format("{}: not a finite number (or too large)", name));
       return v;
     };
     AhrsSample s;
-    s.gyr_s = three(gyr, "gyr");
-    s.acc_s = three(acc, "acc");
+    s.gyr_s = three(gyr, "gyr") * gyro_scale;
+    if (const double rate = s.gyr_s.cwiseAbs().maxCoeff(); rate > kMaxPlausibleRate_rad_s)
+      throw InputError("gyr: " + implausible_rate(rate, gyro_scale));
+    s.acc_s = three(acc, "acc") * acc_scale;
     s.has_mag = false;
     if (mag) {
       if (mag->size() != 3) throw InputError(fmt::format("mag: expected 3 values, got {}", mag->size()));
@@ -276,20 +328,24 @@ class Streaming {
   AhrsFilter filter_;
 };
 
-// maghead.ahrs(..., smooth=True): the two-filter smoother over the whole recording.
+// maghead.ahrs(..., smooth=True): the two-filter smoother over the whole recording (which it needs as one span).
 void ahrs_smooth(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag,
-                 const F64Array& dt, const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                 double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
-                 const py::dict& params) {
+                 const F64Array& dt, double gyro_scale, double acc_scale, const F64Array& hard_iron, const F64Array& W,
+                 const std::string& sensor_axes, double declination_rad, std::optional<double> field_norm,
+                 std::optional<double> dip_rad, const py::dict& params) {
   const AhrsSettings s = make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params);
   { const AhrsFilter check(s); }  // validates the settings (InputError naming the parameter)
-  const std::vector<AhrsSample> in = read_samples(gyr, acc, mag, dt, false);
-  std::vector<AhrsOutput> res(in.size());
-  if (!in.empty()) {
+  const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
+  OutputColumns out(in.n);
+  if (in.n > 0) {
     const py::gil_scoped_release release;
-    smooth_ahrs(s, in, res);
+    std::vector<AhrsSample> samples(in.n);
+    for (std::size_t i = 0; i < in.n; ++i) samples[i] = in.sample(i);
+    std::vector<AhrsOutput> res(in.n);
+    smooth_ahrs(s, samples, res);
+    for (std::size_t i = 0; i < in.n; ++i) out.put(i, res[i]);
   }
-  write_columns(out_dict, res);
+  out.store(out_dict);
 }
 
 }  // namespace
@@ -300,16 +356,17 @@ void bind_ahrs(py::module_& m) {
   m.attr("AHRS_FLAGS") = flags;
   m.attr("AHRS_DEFAULT_PARAMS") = default_params();
   m.def("ahrs_smooth", &ahrs_smooth, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
-        py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
-        py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"));
+        py::arg("gyro_scale"), py::arg("acc_scale"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
+        py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"));
   py::class_<Streaming>(m, "Ahrs")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, double, std::optional<double>,
                     std::optional<double>, const py::dict&>(),
            py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
            py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"))
-      .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"))
+      .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
+           py::arg("gyro_scale"), py::arg("acc_scale"))
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"),
-           py::arg("dt"))
+           py::arg("dt"), py::arg("gyro_scale"), py::arg("acc_scale"))
       .def("initialized", &Streaming::initialized)
       .def("set_declination_rad", &Streaming::set_declination_rad, py::arg("declination_rad"))
       .def("reset", &Streaming::reset)

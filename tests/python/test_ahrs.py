@@ -160,6 +160,19 @@ def test_streaming_equals_batch(turning):
     assert a.references["dip_deg"] == pytest.approx(I_deg, abs=kTiltTol_deg)
 
 
+def test_bad_batch_leaves_the_stream_as_it_was(turning):
+    gyr, acc, mag, t, yaw, o = turning
+    a = maghead.Ahrs(declination_deg=D_deg)
+    a.update_batch(gyr[:300], acc[:300], mag[:300], t_s=t[:300])
+    bad = acc[300:600].copy()
+    bad[250] = np.inf
+    with pytest.raises(maghead.InputError, match="acc: row 250"):
+        a.update_batch(gyr[300:600], bad, mag[300:600], t_s=t[300:600])
+    r = a.update_batch(gyr[300:], acc[300:], mag[300:], t_s=t[300:])
+    np.testing.assert_array_equal(r["true_heading_deg"], o["true_heading_deg"][300:])
+    assert maghead.ahrs(gyr[:0], acc[:0], mag[:0], t_s=t[:0])["q"].shape == (0, 4)
+
+
 def test_missing_magnetometer_samples(turning):
     gyr, acc, mag, t, yaw, o = turning
     m = mag.copy()
