@@ -22,3 +22,7 @@ target_link_libraries(bench_geomag PRIVATE maghead benchmark::benchmark fmt::fmt
 # AHRS (issue 11): full update, batch and smoother per sample vs a Mahony complementary filter (peer, same run).
 add_executable(bench_ahrs bench_ahrs.cpp)
 target_link_libraries(bench_ahrs PRIVATE maghead benchmark::benchmark maghead_build_flags)
+
+# Grid (issue 15 item 5): the CLI's streaming tiles vs its previous 64-row blocks, same grid, same run.
+add_executable(bench_grid bench_grid.cpp)
+target_link_libraries(bench_grid PRIVATE maghead maghead_cli benchmark::benchmark fmt::fmt-header-only maghead_build_flags)

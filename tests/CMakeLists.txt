@@ -35,6 +35,7 @@ maghead_add_test(geomag_tests
   geomag/engine_test.cpp
   geomag/readers_test.cpp
   geomag/cli_field_test.cpp
+  geomag/robust_input_test.cpp
 )
 
 maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
@@ -42,6 +43,7 @@ maghead_add_test(pipeline_tests pipeline/fixed_format_test.cpp
   pipeline/fast_trig_test.cpp
   pipeline/pipeline_test.cpp
   pipeline/cli_heading_test.cpp
+  pipeline/robust_input_test.cpp
 )
 target_include_directories(pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)
 # Real-data validation on BROAD (prints docs/heading.md's figures; skips without ../shared).
@@ -51,7 +53,8 @@ target_compile_definitions(validate_broad PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_
 add_test(NAME pipeline.validate_broad COMMAND validate_broad --check)
 set_tests_properties(pipeline.validate_broad PROPERTIES SKIP_RETURN_CODE 77)
 
-maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp)
+maghead_add_test(calibration_tests calibration/calibration_test.cpp calibration/cli_calibrate_test.cpp
+  calibration/uncertainty_test.cpp)
 
 maghead_add_test(budget_tests budget/breakdown_test.cpp budget/sensitivity_test.cpp budget/monte_carlo_test.cpp budget/sweep_test.cpp budget/cli_budget_test.cpp)
 
@@ -81,3 +84,6 @@ add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp)
+
+# Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
+add_subdirectory(fault)

@@ -7,6 +7,10 @@ maghead_layer(calibration
     geometric_fit.cpp
     checks.cpp
     robust.cpp
+    covariance.cpp
+    level.cpp
+    horizontal.cpp
+    consistency.cpp
   HEADERS
     calibration.hpp
     calibration_json.hpp

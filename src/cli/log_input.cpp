@@ -124,7 +124,7 @@ std::string LogInput::problem() const {
 bool LogInput::number(std::size_t col, std::string_view role, double& v, std::string& reason) const {
   const NumberStatus st = parse_number(csv_->field(col), v);
   if (st == NumberStatus::ok) return true;
-  reason = fmt::format("column '{}': {} ('{}')", role, describe(st), csv_->field(col));
+  reason = fmt::format("column '{}': {} ('{}')", role, describe(st), excerpt(csv_->field(col)));
   return false;
 }
 
