@@ -882,7 +882,6 @@ class Ahrs:
             dt = 0.0 if self._t_prev is None else t - self._t_prev
             if self._t_prev is not None and not dt > 0:
                 raise InputError(f"t_s: t_s = {t!r} does not increase (previous {self._t_prev!r})")
-            self._t_prev = t
         elif dt_s is not None:
             dt = _scalar("dt_s", dt_s, positive=True)
         elif self._rate is not None:
@@ -892,7 +891,10 @@ class Ahrs:
         else:
             raise InputError("update: give t_s or dt_s (or rate_hz when constructing Ahrs)")
         c = self._cfg
-        return self._f.update(g[0], a[0], None if m is None else m[0], dt, c.gyro_scale, c.acc_scale)
+        r = self._f.update(g[0], a[0], None if m is None else m[0], dt, c.gyro_scale, c.acc_scale)
+        if t_s is not None:
+            self._t_prev = t  # only once the sample is taken
+        return r
 
     def update_batch(self, gyr, acc, mag=None, *, t_s=None) -> dict:
         """(N, 3) arrays in order, continuing the stream; returns the dict of arrays of :func:`ahrs`."""

@@ -289,7 +289,7 @@ class Streaming {
                   double gyro_scale, double acc_scale) {
     const auto three = [](const F64Array& a, const char* name) {
       if (a.size() != 3) throw InputError(fmt::format("{}: expected 3 values, got {}", name, a.size()));
-      const Vec3 v(a.data()[0], a.data()[1], a.data()[2]);
+      Vec3 v(a.data()[0], a.data()[1], a.data()[2]);  // not const: returned by move
       if (!sensor_ok(v)) throw InputError(fmt::format("{}: not a finite number (or too large)", name));
       return v;
     };
