@@ -76,9 +76,6 @@ add_test(NAME layers.geomag_includes_geomag
          COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -I${PROJECT_BINARY_DIR}/layers/core/include
                  -I${PROJECT_BINARY_DIR}/layers/geomag/include ${CMAKE_CURRENT_BINARY_DIR}/wrong_way_include.cpp)
 
-# Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
-add_subdirectory(fault)
-
 # The AHRS on the 11 shared BROAD trials: real-time, smoothed and compass figures (docs/ahrs.md); skips without them.
 add_executable(validate_ahrs ${PROJECT_SOURCE_DIR}/tools/validate_broad/validate_ahrs.cpp)
 target_link_libraries(validate_ahrs PRIVATE maghead fmt::fmt-header-only maghead_build_flags)
@@ -87,3 +84,6 @@ add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp)
+
+# Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
+add_subdirectory(fault)
