@@ -151,41 +151,43 @@ struct CalibrationResult {
   std::optional<CalibrationModel> suggested_model;  ///< when refused: the most complete simpler model that
                                                     ///< calibrates the same data without refusal, if any
   CalibrationModel model = CalibrationModel::ellipsoid;
-  MagCalibration calibration;           ///< b_m (data unit) and W; valid when status == ok
-  bool rotation_observable = false;     ///< true only for attitude-aided (otherwise W is symmetric)
-  bool field_magnitude_given = false;   ///< F was a reference (else fitted, with det W = 1)
-  double field_magnitude = 0.0;         ///< F, data unit
-  double residual_rms = 0.0;            ///< RMS of |W^-1(m - b)| - F (attitude-aided: per-axis RMS of
-                                        ///< W^-1(m - b) - C_n^b m^n), data unit, outliers excluded
-  double raw_residual_rms = 0.0;        ///< RMS of |m| - mean|m| of the raw data, data unit
-  double fit_error_percent = 0.0;       ///< 100 residual_rms / F (NXP's "fit error")
-  double coverage = 0.0;                ///< fraction of the 100 equal-area direction cells hit, [0, 1]
-  double condition_number = 0.0;        ///< of the column-scaled Jacobian (design matrix) at the solution
-  double heading_error_deg = 0.0;       ///< expected 1-sigma heading error: atan(residual_rms / H)
-  double horizontal_field = 0.0;        ///< H used for heading_error_deg, data unit
-  bool horizontal_field_given = false;  ///< false: H = F was assumed (a lower bound of the error)
-  std::size_t samples_given = 0;        ///< samples passed in
-  std::size_t samples_used = 0;         ///< samples_given - outliers
-  std::size_t outliers = 0;             ///< samples whose residual exceeds kOutlierSigmas robust sigma
-  int iterations = 0;                   ///< refinement iterations
+  MagCalibration calibration;      ///< b_m (data unit) and W; valid when status == ok
+  double field_magnitude = 0.0;    ///< F, data unit
+  double residual_rms = 0.0;       ///< RMS of |W^-1(m - b)| - F (attitude-aided: per-axis RMS of
+                                   ///< W^-1(m - b) - C_n^b m^n), data unit, outliers excluded
+  double raw_residual_rms = 0.0;   ///< RMS of |m| - mean|m| of the raw data, data unit
+  double fit_error_percent = 0.0;  ///< 100 residual_rms / F (NXP's "fit error")
+  double coverage = 0.0;           ///< fraction of the 100 equal-area direction cells hit, [0, 1]
+  double condition_number = 0.0;   ///< of the column-scaled Jacobian (design matrix) at the solution
+  double heading_error_deg = 0.0;  ///< expected 1-sigma heading error: atan(residual_rms / H)
+  double horizontal_field = 0.0;   ///< H used for heading_error_deg, data unit
+  std::size_t samples_given = 0;   ///< samples passed in
+  std::size_t samples_used = 0;    ///< samples_given - outliers
+  std::size_t outliers = 0;        ///< samples whose residual exceeds kOutlierSigmas robust sigma
 
   // Parameter uncertainty (sandwich covariance over time blocks; see the file comment).
   Vec3 hard_iron_sigma = Vec3::Zero();        ///< 1-sigma of b_m per axis, data unit (horizontal: z is 0, unobservable)
   Mat3 soft_iron_sigma = Mat3::Zero();        ///< 1-sigma of each element of W (horizontal: third row/column 0)
-  int covariance_blocks = 0;                  ///< time blocks of the covariance estimate
   double heading_error_residual_deg = 0.0;    ///< atan(residual_rms / H)
   double heading_error_parameters_deg = 0.0;  ///< what the parameter 1-sigma does to heading at H (see docs)
-  bool vertical_hard_iron_observable = true;  ///< false for the horizontal model (b_m z kept 0)
 
   std::optional<ConsistencyCheck> consistency;  ///< set by calibrate() when down directions are given
   /// Horizontal model: the deviation curve of the raw data (before) and of the calibrated data (after). Against
   /// the attitude's yaw when attitudes and the field are given (deviation_against_truth), else before is raw minus
   /// calibrated heading and after is the 1-sigma of the coefficients that the parameter uncertainty leaves.
   std::optional<DeviationCurve> deviation_before, deviation_after;
-  bool deviation_against_truth = false;
 
   /// calibrate() with choose_model: which model was chosen and why (one line).
   std::string model_choice;
+
+  // Small members last (no padding between the larger ones).
+  int iterations = 0;                         ///< refinement iterations
+  int covariance_blocks = 0;                  ///< time blocks of the covariance estimate
+  bool rotation_observable = false;           ///< true only for attitude-aided (otherwise W is symmetric)
+  bool field_magnitude_given = false;         ///< F was a reference (else fitted, with det W = 1)
+  bool horizontal_field_given = false;        ///< false: H = F was assumed (a lower bound of the error)
+  bool vertical_hard_iron_observable = true;  ///< false for the horizontal model (b_m z kept 0)
+  bool deviation_against_truth = false;
 };
 
 /// Residuals beyond this many robust standard deviations (1.4826 MAD) count as outliers.

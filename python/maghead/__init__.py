@@ -294,7 +294,8 @@ def field(lat_deg, lon_deg, height_km=0.0, date=None, model="wmm2025", extrapola
 # calibration
 
 _CAL_FIGURES = ("residual_rms", "raw_residual_rms", "fit_error_percent", "coverage", "condition_number",
-                "heading_error_deg", "samples_used", "outliers", "repeated_rows_removed")
+                "heading_error_deg", "samples_used", "outliers", "repeated_rows_removed",
+                "heading_error_residual_deg", "heading_error_parameters_deg", "model_selection", "reason")
 
 
 class Calibration:
@@ -384,7 +385,22 @@ class Calibration:
 
     @property
     def status(self):
+        """"ok", or "poor" (the correction makes the dip/norm spread worse, or the hard iron is barely
+        determined: ``reason`` says which); None for a file without it."""
         return self._info.get("status")
+
+    @property
+    def hard_iron_sigma(self):
+        """1-sigma of hard_iron per axis (3,), unit of the data (from the fit's covariance over time blocks), or
+        None when unknown (a file without it)."""
+        v = self._info.get("hard_iron_sigma")
+        return None if v is None else _np.asarray(v, dtype=_np.float64)
+
+    @property
+    def soft_iron_sigma(self):
+        """1-sigma of each element of soft_iron (3, 3), or None when unknown."""
+        v = self._info.get("soft_iron_sigma")
+        return None if v is None else _np.asarray(v, dtype=_np.float64)
 
     @property
     def notes(self) -> list:

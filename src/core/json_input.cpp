@@ -1,6 +1,8 @@
 #include "maghead/json_input.hpp"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
@@ -77,14 +79,28 @@ InputError cannot_open(const std::string& path) {
 }
 
 nlohmann::json load_json_file(const std::string& path) {
+  // read(2) directly: a failing read must be an error, and a std::ifstream hands a read error to `<<` as the end of
+  // the file (the stream's state never shows it).
   refuse_directory(path);
   errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw cannot_open(path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError("cannot read " + path + ": " + std::strerror(errno));
-  return parse_json_text(ss.str(), path);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw cannot_open(path);
+  std::string text;
+  char buf[65536];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n > 0) {
+      text.append(buf, static_cast<std::size_t>(n));
+    } else if (n == 0) {
+      break;
+    } else if (errno != EINTR) {
+      const int err = errno;
+      ::close(fd);
+      throw InputError("cannot read " + path + ": " + std::strerror(err));
+    }
+  }
+  ::close(fd);
+  return parse_json_text(text, path);
 }
 
 JsonObject::JsonObject(const nlohmann::json& j, std::string source, std::string path)

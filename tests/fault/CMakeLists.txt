@@ -11,3 +11,12 @@ maghead_add_test(fault_tests csv_fault_test.cpp)
 add_dependencies(fault_tests maghead_fault_shim csv_probe)
 target_compile_definitions(fault_tests PRIVATE MAGHEAD_FAULT_SHIM="$<TARGET_FILE:maghead_fault_shim>"
                                                MAGHEAD_CSV_PROBE="$<TARGET_FILE:csv_probe>")
+
+# The fault-injection lane: every command that reads or writes a file or a stream, with reads and writes failing at
+# chosen offsets (every_command.sh says what must hold).
+if(TARGET maghead_app)
+  add_test(NAME fault.every_command
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/every_command.sh $<TARGET_FILE:maghead_app>
+                   $<TARGET_FILE:maghead_fault_shim>)
+  set_tests_properties(fault.every_command PROPERTIES TIMEOUT 600)
+endif()

@@ -159,3 +159,18 @@ def test_bad_arguments(recording):
         maghead.calibrate(recording, model="attitude-aided", field_ned=[20, 1, 45])
     with pytest.raises(maghead.InputError, match="colour"):
         maghead.calibrate(recording, colour="red")
+
+
+def test_parameter_sigmas_cover_the_truth_and_scale_with_the_noise(recording):
+    # Issue 16: hard_iron_sigma from the fit's covariance. For white noise sigma_m on N samples spread over the
+    # sphere, each hard-iron component is determined to about sigma_m * sqrt(3 / N) (the radial residual carries one
+    # third of each axis' information): 0.05 * sqrt(3 / 3000) = 0.0016 uT. The estimate must be of that size
+    # (within a factor 2: soft iron and the robust weights share the information) and cover the error at 5 sigma.
+    cal = maghead.calibrate(recording, field_magnitude=F_uT)
+    expected_uT = NOISE_uT * np.sqrt(3.0 / len(recording))
+    sigma = cal.hard_iron_sigma
+    assert sigma.shape == (3,)
+    assert np.all(sigma > 0.5 * expected_uT) and np.all(sigma < 2.0 * expected_uT)
+    assert np.all(np.abs(cal.hard_iron - B_TRUE) <= 5.0 * sigma)
+    assert cal.soft_iron_sigma.shape == (3, 3)
+    assert cal.status == "ok"
