@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -196,9 +197,10 @@ CalibrationResult fit_model(std::span<const Vec3> m_m_b, const CalibrationOption
     for (std::size_t i = 0; i < d.size(); ++i) d[i] = C * (m_m_b[i] - g.b);
     r.coverage = direction_coverage(d);
   }
+  const int shape_count = calib::shape_parameter_count(shape_of(o.model));
   std::vector<Mat3> dS;
-  for (int k = 0; k < calib::shape_parameter_count(shape_of(o.model)); ++k)
-    dS.push_back(calib::shape_derivative(shape_of(o.model), k));
+  dS.reserve(static_cast<std::size_t>(std::max(shape_count, 0)));
+  for (int k = 0; k < shape_count; ++k) dS.push_back(calib::shape_derivative(shape_of(o.model), k));
   const bool cov_ok = calib::fill_sigmas(r, g.covariance, g.S.inverse(), dS, !r.field_magnitude_given);
   r.covariance_blocks = g.covariance_blocks;
   calib::fill_derived_figures(r, o.horizontal_field);
