@@ -45,13 +45,7 @@ std::vector<std::string> lines(const std::string& s) {
   return v;
 }
 
-std::vector<std::string> split(const std::string& l) {
-  std::vector<std::string> v;
-  std::istringstream in(l);
-  for (std::string f; std::getline(in, f, ',');) v.push_back(f);
-  if (!l.empty() && l.back() == ',') v.emplace_back();
-  return v;
-}
+std::vector<std::string> split(const std::string& line) { return test::split_csv_line(line); }
 
 test::SimData turning(double duration_s = 20.0) {
   test::SimConfig c;

@@ -40,13 +40,7 @@ std::string make_csv(const std::vector<test::SyntheticSample>& samples, double m
   return csv;
 }
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-  if (!line.empty() && line.back() == ',') f.emplace_back();
-  return f;
-}
+std::vector<std::string> split(const std::string& line) { return test::split_csv_line(line); }
 
 std::vector<std::vector<std::string>> rows_of(const std::string& csv) {
   std::vector<std::vector<std::string>> rows;

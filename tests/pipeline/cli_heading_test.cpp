@@ -58,14 +58,7 @@ struct Table {
   }
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  std::string x;
-  while (std::getline(ss, x, ',')) f.push_back(x);
-  if (!line.empty() && line.back() == ',') f.emplace_back();
-  return f;
-}
+std::vector<std::string> split(const std::string& line) { return test::split_csv_line(line); }
 
 Table parse(const std::string& text) {
   Table t;

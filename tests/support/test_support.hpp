@@ -15,6 +15,15 @@
 
 namespace maghead::test {
 
+/// The fields of one CSV line split at every comma (no quoting), a trailing comma giving an empty last field.
+inline std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> f;
+  std::istringstream in(line);
+  for (std::string x; std::getline(in, x, ',');) f.push_back(x);
+  if (!line.empty() && line.back() == ',') f.emplace_back();
+  return f;
+}
+
 struct CliResult {
   int code = -1;
   std::string out;
