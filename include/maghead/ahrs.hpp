@@ -26,6 +26,7 @@
 /// Evaluation functions are noexcept and do not check their input (finite numbers; dt > 0 for update_gyr);
 /// AhrsFilter::update() takes care of dt <= 0, gaps and missing / held magnetometer samples and flags them.
 /// Nothing is allocated per sample.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -73,6 +74,7 @@ struct AhrsParams {
   double gyro_bias_sigma0_rad_s = 0.01;         ///< initial bias 1-sigma (0.57 deg/s, MEMS turn-on bias)
   double gyro_scale_sigma = 0.005;              ///< k_sf: relative scale-factor/misalignment error (0.5 %)
   double gyro_scale_tau_s = 1.0;                ///< tau_sf: correlation time of that error's effect, s
+  double gyro_heading_scale_sigma = 0.0035;     ///< k_sf for the heading (vertical) axis (docs/ahrs.md)
   // --- accelerometer ---
   double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
   double acc_sigma_rad = 0.01;    ///< direction noise of the low-passed gravity in quiet conditions, rad
@@ -100,6 +102,8 @@ struct AhrsParams {
   double rest_acc_m_s2 = 0.5;      ///< |f - lowpass(f)| (low-passed) below this
   double rest_time_s = 1.5;        ///< for this long
   double rest_filter_tau_s = 0.5;  ///< low-pass of the rest detector, s
+  double rest_confirm_s = 0.5;     ///< a rest epoch measures the bias only once rest still holds this much later, s
+                                   ///< (the low-passed detector lags the onset of motion)
   // --- initialisation and timing ---
   double init_tilt_sigma_rad = 0.035;    ///< 2 deg
   double init_heading_sigma_rad = 0.17;  ///< 10 deg
@@ -111,10 +115,11 @@ struct AhrsParams {
 
 /// Constants derived once from the params (and the reference field when known).
 struct AhrsCoefficients {
-  double q_theta_white = 0.0;  ///< N_g^2, rad^2/s
-  double q_theta_rate = 0.0;   ///< k_sf^2 tau_sf, s (times |w|^2 dt)
-  double q_bias = 0.0;         ///< N_b^2, rad^2/s^3
-  double acc_sigma2 = 0.0;     ///< acc_sigma_rad^2
+  double q_theta_white = 0.0;   ///< N_g^2, rad^2/s
+  double q_theta_rate = 0.0;    ///< k_sf^2 tau_sf, s (times |w|^2 dt)
+  double q_heading_rate = 0.0;  ///< the same for the heading axis
+  double q_bias = 0.0;          ///< N_b^2, rad^2/s^3
+  double acc_sigma2 = 0.0;      ///< acc_sigma_rad^2
 };
 
 /// Where the magnetic references come from.
@@ -131,6 +136,9 @@ struct AhrsSettings {
   double declination_rad = 0.0;  ///< alpha_nE (east +); set_declination_rad() per sample
   AhrsReference reference;
 };
+
+/// Capacity of the rest-confirmation ring (epochs); rest_confirm_s / update_interval_s is capped by it.
+inline constexpr int kAhrsRestRing = 64;
 
 /// What changes per sample (get_state / set_state).
 struct AhrsState {
@@ -153,10 +161,14 @@ struct AhrsState {
   Vec3 m_prev_s = Vec3::Zero();
   double time_s = 0.0;         ///< time since initialisation
   Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation
-  double prop_q_theta = 0.0, prop_dt = 0.0;
-  double epoch_s = 0.0;               ///< time since the last measurement epoch
+  double prop_q_theta = 0.0, prop_q_heading = 0.0, prop_dt = 0.0;  ///< tilt / heading noise of the epoch
+  double epoch_s = 0.0;                                            ///< time since the last measurement epoch
   Vec3 rest_gyro_sum = Vec3::Zero();  ///< integral of the gyro at rest since the last epoch
   double rest_sum_s = 0.0;
+  /// Rest epochs waiting for confirmation (rest still holds rest_confirm_s later): integral of the gyro (xyz) and
+  /// the time (w), oldest at rest_ring_head. Motion discards them: the detector's low-pass lags the onset of motion.
+  std::array<Eigen::Vector4d, kAhrsRestRing> rest_ring{};
+  int rest_ring_head = 0, rest_ring_count = 0;
   Vec3 mag_pending = Vec3::Zero();  ///< the newest magnetometer sample (body axes, calibrated) not yet fused
   double mag_elapsed_s = 0.0;       ///< time since the last magnetometer sample that was fused
   std::uint32_t mag_flags = 0;      ///< flags of the last magnetometer decision (held until the next sample)
@@ -228,6 +240,7 @@ class AhrsFilter {
   void acc_measurement(double dt) noexcept;
   void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
   void rest_update(const Vec3& w_b, double dt) noexcept;
+  void confirm_rest() noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
   // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).

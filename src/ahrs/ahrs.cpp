@@ -100,6 +100,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_positive(p.gyro_bias_sigma0_rad_s, "gyro_bias_sigma0_rad_s");
   require_nonnegative(p.gyro_scale_sigma, "gyro_scale_sigma");
   require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
+  require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
   require_nonnegative(p.acc_tau_s, "acc_tau_s");
   require_positive(p.acc_sigma_rad, "acc_sigma_rad");
   require_nonnegative(p.acc_lin_gain, "acc_lin_gain");
@@ -125,6 +126,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_positive(p.rest_acc_m_s2, "rest_acc_m_s2");
   require_nonnegative(p.rest_time_s, "rest_time_s");
   require_positive(p.rest_filter_tau_s, "rest_filter_tau_s");
+  require_nonnegative(p.rest_confirm_s, "rest_confirm_s");
   require_positive(p.init_tilt_sigma_rad, "init_tilt_sigma_rad");
   require_positive(p.init_heading_sigma_rad, "init_heading_sigma_rad");
   require_nonnegative(p.init_time_s, "init_time_s");
@@ -147,6 +149,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   declination_ = settings_.declination_rad;
   coeff_.q_theta_white = p.gyro_noise_rad_s_sqrt_hz * p.gyro_noise_rad_s_sqrt_hz;
   coeff_.q_theta_rate = p.gyro_scale_sigma * p.gyro_scale_sigma * p.gyro_scale_tau_s;
+  coeff_.q_heading_rate = p.gyro_heading_scale_sigma * p.gyro_heading_scale_sigma * p.gyro_scale_tau_s;
   coeff_.q_bias = p.gyro_bias_rw_rad_s2_sqrt_hz * p.gyro_bias_rw_rad_s2_sqrt_hz;
   coeff_.acc_sigma2 = p.acc_sigma_rad * p.acc_sigma_rad;
   reset();
@@ -219,6 +222,7 @@ void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
   state_.prop_A += state_.q_n_b.toRotationMatrix() * dt;
   const double w2 = w.squaredNorm();
   state_.prop_q_theta += (coeff_.q_theta_white + coeff_.q_theta_rate * w2) * dt;
+  state_.prop_q_heading += (coeff_.q_theta_white + coeff_.q_heading_rate * w2) * dt;
   state_.prop_dt += dt;
   state_.q_n_b = (state_.q_n_b * quat_exp(w * dt)).normalized();
   const double a = alphas(dt).acc, wn = std::sqrt(w2);
@@ -240,6 +244,7 @@ void AhrsFilter::flush_propagation() noexcept {
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
   const double q_d =
       state_.iron_open ? settings_.params.mag_iron_rw_rel * settings_.params.mag_iron_rw_rel * Fd * Fd * dt : 0.0;
+  P(2, 2) += state_.prop_q_heading - state_.prop_q_theta;
   for (int i = 0; i < 3; ++i) {
     P(i, i) += state_.prop_q_theta;
     P(i + 3, i + 3) += q_b;
@@ -247,6 +252,7 @@ void AhrsFilter::flush_propagation() noexcept {
   }
   state_.prop_A.setZero();
   state_.prop_q_theta = 0.0;
+  state_.prop_q_heading = 0.0;
   state_.prop_dt = 0.0;
 }
 
@@ -329,6 +335,23 @@ void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
     sub_outer(P, k, h);
   }
   correct(dx);
+}
+
+void AhrsFilter::confirm_rest() noexcept {
+  // This epoch's rest integral enters the ring; the oldest is fused once it is rest_confirm_s old and rest held.
+  auto& ring = state_.rest_ring;
+  const int cap = kAhrsRestRing;
+  const int need = std::min(
+      cap - 1, int(std::ceil(settings_.params.rest_confirm_s / std::max(settings_.params.update_interval_s, 1e-3))));
+  const int tail = (state_.rest_ring_head + state_.rest_ring_count) % cap;
+  ring[tail] << state_.rest_gyro_sum, state_.rest_sum_s;
+  ++state_.rest_ring_count;
+  while (state_.rest_ring_count > need) {
+    const Eigen::Vector4d& e = ring[state_.rest_ring_head];
+    rest_update(e.head<3>() / e.w(), e.w());
+    state_.rest_ring_head = (state_.rest_ring_head + 1) % cap;
+    --state_.rest_ring_count;
+  }
 }
 
 void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept {
@@ -502,7 +525,9 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
 AhrsOutput AhrsFilter::output() const noexcept {
   // The attitude covariance including the propagation not yet applied (first order: the noise of this epoch).
   Mat3 P_tt = state_.P.topLeftCorner<3, 3>();
-  P_tt.diagonal().array() += state_.prop_q_theta;
+  P_tt(0, 0) += state_.prop_q_theta;
+  P_tt(1, 1) += state_.prop_q_theta;
+  P_tt(2, 2) += state_.prop_q_heading;
   return detail::ahrs_output(state_.q_n_b, P_tt, state_.bias_b, declination_, sample_flags_);
 }
 
@@ -576,6 +601,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     const bool still = state_.rest_gyro_dev2 < p.rest_gyro_rad_s * p.rest_gyro_rad_s &&
                        state_.rest_acc_dev2 < p.rest_acc_m_s2 * p.rest_acc_m_s2;
     state_.rest_time_s = still ? state_.rest_time_s + dt : 0.0;
+    if (!still) state_.rest_ring_count = 0;  // the last epochs' "rest" may already have been motion
     if (state_.rest_time_s >= p.rest_time_s) {
       sample_flags_ |= kAhrsRest;
       state_.rest_gyro_sum += w_b * dt;
@@ -594,7 +620,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     flush_propagation();
     acc_measurement(state_.epoch_s);
     if (state_.rest_sum_s > 0.0) {
-      rest_update(state_.rest_gyro_sum / state_.rest_sum_s, state_.rest_sum_s);
+      confirm_rest();
       state_.rest_gyro_sum.setZero();
       state_.rest_sum_s = 0.0;
     }

@@ -49,6 +49,9 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     } else {
       s.gyr_s = -in[i].gyr_s;
     }
+    // A held magnetometer value (a slower magnetometer repeated in a faster stream) was measured when it first
+    // appeared: going backwards it is fused there, not at the last repeat (a timing error of the whole hold).
+    if (s.has_mag && i > 0 && in[i - 1].has_mag && in[i - 1].mag_s == in[i].mag_s) s.has_mag = false;
     const AhrsOutput ob = b.update(s);
     const auto& Pb = b.get_state().P;
     const Mat3 Pf_tt = unpack(cov[i].P_tt), Pf_bb = unpack(cov[i].P_bb);

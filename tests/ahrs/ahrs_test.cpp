@@ -32,6 +32,7 @@ AhrsSettings matched(const SimConfig& c) {
   s.params.gyro_noise_rad_s_sqrt_hz = c.gyro_noise;
   s.params.gyro_bias_rw_rad_s2_sqrt_hz = 1e-7;
   s.params.gyro_scale_sigma = 0.0;
+  s.params.gyro_heading_scale_sigma = 0.0;
   s.params.acc_tau_s = 0.0;
   s.params.acc_sigma_rad = c.acc_noise / 9.80665;
   s.params.acc_lin_gain = 0.0;
@@ -68,10 +69,38 @@ TEST(Ahrs, StaticLevelConvergesAndLearnsBiasAtRest) {
   EXPECT_NEAR(out.back().gyro_bias_b.y(), c.bias_b.y(), kBiasTol_rad_s);
   EXPECT_NEAR(out.back().gyro_bias_b.z(), c.bias_b.z(), kBiasTol_rad_s);
   EXPECT_TRUE(out.back().flags & kAhrsRest);
-  // Tilt: acc noise 0.03 m/s^2 averaged over seconds; heading: 0.2 uT on H = 22 uT (0.5 deg per sample) averaged.
-  constexpr double kTiltTol_deg = 0.2, kHeadingTol_deg = 0.5;
+  // Tilt: the bias (0.6 deg/s) goes unmeasured for the 2 s the rest detector needs (rest_time_s 1.5 s +
+  // rest_confirm_s 0.5 s): 1.2 deg of tilt, which the bias update takes back through the tilt-bias correlation
+  // and the accelerometer (noise 0.03 m/s^2, 0.18 deg per sample, averaged) removes slowly at rest: within 2 of the
+  // filter's own inclination sigmas and below 0.5 deg (less than half the drift). Heading: 0.2 uT on H = 22 uT
+  // (0.5 deg per sample) averaged.
+  constexpr double kTiltTol_deg = 0.5, kHeadingTol_deg = 0.5;
   EXPECT_LT(tilt_error_deg(out.back().q_n_b, d.truth.back()), kTiltTol_deg);
+  EXPECT_LT(tilt_error_deg(out.back().q_n_b, d.truth.back()), 2 * rad_to_deg(out.back().inclination_sigma_rad));
   EXPECT_LT(heading_error_deg(out.back().q_n_b, d.truth.back()), kHeadingTol_deg);
+}
+
+// The rest detector low-passes its deviations (0.5 s), so it still says "rest" for a moment after motion starts;
+// those epochs must not measure the bias (they would take the first rotation for bias). Rest 10 s, then the roll
+// rate ramps up at 0.4 rad/s^2 (0.2 rad/s after 0.5 s): the bias stays what rest measured.
+TEST(Ahrs, MotionOnsetIsNotTakenForBias) {
+  SimConfig c;
+  c.duration_s = 12.0;
+  c.bias_b = Vec3(0.003, -0.002, 0.004);
+  constexpr double kOnset_s = 10.0, kRamp_rad_s2 = 0.4;
+  const auto d = simulate(c, [&](double t) {
+    const double u = std::max(0.0, t - kOnset_s);
+    return quat_from_euler(0.5 * kRamp_rad_s2 * u * u, 0.0, 1.0);
+  });
+  const auto out = run(AhrsSettings{}, d.samples);
+  // After 8.5 s of rest the bias is known to N_g / sqrt(8.5 s) ~ 3.4e-5 rad/s plus the 1.7e-4 rad/s floor. One
+  // 20 ms epoch of the ramp's first 0.3 s taken as rest would move it by ~0.06 rad/s x (its share of the rest
+  // information): the bound is the rest accuracy, 5 sigma.
+  constexpr double kBiasTol_rad_s = 5 * 3.4e-5 + 1.7e-4;
+  EXPECT_NEAR(out.back().gyro_bias_b.x(), c.bias_b.x(), kBiasTol_rad_s);
+  EXPECT_NEAR(out.back().gyro_bias_b.y(), c.bias_b.y(), kBiasTol_rad_s);
+  EXPECT_NEAR(out.back().gyro_bias_b.z(), c.bias_b.z(), kBiasTol_rad_s);
+  EXPECT_FALSE(out.back().flags & kAhrsRest);
 }
 
 TEST(Ahrs, InitialisesFromLevellingAndCompassWithinSeconds) {

@@ -132,6 +132,24 @@ Score score(const Trial& t, const std::vector<maghead::AhrsOutput>& out, bool si
   return r;
 }
 
+// The filter on the time-reversed trial alone (what the smoother combines): gyro negated, each step the inverse of
+// the forward one.
+std::vector<maghead::AhrsOutput> run_backward(const Trial& t, const maghead::AhrsSettings& settings) {
+  const auto& in = t.samples;
+  const std::size_t n = in.size();
+  std::vector<maghead::AhrsOutput> out(n);
+  maghead::AhrsFilter b(settings);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = n - 1 - j;
+    maghead::AhrsSample s = in[i];
+    s.gyr_s = -in[std::min(i + 1, n - 1)].gyr_s;
+    s.dt_s = i + 1 < n ? in[i + 1].dt_s : 0.0;
+    if (s.has_mag && i > 0 && in[i - 1].has_mag && in[i - 1].mag_s == in[i].mag_s) s.has_mag = false;  // as smooth_ahrs
+    out[i] = b.update(s);
+  }
+  return out;
+}
+
 std::vector<maghead::AhrsOutput> run_ahrs(const Trial& t, const maghead::AhrsSettings& s, bool smooth) {
   std::vector<maghead::AhrsOutput> out(t.samples.size());
   if (smooth) {
@@ -194,10 +212,12 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"gyro_bias_rw", &maghead::AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
       {"gyro_scale", &maghead::AhrsParams::gyro_scale_sigma},
       {"gyro_scale_tau", &maghead::AhrsParams::gyro_scale_tau_s},
+      {"gyro_heading_scale", &maghead::AhrsParams::gyro_heading_scale_sigma},
       {"acc_tau", &maghead::AhrsParams::acc_tau_s},
       {"acc_sigma", &maghead::AhrsParams::acc_sigma_rad},
       {"acc_lin_gain", &maghead::AhrsParams::acc_lin_gain},
       {"acc_rate_gain", &maghead::AhrsParams::acc_rate_gain_s},
+      {"acc_reject", &maghead::AhrsParams::acc_reject_rel},
       {"mag_sigma", &maghead::AhrsParams::mag_heading_sigma_rad},
       {"mag_corr", &maghead::AhrsParams::mag_corr_time_s},
       {"mag_vec", &maghead::AhrsParams::mag_vector_sigma_rel},
@@ -211,6 +231,10 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"mag_lag", &maghead::AhrsParams::mag_lag_s},
       {"iron_rot", &maghead::AhrsParams::mag_iron_rotation_rad},
       {"mag_bias_gain", &maghead::AhrsParams::mag_bias_gain},
+      {"rest_confirm", &maghead::AhrsParams::rest_confirm_s},
+      {"rest_gyro", &maghead::AhrsParams::rest_gyro_rad_s},
+      {"rest_acc", &maghead::AhrsParams::rest_acc_m_s2},
+      {"update_interval", &maghead::AhrsParams::update_interval_s},
   };
   for (const auto& e : entries)
     if (k == e.name) {
@@ -290,10 +314,11 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  if (mode == "--trace") {  // --trace K: every 0.5 s of trial K (index 0-10)
+  if (mode == "--trace" || mode == "--trace-backward") {  // --trace K [STEP FROM]: every 0.5 s of trial K (0-10)
     const std::size_t k = std::stoul(argv[2]);
-    const auto out = run_ahrs(trials[k], settings, false);
-    for (std::size_t i = 0; i < out.size(); i += 143) {
+    const auto out = mode == "--trace" ? run_ahrs(trials[k], settings, false) : run_backward(trials[k], settings);
+    const std::size_t step = argc > 3 ? std::stoul(argv[3]) : 143, from = argc > 4 ? std::stoul(argv[4]) : 0;
+    for (std::size_t i = from; i < out.size(); i += step) {
       const auto e = maghead::orientation_error(out[i].q_n_b, trials[k].ref[i]);
       char fl[maghead::kMaxAhrsFlagsText];
       maghead::format_ahrs_flags(out[i].flags, fl);
@@ -307,17 +332,7 @@ int main(int argc, char** argv) {
   }
   if (mode == "--backward") {  // the filter on the time-reversed trials alone (what the smoother combines)
     for (std::size_t k = 0; k < kTrialCount; ++k) {
-      const auto& in = trials[k].samples;
-      const std::size_t n = in.size();
-      std::vector<maghead::AhrsOutput> out(n);
-      maghead::AhrsFilter b(settings);
-      for (std::size_t j = 0; j < n; ++j) {
-        const std::size_t i = n - 1 - j;
-        maghead::AhrsSample s = in[i];
-        s.gyr_s = -in[std::min(i + 1, n - 1)].gyr_s;
-        s.dt_s = i + 1 < n ? in[i + 1].dt_s : 0.0;
-        out[i] = b.update(s);
-      }
+      const auto out = run_backward(trials[k], settings);
       const auto sc = score(trials[k], out, true);
       fmt::print("{} backward h {:.2f} i {:.2f} within1 {:.0f} % median sigma {:.2f}\n", trials[k].name.substr(0, 2),
                  sc.heading_rmse_deg, sc.incl_rmse_deg, 100 * sc.within1, sc.median_sigma_deg);
