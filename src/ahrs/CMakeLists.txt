@@ -10,3 +10,6 @@ maghead_layer(ahrs
     orientation_error.hpp
   USES core pipeline
 )
+# The pipeline layer's internal fast atan2 (src/pipeline/fast_trig.hpp, header-only, 1e-11 rad): the AHRS output
+# needs three angles per sample, a third of its time with libm's atan2.
+target_include_directories(maghead_ahrs PRIVATE ${PROJECT_SOURCE_DIR}/src/pipeline)

@@ -2,6 +2,7 @@
 #include "maghead/ahrs.hpp"
 
 #include "ahrs_internal.hpp"
+#include "fast_trig.hpp"  // the pipeline layer's atan2 (1e-11 rad), src/ahrs/CMakeLists.txt
 
 #include <algorithm>
 #include <cmath>
@@ -477,7 +478,9 @@ void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
   Mat9& P = state_.P;
   if (fuse) {
     // Heading-only azimuth update: y = azimuth(C_n_b m_c) - declination.
-    const double y = wrap_difference_rad(std::atan2(m_n.y(), m_n.x()) - declination_);
+    double y = detail::fast_atan2(m_n.y(), m_n.x()) - declination_;  // (-pi - |decl|, pi + |decl|]: wrap once
+    if (y > kPi) y -= 2 * kPi;
+    if (y <= -kPi) y += 2 * kPi;
     Eigen::Matrix<double, 1, 9> H = Eigen::Matrix<double, 1, 9>::Zero();
     H(0) = m_n.x() * m_n.z() / H2;
     H(1) = m_n.y() * m_n.z() / H2;
@@ -541,12 +544,14 @@ AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& P_tt, const Vec3& bias_b, 
   const Mat3 C = q.toRotationMatrix();  // C_n_b
   // Euler angles of C_b_n = C^T (conventions.hpp): roll = atan2(C32, C33), pitch = -asin(C31), yaw = atan2(C21, C11)
   // in C_n_b indices.
-  o.roll_rad = std::atan2(C(2, 1), C(2, 2));
-  o.pitch_rad = -std::asin(std::clamp(C(2, 0), -1.0, 1.0));
-  const double yaw = std::atan2(C(1, 0), C(0, 0));
-  o.true_heading_rad = wrap_heading_rad(yaw);
+  // pitch = -asin(C31) = atan2(-C31, sqrt(C32^2 + C33^2)), the better-conditioned form near +-90 deg.
+  o.roll_rad = detail::fast_atan2(C(2, 1), C(2, 2));
+  o.pitch_rad = detail::fast_atan2(-C(2, 0), std::sqrt(C(2, 1) * C(2, 1) + C(2, 2) * C(2, 2)));
+  const double yaw = detail::fast_atan2(C(1, 0), C(0, 0));  // [-pi, pi]
+  o.true_heading_rad = yaw < 0.0 ? yaw + 2 * kPi : yaw;
+  if (o.true_heading_rad >= 2 * kPi) o.true_heading_rad = 0.0;
   o.declination_rad = declination_rad;
-  o.magnetic_heading_rad = wrap_heading_rad(yaw - declination_rad);
+  o.magnetic_heading_rad = wrap_heading_rad(o.true_heading_rad - declination_rad);
   o.heading_sigma_rad = std::sqrt(std::max(0.0, P_tt(2, 2)));
   o.inclination_sigma_rad = std::sqrt(std::max(0.0, P_tt(0, 0) + P_tt(1, 1)));
   o.gyro_bias_b = bias_b;
