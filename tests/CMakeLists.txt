@@ -78,7 +78,10 @@ add_test(NAME layers.geomag_includes_geomag
 
 # The AHRS on the 11 shared BROAD trials: real-time, smoothed and compass figures (docs/ahrs.md); skips without them.
 add_executable(validate_ahrs ${PROJECT_SOURCE_DIR}/tools/validate_broad/validate_ahrs.cpp)
-target_link_libraries(validate_ahrs PRIVATE maghead fmt::fmt-header-only maghead_build_flags)
+if(NOT TARGET maghead_vqf_peer)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/bench/peer ${PROJECT_BINARY_DIR}/bench/peer)
+endif()
+target_link_libraries(validate_ahrs PRIVATE maghead maghead_vqf_peer fmt::fmt-header-only maghead_build_flags)
 target_compile_definitions(validate_ahrs PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_SHARED_DIR}")
 add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

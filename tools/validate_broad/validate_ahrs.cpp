@@ -11,7 +11,8 @@
 // reference is converted once to maghead's q_n_b (body FRD to NED), nav_from_body_from_enu_sensor().
 //
 // Modes: (none) the tables; --check: exit 1 when a figure leaves its regression bound (below), 77 without the
-// data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md).
+// data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md); --vqf: the VQF peer beside
+// VQF 2.1.1's figures (print_vqf_peer).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -28,6 +29,7 @@
 #include "maghead/csv.hpp"
 #include "maghead/orientation_error.hpp"
 #include "maghead/pipeline.hpp"
+#include "vqf_peer.hpp"
 
 namespace {
 
@@ -220,6 +222,47 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
   return false;
 }
 
+// --vqf: the VQF peer (bench/peer/vqf_peer.hpp, a re-implementation of VQF at its defaults) on the same trials,
+// beside VQF 2.1.1's own real-time figures as issue 11 lists them (heading / inclination RMSE, deg), to show that
+// the peer is faithful. VQF's 9D quaternion is sensor to ENU with magnetic north, BROAD's reference frame.
+static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
+  const double official[kTrialCount][2] = {{1.31, 0.43}, {0.92, 0.35}, {1.43, 1.02}, {1.78, 0.30},
+                                           {2.26, 0.47}, {0.53, 0.61}, {1.42, 0.61}, {6.72, 0.37},
+                                           {2.25, 1.25}, {3.70, 0.60}, {2.22, 0.88}};
+  fmt::print(
+      "VQF peer vs VQF 2.1.1 (issue 11), real-time, BROAD metric over the movement samples (deg)\n\n"
+      "| trial | peer heading | VQF heading | diff | peer incl. | VQF incl. | diff |\n|---|---|---|---|---|---|---|\n");
+  std::array<std::array<double, 4>, 2> sums{};  // [undisturbed, disturbed][peer h, vqf h, peer i, vqf i]
+  for (std::size_t k = 0; k < trials.size(); ++k) {
+    const Trial& t = trials[k];
+    vqf_peer::Vqf vqf(t.samples.size() > 1 ? t.samples[1].dt_s : 1.0 / 285.714285714);
+    std::vector<maghead::AhrsOutput> out(t.samples.size());
+    for (std::size_t i = 0; i < t.samples.size(); ++i) {
+      const auto& s = t.samples[i];
+      vqf.update(s.gyr_s.data(), s.acc_s.data(), s.has_mag ? s.mag_s.data() : nullptr);
+      const auto q = vqf.quat9d();
+      out[i].q_n_b = maghead::nav_from_body_from_enu_sensor(Quat(q[0], q[1], q[2], q[3]), C_b_s);
+    }
+    const Score sc = score(t, out, false);
+    const double* o = official[k];
+    fmt::print("| {} | {:.2f} | {:.2f} | {:+.2f} | {:.2f} | {:.2f} | {:+.2f} |\n", t.name.substr(0, 2),
+               sc.heading_rmse_deg, o[0], sc.heading_rmse_deg - o[0], sc.incl_rmse_deg, o[1], sc.incl_rmse_deg - o[1]);
+    auto& m = sums[k < kUndisturbed ? 0 : 1];
+    m[0] += sc.heading_rmse_deg;
+    m[1] += o[0];
+    m[2] += sc.incl_rmse_deg;
+    m[3] += o[1];
+  }
+  for (int g = 0; g < 2; ++g) {
+    const double n = g == 0 ? double(kUndisturbed) : double(kTrialCount - kUndisturbed);
+    const auto& m = sums[g];
+    fmt::print("| {} mean | {:.2f} | {:.2f} | {:+.2f} | {:.2f} | {:.2f} | {:+.2f} |\n",
+               g == 0 ? "undisturbed" : "disturbed", m[0] / n, m[1] / n, (m[0] - m[1]) / n, m[2] / n, m[3] / n,
+               (m[2] - m[3]) / n);
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   const bool check = mode == "--check";
@@ -240,6 +283,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   const bool diag = mode == "--diag";
+  if (mode == "--vqf") return print_vqf_peer(trials, axes.C_b_s);
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of three physical parameters: for each trial, the grid point with the lowest mean
