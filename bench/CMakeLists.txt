@@ -23,6 +23,12 @@ target_link_libraries(bench_geomag PRIVATE maghead benchmark::benchmark fmt::fmt
 add_executable(bench_grid bench_grid.cpp)
 target_link_libraries(bench_grid PRIVATE maghead maghead_cli benchmark::benchmark fmt::fmt-header-only maghead_build_flags)
 
-# AHRS (issue 11): full update, batch and smoother per sample vs a Mahony complementary filter (peer, same run).
+# The VQF peer library and the plain C++ whole-tool peer vqf_csv (bench/peer; also used by validate_ahrs).
+if(NOT TARGET maghead_vqf_peer)
+  add_subdirectory(peer)
+endif()
+
+# AHRS (issue 11): full update, batch and smoother per sample vs the VQF peer and a Mahony complementary filter
+# (peers, same run). The whole tool: bench/ahrs_tool.sh BUILD_DIR times `maghead ahrs` against vqf_csv.
 add_executable(bench_ahrs bench_ahrs.cpp)
-target_link_libraries(bench_ahrs PRIVATE maghead benchmark::benchmark maghead_build_flags)
+target_link_libraries(bench_ahrs PRIVATE maghead maghead_vqf_peer benchmark::benchmark maghead_build_flags)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Whole tool (issue 11): `maghead ahrs --input X --output Y` against the plain C++ peer bench/peer/vqf_csv.cpp
 # (fgets + strtod, the VQF peer, printf of t and the quaternion) on the same ~1 M row CSV, RUNS runs each,
-# alternating, wall-clock medians and the ratio of the medians.
+# alternating; medians of the CPU time (user + sys, /usr/bin/time: robust on a shared machine) and of the wall
+# time, and the ratios of the medians.
 #
 # usage: bench/ahrs_tool.sh BUILD_DIR [RUNS]     (BUILD_DIR with apps/maghead/maghead and bench/peer/vqf_csv)
 # The input: BROAD trial 02 (../shared/data/broad, CC BY 4.0) repeated 19 times (1,011,560 rows) with t_s
@@ -27,25 +28,27 @@ if [[ ! -s $input ]]; then
 fi
 echo "input: $input, $(($(wc -l <"$input") - 1)) rows, $(du -h "$input" | cut -f1)"
 
-now() { date +%s.%N; }
-time_one() {  # prints the wall-clock seconds of "$@"
-  local t0 t1
-  t0=$(now)
-  "$@" >/dev/null
-  t1=$(now)
-  echo "$t1 - $t0" | bc -l
+time_one() {  # prints "wall cpu" seconds of "$@" (cpu = user + sys)
+  local f
+  f=$(mktemp)
+  /usr/bin/time -o "$f" -f "%e %U %S" "$@" >/dev/null
+  awk '{ printf "%s %.2f\n", $1, $2 + $3 }' "$f"
+  rm -f "$f"
 }
 median() { sort -g | awk '{ a[NR] = $1 } END { print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2 }'; }
 
-m_times=() p_times=()
-"$maghead" ahrs --input "$input" --output "$tmp/maghead_ahrs_bench_out.csv" --sensor-axes x,-y,-z >/dev/null  # warm-up
+m_wall=() m_cpu=() p_wall=() p_cpu=()
+axes=(--sensor-axes x,-y,-z)
+"$maghead" ahrs --input "$input" --output "$tmp/maghead_ahrs_bench_out.csv" "${axes[@]}" >/dev/null  # warm-up
 "$peer" "$input" "$tmp/vqf_csv_bench_out.csv"
 for ((i = 0; i < runs; ++i)); do
-  m_times+=("$(time_one "$maghead" ahrs --input "$input" --output "$tmp/maghead_ahrs_bench_out.csv" --sensor-axes x,-y,-z)")
-  p_times+=("$(time_one "$peer" "$input" "$tmp/vqf_csv_bench_out.csv")")
+  read -r w c < <(time_one "$maghead" ahrs --input "$input" --output "$tmp/maghead_ahrs_bench_out.csv" "${axes[@]}")
+  m_wall+=("$w") m_cpu+=("$c")
+  read -r w c < <(time_one "$peer" "$input" "$tmp/vqf_csv_bench_out.csv")
+  p_wall+=("$w") p_cpu+=("$c")
 done
-m=$(printf '%s\n' "${m_times[@]}" | median)
-p=$(printf '%s\n' "${p_times[@]}" | median)
-echo "maghead ahrs: median $m s over $runs runs (${m_times[*]})"
-echo "vqf_csv peer: median $p s over $runs runs (${p_times[*]})"
-echo "peer / maghead: $(echo "$p / $m" | bc -l | cut -c1-5) (target >= 2)"
+med() { printf '%s\n' "$@" | median; }
+mc=$(med "${m_cpu[@]}") pc=$(med "${p_cpu[@]}") mw=$(med "${m_wall[@]}") pw=$(med "${p_wall[@]}")
+echo "maghead ahrs: cpu median $mc s (${m_cpu[*]}), wall median $mw s"
+echo "vqf_csv peer: cpu median $pc s (${p_cpu[*]}), wall median $pw s"
+echo "peer / maghead: cpu $(echo "$pc / $mc" | bc -l | cut -c1-5), wall $(echo "$pw / $mw" | bc -l | cut -c1-5) (target >= 2)"

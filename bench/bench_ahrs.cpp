@@ -1,8 +1,9 @@
 // The AHRS per sample (issue 11: <= 300 ns for a full update; VQF 2.1.1 measured 323 ns/sample on this machine
-// kind). VQF is not a Debian package and its code may not be committed, so the in-run peer is a plain textbook
-// filter written here: Mahony's explicit complementary filter with gyro-bias integral and the magnetometer
-// (Mahony, Hamel & Pflimlin 2008, "Nonlinear complementary filters on the special orthogonal group", eq. 32-33),
-// on the same samples in the same run.
+// kind). VQF is not a Debian package and its code may not be committed, so the in-run peers are written here:
+// VQF re-implemented from its paper and defaults (bench/peer/vqf_peer.hpp; validate_ahrs --vqf shows it scores
+// VQF 2.1.1's figures on BROAD), and a plain textbook filter, Mahony's explicit complementary filter with
+// gyro-bias integral and the magnetometer (Mahony, Hamel & Pflimlin 2008, "Nonlinear complementary filters on the
+// special orthogonal group", eq. 32-33), on the same samples in the same run.
 //
 // Input: 10 s of a synthetic periodic coning motion at 100 Hz (1000 samples, every sample with gyro, accelerometer
 // and a new magnetometer reading), replayed; the filter state keeps running so that every update is a full one.
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "maghead/ahrs.hpp"
+#include "vqf_peer.hpp"
 
 namespace {
 
@@ -122,6 +124,21 @@ void BM_PeerMahony(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_PeerMahony);
+
+// VQF at its defaults (9D: gyro, accelerometer, magnetometer every sample), sampling time 10 ms as the samples.
+void BM_PeerVqf(benchmark::State& state) {
+  const auto samples = make_samples();
+  vqf_peer::Vqf vqf(samples[1].dt_s);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto& s = samples[i];
+    vqf.update(s.gyr_s.data(), s.acc_s.data(), s.mag_s.data());
+    benchmark::DoNotOptimize(vqf.quat9d());
+    if (++i == samples.size()) i = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PeerVqf);
 
 }  // namespace
 
