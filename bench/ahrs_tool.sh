@@ -38,7 +38,7 @@ time_one() {  # prints "wall cpu" seconds of "$@" (cpu = user + sys)
 median() { sort -g | awk '{ a[NR] = $1 } END { print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2 }'; }
 
 m_wall=() m_cpu=() p_wall=() p_cpu=()
-axes=(--sensor-axes x,-y,-z)
+axes=(--sensor-axes x,-y,-z --declination-deg 0)  # BROAD: magnetic north
 "$maghead" ahrs --input "$input" --output "$tmp/maghead_ahrs_bench_out.csv" "${axes[@]}" >/dev/null  # warm-up
 "$peer" "$input" "$tmp/vqf_csv_bench_out.csv"
 for ((i = 0; i < runs; ++i)); do

@@ -48,8 +48,9 @@ double gain_from_tau(double tau, double ts) noexcept {
 using M3 = std::array<double, 9>;
 M3 mat_mul(const M3& a, const M3& b) noexcept {
   M3 c{};
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
+  for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t j = 0; j < 3; ++j)
+      c[3 * i + j] = a[3 * i] * b[j] + a[3 * i + 1] * b[3 + j] + a[3 * i + 2] * b[6 + j];
   return c;
 }
 M3 transpose(const M3& a) noexcept { return {a[0], a[3], a[6], a[1], a[4], a[7], a[2], a[5], a[8]}; }
@@ -235,7 +236,7 @@ void Vqf::bias_update(const double* a) noexcept {
   S[4] += wv[1];
   S[8] += wv[2];
   const M3 K = mat_mul(bias_p_, mat_mul(Rt, inverse(S)));
-  for (int i = 0; i < 3; ++i) bias_[i] += K[3 * i] * e[0] + K[3 * i + 1] * e[1] + K[3 * i + 2] * e[2];
+  for (std::size_t i = 0; i < 3; ++i) bias_[i] += K[3 * i] * e[0] + K[3 * i + 1] * e[1] + K[3 * i + 2] * e[2];
   const M3 KRP = mat_mul(K, mat_mul(R, bias_p_));
   for (int i = 0; i < 9; ++i) bias_p_[i] -= KRP[i];
   for (double& c : bias_) c = std::clamp(c, -clip, clip);
