@@ -85,6 +85,9 @@ target_link_libraries(validate_ahrs PRIVATE maghead maghead_vqf_peer fmt::fmt-he
 target_compile_definitions(validate_ahrs PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_SHARED_DIR}")
 add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+# The VQF peer (bench/peer) against VQF 2.1.1's own BROAD figures (issue 11): a faithful peer or a failure.
+add_test(NAME ahrs.vqf_peer_broad COMMAND validate_ahrs --vqf-check)
+set_tests_properties(ahrs.vqf_peer_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp)
 

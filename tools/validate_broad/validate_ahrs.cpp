@@ -12,7 +12,7 @@
 //
 // Modes: (none) the tables; --check: exit 1 when a figure leaves its regression bound (below), 77 without the
 // data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md); --vqf: the VQF peer beside
-// VQF 2.1.1's figures (print_vqf_peer).
+// VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -225,7 +225,11 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
 // --vqf: the VQF peer (bench/peer/vqf_peer.hpp, a re-implementation of VQF at its defaults) on the same trials,
 // beside VQF 2.1.1's own real-time figures as issue 11 lists them (heading / inclination RMSE, deg), to show that
 // the peer is faithful. VQF's 9D quaternion is sensor to ENU with magnetic north, BROAD's reference frame.
-static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
+// With check (--vqf-check, a CTest): exit 1 when a trial's figure differs from VQF 2.1.1's by more than 0.02 deg
+// (the issue's figures are rounded to 0.01 deg: 0.005 deg, plus rounding-order differences of two implementations).
+static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
+  constexpr double kTolDeg = 0.02;
+  bool ok = true;
   const double official[kTrialCount][2] = {{1.31, 0.43}, {0.92, 0.35}, {1.43, 1.02}, {1.78, 0.30},
                                            {2.26, 0.47}, {0.53, 0.61}, {1.42, 0.61}, {6.72, 0.37},
                                            {2.25, 1.25}, {3.70, 0.60}, {2.22, 0.88}};
@@ -245,6 +249,10 @@ static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3&
     }
     const Score sc = score(t, out, false);
     const double* o = official[k];
+    if (std::abs(sc.heading_rmse_deg - o[0]) > kTolDeg || std::abs(sc.incl_rmse_deg - o[1]) > kTolDeg) {
+      std::cerr << "validate_ahrs: VQF peer on " << t.name << " differs from VQF 2.1.1 by more than 0.02 deg\n";
+      ok = false;
+    }
     fmt::print("| {} | {:.2f} | {:.2f} | {:+.2f} | {:.2f} | {:.2f} | {:+.2f} |\n", t.name.substr(0, 2),
                sc.heading_rmse_deg, o[0], sc.heading_rmse_deg - o[0], sc.incl_rmse_deg, o[1], sc.incl_rmse_deg - o[1]);
     auto& m = sums[k < kUndisturbed ? 0 : 1];
@@ -260,12 +268,12 @@ static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3&
                g == 0 ? "undisturbed" : "disturbed", m[0] / n, m[1] / n, (m[0] - m[1]) / n, m[2] / n, m[3] / n,
                (m[2] - m[3]) / n);
   }
-  return 0;
+  return check && !ok ? 1 : 0;
 }
 
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
-  const bool check = mode == "--check";
+  const bool check = mode == "--check" || mode == "--vqf-check";
   const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad/";
   for (const char* name : kTrials)
     if (!std::filesystem::exists(dir + name + ".csv")) {
@@ -283,7 +291,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   const bool diag = mode == "--diag";
-  if (mode == "--vqf") return print_vqf_peer(trials, axes.C_b_s);
+  if (mode == "--vqf" || mode == "--vqf-check") return print_vqf_peer(trials, axes.C_b_s, mode == "--vqf-check");
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of three physical parameters: for each trial, the grid point with the lowest mean
