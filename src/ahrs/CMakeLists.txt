@@ -3,6 +3,8 @@
 maghead_layer(ahrs
   SOURCES
     ahrs.cpp
+    ahrs_mag.cpp
+    ahrs_setup.cpp
     smoother.cpp
     orientation_error.cpp
   HEADERS

@@ -1,0 +1,216 @@
+// The AHRS (ahrs.hpp): flag names, settings validation, initialisation (levelling and compass), the output of a
+// state.
+#include "maghead/ahrs.hpp"
+
+#include "ahrs_internal.hpp"
+#include "fast_trig.hpp"  // the pipeline layer's atan2 (1e-11 rad), src/ahrs/CMakeLists.txt
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "maghead/conventions.hpp"
+#include "maghead/error.hpp"
+
+namespace maghead {
+
+namespace {
+
+constexpr const char* kFlagNames[kAhrsFlagCount] = {
+    "init",     "rest",   "lin_acc",   "acc_rejected",      "mag_rejected", "mag_norm", "mag_dip", "mag_new_field",
+    "mag_held", "no_mag", "hard_iron", "iron_unobservable", "gap",          "time",     "bad_row"};
+
+void require_finite(double v, const char* name) {
+  if (!std::isfinite(v)) throw InputError(std::string("AHRS parameter ") + name + ": not a finite number");
+}
+void require_positive(double v, const char* name) {
+  require_finite(v, name);
+  if (!(v > 0.0)) throw InputError(std::string("AHRS parameter ") + name + ": must be > 0");
+}
+void require_nonnegative(double v, const char* name) {
+  require_finite(v, name);
+  if (v < 0.0) throw InputError(std::string("AHRS parameter ") + name + ": must be >= 0");
+}
+
+}  // namespace
+
+using detail::lowpass_alpha;
+
+const AhrsFilter::Alphas& AhrsFilter::alphas(double dt) noexcept {
+  if (dt != alphas_.dt) {
+    const AhrsParams& p = settings_.params;
+    alphas_ = {dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s)};
+  }
+  return alphas_;
+}
+
+double AhrsFilter::mag_alpha(double dt) noexcept {
+  if (dt != mag_alpha_dt_) {
+    mag_alpha_dt_ = dt;
+    mag_alpha_ = lowpass_alpha(dt, 1.0);
+  }
+  return mag_alpha_;
+}
+
+const char* ahrs_flag_name(int index) noexcept { return index >= 0 && index < kAhrsFlagCount ? kFlagNames[index] : ""; }
+
+std::size_t format_ahrs_flags(std::uint32_t flags, char* out) noexcept {
+  std::size_t n = 0;
+  for (int i = 0; i < kAhrsFlagCount; ++i)
+    if (flags & (1u << i)) {
+      if (n) out[n++] = '|';
+      for (const char* p = kFlagNames[i]; *p; ++p) out[n++] = *p;
+    }
+  out[n] = '\0';
+  return n;
+}
+
+AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
+  const AhrsParams& p = settings_.params;
+  require_positive(p.gyro_noise_rad_s_sqrt_hz, "gyro_noise_rad_s_sqrt_hz");
+  require_nonnegative(p.gyro_bias_rw_rad_s2_sqrt_hz, "gyro_bias_rw_rad_s2_sqrt_hz");
+  require_positive(p.gyro_bias_sigma0_rad_s, "gyro_bias_sigma0_rad_s");
+  require_nonnegative(p.gyro_scale_sigma, "gyro_scale_sigma");
+  require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
+  require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
+  require_nonnegative(p.acc_tau_s, "acc_tau_s");
+  require_positive(p.acc_sigma_rad, "acc_sigma_rad");
+  require_nonnegative(p.acc_lin_gain, "acc_lin_gain");
+  require_nonnegative(p.acc_rate_gain_s, "acc_rate_gain_s");
+  require_positive(p.acc_reject_rel, "acc_reject_rel");
+  require_positive(p.gravity_m_s2, "gravity_m_s2");
+  require_positive(p.mag_heading_sigma_rad, "mag_heading_sigma_rad");
+  require_nonnegative(p.mag_corr_time_s, "mag_corr_time_s");
+  require_positive(p.mag_vector_sigma_rel, "mag_vector_sigma_rel");
+  require_positive(p.mag_norm_tol, "mag_norm_tol");
+  require_positive(p.mag_dip_tol_rad, "mag_dip_tol_rad");
+  require_positive(p.mag_new_field_s, "mag_new_field_s");
+  require_nonnegative(p.mag_iron_rw_rel, "mag_iron_rw_rel");
+  require_positive(p.mag_iron_open_rel, "mag_iron_open_rel");
+  require_nonnegative(p.mag_iron_open_after_s, "mag_iron_open_after_s");
+  require_nonnegative(p.mag_lag_s, "mag_lag_s");
+  require_nonnegative(p.mag_iron_rotation_rad, "mag_iron_rotation_rad");
+  require_nonnegative(p.mag_bias_gain, "mag_bias_gain");
+  if (p.mag_bias_gain > 1.0) throw InputError("AHRS parameter mag_bias_gain: must be <= 1");
+  require_positive(p.mag_iron_observable_rel, "mag_iron_observable_rel");
+  require_positive(p.mag_reference_time_s, "mag_reference_time_s");
+  require_positive(p.rest_gyro_rad_s, "rest_gyro_rad_s");
+  require_positive(p.rest_acc_m_s2, "rest_acc_m_s2");
+  require_nonnegative(p.rest_time_s, "rest_time_s");
+  require_positive(p.rest_filter_tau_s, "rest_filter_tau_s");
+  require_nonnegative(p.rest_confirm_s, "rest_confirm_s");
+  require_positive(p.init_tilt_sigma_rad, "init_tilt_sigma_rad");
+  require_positive(p.init_heading_sigma_rad, "init_heading_sigma_rad");
+  require_nonnegative(p.init_time_s, "init_time_s");
+  require_positive(p.max_dt_s, "max_dt_s");
+  require_nonnegative(p.update_interval_s, "update_interval_s");
+  require_finite(settings_.declination_rad, "declination_rad");
+  if (settings_.reference.field_norm) require_positive(*settings_.reference.field_norm, "reference field_norm");
+  if (settings_.reference.dip_rad) {
+    require_finite(*settings_.reference.dip_rad, "reference dip_rad");
+    if (std::abs(*settings_.reference.dip_rad) > kPi / 2)
+      throw InputError("AHRS reference dip_rad: outside [-pi/2, pi/2]");
+  }
+  if (!settings_.calibration.W.allFinite() || !settings_.calibration.hard_iron_b.allFinite())
+    throw InputError("AHRS calibration: not finite");
+  const double det = settings_.calibration.W.determinant();
+  if (!(std::abs(det) > 1e-9)) throw InputError("AHRS calibration: soft-iron matrix W is singular");
+
+  mag_matrix_ = settings_.axes.C_b_s * settings_.calibration.W.inverse();
+  mag_offset_ = settings_.calibration.hard_iron_b;
+  declination_ = settings_.declination_rad;
+  coeff_.q_theta_white = p.gyro_noise_rad_s_sqrt_hz * p.gyro_noise_rad_s_sqrt_hz;
+  coeff_.q_theta_rate = p.gyro_scale_sigma * p.gyro_scale_sigma * p.gyro_scale_tau_s;
+  coeff_.q_heading_rate = p.gyro_heading_scale_sigma * p.gyro_heading_scale_sigma * p.gyro_scale_tau_s;
+  coeff_.q_bias = p.gyro_bias_rw_rad_s2_sqrt_hz * p.gyro_bias_rw_rad_s2_sqrt_hz;
+  coeff_.acc_sigma2 = p.acc_sigma_rad * p.acc_sigma_rad;
+  reset();
+}
+
+void AhrsFilter::reset() noexcept {
+  state_ = AhrsState{};
+  if (settings_.reference.field_norm && settings_.reference.dip_rad) {
+    state_.field_ref = *settings_.reference.field_norm;
+    state_.dip_ref = *settings_.reference.dip_rad;
+    state_.ref_known = true;
+  }
+  sample_flags_ = 0;
+}
+
+void AhrsFilter::set_reference(double field_norm, double dip_rad) noexcept {
+  state_.field_ref = field_norm;
+  state_.dip_ref = dip_rad;
+  state_.ref_known = true;
+}
+
+void AhrsFilter::initialize(const Vec3& f_b, const Vec3* m_b) noexcept {
+  const AhrsParams& p = settings_.params;
+  // Levelling (Groves eq. 5.101) and, with a magnetometer, the compass (eq. 6.6, 6.7).
+  const double fn = f_b.norm();
+  double roll = 0.0, pitch = 0.0, yaw = 0.0;
+  if (fn > 0.0) {
+    roll = std::atan2(-f_b.y(), -f_b.z());
+    pitch = std::atan2(f_b.x(), std::hypot(f_b.y(), f_b.z()));
+  }
+  const double heading_sigma = m_b ? p.init_heading_sigma_rad : kPi;
+  if (m_b) {
+    const double sr = std::sin(roll), cr = std::cos(roll), sp = std::sin(pitch), cp = std::cos(pitch);
+    const Vec3& m = *m_b;
+    const double y = -m.y() * cr + m.z() * sr;
+    const double x = m.x() * cp + m.y() * sr * sp + m.z() * cr * sp;
+    yaw = std::atan2(y, x) + declination_;
+  }
+  state_.q_n_b = (Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch, Vec3::UnitY()) *
+                  Eigen::AngleAxisd(roll, Vec3::UnitX()))
+                     .normalized();
+  state_.P.setZero();
+  const double t2 = p.init_tilt_sigma_rad * p.init_tilt_sigma_rad;
+  state_.P(0, 0) = t2;
+  state_.P(1, 1) = t2;
+  state_.P(2, 2) = heading_sigma * heading_sigma;
+  const double b2 = p.gyro_bias_sigma0_rad_s * p.gyro_bias_sigma0_rad_s;
+  for (int i = 3; i < 6; ++i) state_.P(i, i) = b2;
+  // d_m: zero with zero covariance (the calibration is taken as given) until a disturbance opens it.
+  state_.acc_lp_n = state_.q_n_b * f_b;
+  state_.rest_acc_lp = f_b;
+  state_.initialized = true;
+  state_.time_s = 0.0;
+}
+
+AhrsOutput AhrsFilter::output() const noexcept {
+  // The attitude covariance including the propagation not yet applied (first order: the noise of this epoch).
+  Mat3 P_tt = state_.P.topLeftCorner<3, 3>();
+  P_tt(0, 0) += state_.prop_q_theta;
+  P_tt(1, 1) += state_.prop_q_theta;
+  P_tt(2, 2) += state_.prop_q_heading;
+  return detail::ahrs_output(state_.q_n_b, P_tt, state_.bias_b, declination_, sample_flags_);
+}
+
+namespace detail {
+AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& P_tt, const Vec3& bias_b, double declination_rad,
+                       std::uint32_t flags) noexcept {
+  AhrsOutput o;
+  Quat q = q_n_b;
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  o.q_n_b = q;
+  const Mat3 C = q.toRotationMatrix();  // C_n_b
+  // Euler angles of C_b_n = C^T (conventions.hpp): roll = atan2(C32, C33), pitch = -asin(C31), yaw = atan2(C21, C11)
+  // in C_n_b indices.
+  // pitch = -asin(C31) = atan2(-C31, sqrt(C32^2 + C33^2)), the better-conditioned form near +-90 deg.
+  o.roll_rad = detail::fast_atan2(C(2, 1), C(2, 2));
+  o.pitch_rad = detail::fast_atan2(-C(2, 0), std::sqrt(C(2, 1) * C(2, 1) + C(2, 2) * C(2, 2)));
+  const double yaw = detail::fast_atan2(C(1, 0), C(0, 0));  // [-pi, pi]
+  o.true_heading_rad = yaw < 0.0 ? yaw + 2 * kPi : yaw;
+  if (o.true_heading_rad >= 2 * kPi) o.true_heading_rad = 0.0;
+  o.declination_rad = declination_rad;
+  o.magnetic_heading_rad = wrap_heading_rad(o.true_heading_rad - declination_rad);
+  o.heading_sigma_rad = std::sqrt(std::max(0.0, P_tt(2, 2)));
+  o.inclination_sigma_rad = std::sqrt(std::max(0.0, P_tt(0, 0) + P_tt(1, 1)));
+  o.gyro_bias_b = bias_b;
+  o.flags = flags;
+  return o;
+}
+}  // namespace detail
+
+}  // namespace maghead
