@@ -77,8 +77,10 @@ struct AhrsParams {
   double gyro_heading_scale_sigma = 0.0035;     ///< k_sf for the heading (vertical) axis (docs/ahrs.md)
   // --- accelerometer ---
   double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
-  double acc_sigma_rad = 0.01;    ///< direction noise of the low-passed gravity in quiet conditions, rad
-  double acc_lin_gain = 0.1;      ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma (linear accel.)
+  double acc_sigma_rad = 0.002;   ///< direction error of the low-passed gravity in quiet conditions, rad (the
+                                  ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
+  double acc_lin_gain = 0.05;     ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
+                                  ///< linear acceleration at f ~ 1 Hz that survives the low-pass, 1 / (2 pi f acc_tau_s)
   double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
   double acc_reject_rel = 0.5;    ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
   double gravity_m_s2 = 9.80665;  ///< g, m/s^2 (the accelerometer input unit)
