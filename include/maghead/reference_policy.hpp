@@ -10,6 +10,9 @@
 ///   HeadingPipeline p(s); refs.start(p);      // the model at the fixed position, if any
 ///   // per-sample positions: if (auto m = refs.at(lat, lon, h, date, where)) refs.apply(*m, p);
 ///
+/// Another estimator (the AHRS, ahrs.hpp) takes the same values through configure(settings) (any settings type with
+/// declination_rad and reference.field_norm / reference.dip_rad), fixed_point() and resolve(): the rules stay here.
+///
 /// The rules (in this order):
 /// - declination: given; else the model (at the fixed point, or per sample); else none (true = magnetic heading).
 /// - field norm: given; else the calibration's field_magnitude (the data's unit at the first model point), scaled
@@ -46,6 +49,14 @@ struct ModelPoint {
   double D_deg = 0.0, I_deg = 0.0, F_nT = 0.0;
 };
 
+/// The references from a model point for the following samples, as resolve() gives them: the declination, the dip
+/// reference (none when given: it stays) and the field norm (none without a calibration or when given).
+struct PointReferences {
+  double declination_rad = 0.0;
+  std::optional<double> dip_rad;
+  std::optional<double> field_norm;
+};
+
 class ReferencePolicy {
  public:
   /// Resolves the model and evaluates it at the fixed point. Throws InputError: a given declination with a model
@@ -53,8 +64,18 @@ class ReferencePolicy {
   /// (the message prefixed with `point_where`, the name of the fixed point for the user).
   explicit ReferencePolicy(ReferenceOptions options, const std::string& point_where = "position and date");
 
-  /// The references known before the first sample: declination, field norm and dip (given or calibration).
-  void configure(PipelineSettings& settings) const;
+  /// The references known before the first sample: declination, field norm and dip (given or calibration), into
+  /// any settings with declination_rad and reference.field_norm / reference.dip_rad (PipelineSettings, AhrsSettings).
+  template <class Settings>
+  void configure(Settings& settings) const {
+    if (o_.declination_rad) settings.declination_rad = *o_.declination_rad;
+    if (o_.field_norm) {
+      settings.reference.field_norm = *o_.field_norm;
+    } else if (o_.calibration_field_magnitude) {
+      settings.reference.field_norm = *o_.calibration_field_magnitude;
+    }
+    if (o_.dip_rad) settings.reference.dip_rad = *o_.dip_rad;
+  }
   /// Applies the fixed point's model elements to a pipeline built from configure()'s settings (no-op without).
   void start(HeadingPipeline& pipeline);
   /// The model at a per-sample point, evaluated only when the point differs from the previous call's: the
@@ -64,6 +85,12 @@ class ReferencePolicy {
   /// A new model point for the following samples: its declination, its inclination as the dip reference (unless
   /// given), and the calibration's field_magnitude scaled by its F relative to the first point's.
   void apply(const ModelPoint& m, HeadingPipeline& pipeline);
+  /// What apply() sets, for other estimators: the declination, the inclination as the dip reference (unless
+  /// given), the calibration's field_magnitude scaled by F relative to the first resolved point's (the first call
+  /// fixes that point).
+  PointReferences resolve(const ModelPoint& m);
+  /// The model at the fixed position and date (nullopt without one).
+  const std::optional<ModelPoint>& fixed_point() const { return fixed_; }
 
   bool uses_model() const { return model_ != nullptr; }
   std::string model_name() const;                                 ///< "" without a model

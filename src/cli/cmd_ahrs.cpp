@@ -1,21 +1,23 @@
 // `maghead ahrs`: a CSV log of gyro, accelerometer and (optional per row) magnetometer samples to attitude and
 // heading with 1-sigma and flags, through maghead::AhrsFilter (causal, row by row) or maghead::smooth_ahrs
-// (--smooth, the whole recording). Options and wiring only; the estimator is the library's (ahrs.hpp).
+// (--smooth, the whole recording). Options and wiring only: the estimator is the library's (ahrs.hpp), the
+// references come from maghead::ReferencePolicy (reference_policy.hpp, as in `heading`), reading is the CLI's
+// LogInput and ahrs_input (the reader stage, on its own thread through run_staged), writing its CsvWriter.
 //
-// Reading, writing and bad rows go through the CLI's shared modules: LogInput (--input, '-' = stdin, --columns
-// roles, pass-through, values), BadRows ("maghead: warning: FILE:LINE: REASON (row skipped)", exit 2 at the end),
-// Output + CsvWriter (--output, checked writes; each row written as soon as it is computed when the input is live).
+// Causality and live input: rows are computed in input order by one filter; a live input (a pipe) is read one
+// row per batch and each result row written as soon as it is computed. For a file, the rows are held back while
+// the gyro-unit check (gyro_unit_check.hpp) has no verdict, so that a gyro in the wrong unit writes nothing.
 #include <fmt/format.h>
 
 #include <array>
 #include <cmath>
-#include <fstream>
-#include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "ahrs_input.hpp"
 #include "commands.hpp"
 #include "csv_writer.hpp"
 #include "io.hpp"
@@ -25,7 +27,9 @@
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
+#include "maghead/reference_policy.hpp"
 #include "output.hpp"
+#include "staged_reader.hpp"
 
 namespace maghead::cli {
 
@@ -35,312 +39,321 @@ struct AhrsOptions {
   std::string input, output, calibration, columns, model{geomag::kDefaultModel}, date;
   std::string sensor_axes = "x,y,z", gyro_unit = "rad/s";
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0, rate_hz = 0.0;
+  double field_norm = 0.0, dip_deg = 0.0;
   bool smooth = false, json_summary = false, extrapolate = false;
+  int threads = 2;
   std::size_t max_messages = 20;
   CLI::Option *declination_opt = nullptr, *lat_opt = nullptr, *lon_opt = nullptr, *date_opt = nullptr,
-              *model_opt = nullptr, *rate_opt = nullptr;
+              *model_opt = nullptr, *rate_opt = nullptr, *field_norm_opt = nullptr, *dip_opt = nullptr;
 };
 
-constexpr std::array<const char*, 15> kOutputColumns = {"roll_deg",
-                                                        "pitch_deg",
-                                                        "magnetic_heading_deg",
-                                                        "true_heading_deg",
-                                                        "declination_deg",
-                                                        "heading_sigma_deg",
-                                                        "inclination_sigma_deg",
-                                                        "q_w",
-                                                        "q_x",
-                                                        "q_y",
-                                                        "q_z",
-                                                        "gyro_bias_x_rad_s",
-                                                        "gyro_bias_y_rad_s",
-                                                        "gyro_bias_z_rad_s",
-                                                        "flags"};
+constexpr std::array<std::string_view, 15> kOutputColumns = {"roll_deg",
+                                                             "pitch_deg",
+                                                             "magnetic_heading_deg",
+                                                             "true_heading_deg",
+                                                             "declination_deg",
+                                                             "heading_sigma_deg",
+                                                             "inclination_sigma_deg",
+                                                             "q_w",
+                                                             "q_x",
+                                                             "q_y",
+                                                             "q_z",
+                                                             "gyro_bias_x_rad_s",
+                                                             "gyro_bias_y_rad_s",
+                                                             "gyro_bias_z_rad_s",
+                                                             "flags"};
 
-// Rates beyond 2000 deg/s (the largest full scale of MEMS gyros) are not rad/s readings of a real motion.
-constexpr double kMaxPlausibleRate_rad_s = 2000.0 * kRadPerDeg;
-constexpr double kStandardGravity = 9.80665;
+constexpr std::size_t kBatchRows = 1024;
+constexpr std::size_t kBatches = 4;
 
-struct Layout {
-  std::optional<std::size_t> t;
-  std::array<std::size_t, 3> g{}, a{};
-  std::optional<std::array<std::size_t, 3>> m;
-  std::vector<std::size_t> pass;  // passed-through columns
-  std::vector<std::string> pass_names;
-};
-
-constexpr std::array<std::string_view, 10> kRoles = {"t_s", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"};
-
-Layout find_layout(const LogInput& in) {
-  Layout L;
-  L.t = in.find("t_s");
-  const char* g[] = {"gx", "gy", "gz"};
-  const char* a[] = {"ax", "ay", "az"};
-  for (int i = 0; i < 3; ++i) {
-    L.g[i] = in.require(g[i]);
-    L.a[i] = in.require(a[i]);
-  }
-  if (in.find("mx") || in.find("my") || in.find("mz"))
-    L.m = std::array<std::size_t, 3>{in.require("mx"), in.require("my"), in.require("mz")};
-  std::vector<std::size_t> used;
-  if (L.t) used.push_back(*L.t);
-  for (int i = 0; i < 3; ++i) {
-    used.push_back(L.g[i]);
-    used.push_back(L.a[i]);
-    if (L.m) used.push_back((*L.m)[i]);
-  }
-  std::vector<std::string_view> outputs(kOutputColumns.begin(), kOutputColumns.end());
-  if (L.t) outputs.push_back(in.header()[*L.t]);
-  const Passthrough p = in.passthrough(used, outputs);
-  L.pass = p.columns;
-  L.pass_names = p.names;
-  return L;
-}
-
-// One row read: the sample, or why it cannot be used.
-struct Row {
-  AhrsSample sample;
-  double t_s = 0.0;
-  std::string reason;  // empty: good
-};
-
-class AhrsRun {
- public:
-  AhrsRun(const AhrsOptions& o, Context& ctx) : o_(o), ctx_(ctx) {}
-  int run();
-
- private:
-  Row read_row(const LogInput& in, const Layout& L);
-  void write_row(CsvWriter& w, const std::string& prefix, const AhrsOutput& r);
-
-  const AhrsOptions& o_;
-  Context& ctx_;
-  std::size_t rows_ = 0;
-  std::array<std::size_t, kAhrsFlagCount> per_flag_{};
-  double gyro_scale_ = 1.0, acc_scale_ = 0.0;  // acc_scale_ 0: not yet detected
-  std::optional<double> t_prev_;
-  std::size_t index_ = 0;
-  std::optional<double> calibration_F_;
-  MagCalibration calibration_;
-  bool calibration_checked_ = false;
-};
-
-Row AhrsRun::read_row(const LogInput& in, const Layout& L) {
-  Row r;
-  if (!in.complete()) {
-    r.reason = in.problem();
-    return r;
-  }
-  const auto where = [&] { return fmt::format("{}:{}: ", in.name(), in.line()); };
-  const auto number = [&](std::size_t col, const char* role, double& v) {
-    if (!in.number(col, role, v, r.reason)) return false;
-    if (std::abs(v) > kMaxSensorValue) {
-      r.reason = fmt::format("column '{}': {}", role, kTooLarge);
-      return false;
-    }
-    return true;
-  };
-  const char* gn[] = {"gx", "gy", "gz"};
-  const char* an[] = {"ax", "ay", "az"};
-  const char* mn[] = {"mx", "my", "mz"};
-  for (int i = 0; i < 3; ++i)
-    if (!number(L.g[i], gn[i], r.sample.gyr_s[i]) || !number(L.a[i], an[i], r.sample.acc_s[i])) return r;
-  r.sample.gyr_s *= gyro_scale_;
-  if (L.m) {
-    int empty = 0;
-    for (int i = 0; i < 3; ++i) empty += in.field((*L.m)[i]).find_first_not_of(" \t") == std::string_view::npos;
-    if (empty == 3) {
-      r.sample.has_mag = false;
-    } else {
-      for (int i = 0; i < 3; ++i)
-        if (!number((*L.m)[i], mn[i], r.sample.mag_s[i])) return r;
-    }
-  } else {
-    r.sample.has_mag = false;
-  }
-  if (L.t) {
-    if (!number(*L.t, "t_s", r.t_s)) return r;
-  } else {
-    r.t_s = double(index_) / o_.rate_hz;
-  }
-  if (t_prev_ && !(r.t_s > *t_prev_)) {
-    r.reason = fmt::format("t_s = {} does not increase (previous row {})", round_trip(r.t_s), round_trip(*t_prev_));
-    return r;
-  }
-  const double rate = r.sample.gyr_s.cwiseAbs().maxCoeff();
-  if (rate > kMaxPlausibleRate_rad_s)
-    throw InputError(fmt::format(
-        "{}gyro rate {} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", where(), round_trip(rate),
-        o_.gyro_unit == "rad/s" ? "is the gyro in deg/s? use --gyro-unit deg/s" : "check the gyro columns and unit"));
-  if (acc_scale_ == 0.0) acc_scale_ = r.sample.acc_s.norm() > 3.0 ? 1.0 : kStandardGravity;  // m/s^2 or g
-  r.sample.acc_s *= acc_scale_;
-  if (!calibration_checked_ && r.sample.has_mag && calibration_F_) {
-    calibration_checked_ = true;
-    const double n = apply_calibration(calibration_, r.sample.mag_s).norm();
-    if (!(n > 0.5 * *calibration_F_ && n < 2.0 * *calibration_F_))
-      throw InputError(
-          fmt::format("{}the calibration does not fit the data: calibrated |m| = {} against its field_magnitude {} "
-                      "(another sensor, unit or file?)",
-                      where(), fixed(n, 3), fixed(*calibration_F_, 3)));
-  }
-  r.sample.dt_s = t_prev_ ? r.t_s - *t_prev_ : 0.0;
-  t_prev_ = r.t_s;
+ReferenceOptions reference_options(const AhrsOptions& o, std::optional<double> calibration_F, bool per_row) {
+  ReferenceOptions r;
+  if (o.declination_opt->count()) r.declination_rad = deg_to_rad(o.declination_deg);
+  if (o.field_norm_opt->count()) r.field_norm = o.field_norm;
+  if (o.dip_opt->count()) r.dip_rad = deg_to_rad(o.dip_deg);
+  if (!o.field_norm_opt->count()) r.calibration_field_magnitude = calibration_F;
+  r.model = o.model;
+  r.extrapolate = o.extrapolate;
+  if (o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count())
+    r.point = ReferenceOptions::Point{o.lat_deg, o.lon_deg, o.height_km, o.date};
+  r.per_sample_points = per_row && !r.declination_rad;
   return r;
 }
 
-void AhrsRun::write_row(CsvWriter& w, const std::string& prefix, const AhrsOutput& r) {
-  for (int b = 0; b < kAhrsFlagCount; ++b) per_flag_[b] += (r.flags >> b) & 1u;
-  if (!w.enabled()) return;
-  w.text() += prefix;  // t_s and the passed-through fields, escaped
-  const auto put = [&](double x, int decimals) {
-    w.fixed(x, decimals);
-    w.comma();
-  };
-  put(rad_to_deg(r.roll_rad), 6);
-  put(rad_to_deg(r.pitch_rad), 6);
-  put(rad_to_deg(r.magnetic_heading_rad), 6);
-  put(rad_to_deg(r.true_heading_rad), 6);
-  put(rad_to_deg(r.declination_rad), 6);
-  put(rad_to_deg(r.heading_sigma_rad), 6);
-  put(rad_to_deg(r.inclination_sigma_rad), 6);
-  put(r.q_n_b.w(), 9);
-  put(r.q_n_b.x(), 9);
-  put(r.q_n_b.y(), 9);
-  put(r.q_n_b.z(), 9);
-  put(r.gyro_bias_b.x(), 9);
-  put(r.gyro_bias_b.y(), 9);
-  put(r.gyro_bias_b.z(), 9);
-  char flags[kMaxAhrsFlagsText];
-  w.text().append(flags, format_ahrs_flags(r.flags, flags));
-  w.end_row();
+void check_options(const AhrsOptions& o) {
+  if (o.gyro_unit != "rad/s" && o.gyro_unit != "deg/s")
+    throw InputError("--gyro-unit '" + o.gyro_unit + "': use rad/s or deg/s");
+  if (o.rate_opt->count() && !(o.rate_hz > 0.0 && std::isfinite(o.rate_hz)))
+    throw InputError("--rate-hz: must be a positive number");
+  if (o.declination_opt->count() && !std::isfinite(o.declination_deg))
+    throw InputError("--declination-deg must be finite (got " + round_trip(o.declination_deg) + ")");
+  if (o.field_norm_opt->count() && !(std::isfinite(o.field_norm) && o.field_norm > 0.0))
+    throw InputError("--field-norm must be a finite number > 0 (got " + round_trip(o.field_norm) + ")");
+  if (o.dip_opt->count() && !(std::abs(o.dip_deg) <= 90.0))
+    throw InputError("--dip-deg must be in [-90, 90] (got " + round_trip(o.dip_deg) + ")");
+  if (o.threads < 1 || o.threads > 2) throw InputError("--threads: use 1 or 2");
 }
 
-int AhrsRun::run() {
-  if (o_.gyro_unit == "deg/s")
-    gyro_scale_ = kRadPerDeg;
-  else if (o_.gyro_unit != "rad/s")
-    throw InputError("--gyro-unit '" + o_.gyro_unit + "': use rad/s or deg/s");
+class AhrsRun {
+ public:
+  AhrsRun(const AhrsOptions& o, Context& ctx)
+      : o_(o),
+        ctx_(ctx),
+        in_(o.input, o.columns, kAhrsRoles),
+        bad_(ctx.err, in_.name(), o.max_messages, "row skipped") {}
+  int run();
+
+ private:
+  AhrsSettings make_settings(std::optional<double>& calibration_F, MagCalibration& calibration);
+  void consume(const AhrsBatch& b);
+  void new_point(const ModelPoint& p);
+  void apply_pending_reference();
+  void write_row(std::string_view prefix, const AhrsOutput& r);
+  void release_held();
+  nlohmann::json summary(const AhrsOutput& last, const char* acc_unit) const;
+
+  const AhrsOptions& o_;
+  Context& ctx_;
+  LogInput in_;
+  BadRows bad_;
+  AhrsLayout L_;
+  AhrsSettings settings_;
+  std::unique_ptr<ReferencePolicy> refs_;
+  std::unique_ptr<AhrsFilter> filter_;
+  std::unique_ptr<CsvWriter> out_;
+  std::size_t rows_ = 0;
+  std::array<std::size_t, kAhrsFlagCount> per_flag_{};
+  // A model point's references wait until the filter knows the other one (a learned norm or dip).
+  std::optional<double> pending_norm_, pending_dip_;
+  bool pending_ = false;
+  // Rows held back (file input) until the gyro-unit check has a verdict.
+  bool holding_ = false;
+  std::string held_;
+  // --smooth: the good rows (sample, and the text before the results) until the end.
+  std::vector<AhrsSample> samples_;
+  std::string kept_text_;
+  std::vector<std::size_t> kept_end_;
+};
+
+AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCalibration& calibration) {
   AhrsSettings s;
   s.axes = parse_sensor_axes(o_.sensor_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
     s.calibration = file.calibration;
-    calibration_ = file.calibration;
-    calibration_F_ = file.field_magnitude;
-    if (file.field_magnitude) s.reference.field_norm = *file.field_magnitude;
+    calibration = file.calibration;
+    calibration_F = file.field_magnitude;
   }
-  std::string declination_source = "none (true heading = magnetic heading)";
+  return s;
+}
+
+// A new model point: its declination at once; the norm and dip references (AhrsFilter::set_reference sets both)
+// once the filter has the other one (given, or learned over its first seconds).
+void AhrsRun::new_point(const ModelPoint& p) {
+  const PointReferences r = refs_->resolve(p);
+  filter_->set_declination_rad(r.declination_rad);
+  pending_norm_ = r.field_norm;
+  pending_dip_ = r.dip_rad;
+  pending_ = r.field_norm || r.dip_rad;
+  apply_pending_reference();
+}
+
+void AhrsRun::apply_pending_reference() {
+  const AhrsState& st = filter_->get_state();
+  const std::optional<double> norm = pending_norm_  ? pending_norm_
+                                     : st.ref_known ? std::optional(st.field_ref)
+                                                    : std::nullopt;
+  const std::optional<double> dip = pending_dip_   ? pending_dip_
+                                    : st.ref_known ? std::optional(st.dip_ref)
+                                                   : std::nullopt;
+  if (!norm || !dip) return;
+  filter_->set_reference(*norm, *dip);
+  pending_ = false;
+}
+
+void AhrsRun::write_row(std::string_view prefix, const AhrsOutput& r) {
+  for (int b = 0; b < kAhrsFlagCount; ++b) per_flag_[b] += (r.flags >> b) & 1u;
+  if (!out_->enabled()) return;
+  std::string& buf = holding_ ? held_ : out_->text();
+  buf.append(prefix);                                    // t_s and the passed-through fields, escaped
+  char line[std::size_t{14} * 420 + kMaxAhrsFlagsText];  // 14 numbers of up to 420 chars (put_fixed), the flags
+  char* q = line;
+  const auto put = [&](double x, int decimals) {
+    q = put_fixed(q, x, decimals);
+    *q++ = ',';
+  };
+  for (double x : {r.roll_rad, r.pitch_rad, r.magnetic_heading_rad, r.true_heading_rad, r.declination_rad,
+                   r.heading_sigma_rad, r.inclination_sigma_rad})
+    put(rad_to_deg(x), 6);
+  for (double x :
+       {r.q_n_b.w(), r.q_n_b.x(), r.q_n_b.y(), r.q_n_b.z(), r.gyro_bias_b.x(), r.gyro_bias_b.y(), r.gyro_bias_b.z()})
+    put(x, 9);
+  q += format_ahrs_flags(r.flags, q);
+  buf.append(line, q);
+  if (holding_)
+    held_ += '\n';
+  else
+    out_->end_row();
+}
+
+// The computing stage: the filter over the batch's good rows, in order.
+void AhrsRun::consume(const AhrsBatch& b) {
+  for (const AhrsRow& row : b.rows) {
+    ++rows_;
+    if (!row.good) {
+      bad_.add(row.line, b.reasons[row.reason]);
+      continue;
+    }
+    const std::string_view prefix(b.text.data() + row.text_begin, row.text_end - row.text_begin);
+    if (o_.smooth) {
+      samples_.push_back(row.sample);
+      kept_text_.append(prefix);
+      kept_end_.push_back(kept_text_.size());
+      continue;
+    }
+    if (row.new_point) new_point(row.point);
+    write_row(prefix, filter_->update(row.sample));
+    if (pending_) apply_pending_reference();
+  }
+  if (holding_ && !b.unit_pending) release_held();  // the verdict came (consistent or undecided)
+}
+
+void AhrsRun::release_held() {
+  holding_ = false;
+  if (held_.empty()) return;
+  held_.pop_back();  // end_row() ends the last row
+  out_->text() += held_;
+  out_->end_row();
+  held_.clear();
+  held_.shrink_to_fit();
+}
+
+nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) const {
+  nlohmann::json flags = nlohmann::json::object();
+  for (int b = 0; b < kAhrsFlagCount; ++b) flags[ahrs_flag_name(b)] = per_flag_[b];
+  ReferencePolicy::Names names;  // the options that give each reference
+  names.declination = "--declination-deg";
+  names.field_norm = "--field-norm";
+  names.dip = "--dip-deg";
+  names.point = "--lat/--lon/--date";
+  const ReferencePolicy::Description d = refs_->describe(names);
+  const AhrsState& st = filter_->get_state();
+  nlohmann::json settings = {
+      {"input", o_.input},
+      {"sensor_axes", settings_.axes.spec},
+      {"gyro_unit", o_.gyro_unit},
+      {"accelerometer_unit", acc_unit},
+      {"calibration", o_.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o_.calibration)},
+      {"declination_source", d.declination},
+      {"references",
+       {{"field_norm", st.field_ref},
+        {"dip_deg", rad_to_deg(st.dip_ref)},
+        {"field_norm_source", d.field_norm},
+        {"dip_source", d.dip}}}};
+  if (refs_->uses_model()) {
+    settings["model"] = refs_->model_name();
+    settings["model_evaluations"] = refs_->model_evaluations();
+  }
+  return {{"rows", rows_},
+          {"bad_rows", bad_.count()},
+          {"flags", flags},
+          {"mode", o_.smooth ? "smoothed" : "real-time"},
+          {"final",
+           {{"true_heading_deg", rad_to_deg(last.true_heading_rad)},
+            {"heading_sigma_deg", rad_to_deg(last.heading_sigma_rad)},
+            {"gyro_bias_rad_s", {last.gyro_bias_b.x(), last.gyro_bias_b.y(), last.gyro_bias_b.z()}},
+            {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}}}},
+          {"settings", settings}};
+}
+
+int AhrsRun::run() {
+  // Everything that can fail for the whole file is checked before the first output byte.
+  check_options(o_);
+  refuse_same_file(o_.input, o_.output);
+  std::optional<double> calibration_F;
+  MagCalibration calibration;
+  settings_ = make_settings(calibration_F, calibration);
+  L_ = find_ahrs_layout(in_, kOutputColumns);
+  if (!L_.t && !o_.rate_opt->count())
+    throw InputError(in_.name() + ": no t_s column: give the sample rate with --rate-hz");
+  const bool fixed_point = o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count();
   if (o_.declination_opt->count()) {
-    if (o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count())
-      throw InputError("give either --declination-deg or --lat/--lon/--date, not both");
-    s.declination_rad = deg_to_rad(o_.declination_deg);
-    declination_source = "--declination-deg";
-  } else if (o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count()) {
-    if (!(o_.lat_opt->count() && o_.lon_opt->count() && o_.date_opt->count()))
+    if (fixed_point) throw InputError("give either --declination-deg or --lat/--lon/--date, not both");
+  } else if (fixed_point) {
+    if (!o_.lat_opt->count() || !o_.lon_opt->count() || !o_.date_opt->count())
       throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
-    const geomag::Lookup look = [&] {
-      try {
-        return geomag::lookup(o_.model, o_.lat_deg, o_.lon_deg, o_.height_km, o_.date, o_.extrapolate,
-                              "--lat/--lon/--height-km/--date: ");
-      } catch (const geomag::OutsideValidity& e) {
-        throw InputError(std::string(e.what()) + " (--extrapolate evaluates it anyway)");
-      }
-    }();
-    const geomag::FieldPoint& fp = look.point;
-    const auto& model = look.model;
-    s.declination_rad = deg_to_rad(fp.D_deg);
-    s.reference.dip_rad = deg_to_rad(fp.I_deg);
-    declination_source = "model " + geomag::model_name(*model) + " at --lat/--lon/--date";
-  } else if (o_.model_opt->count()) {
-    throw InputError("--model needs --lat, --lon and --date");
-  } else {
+    if (L_.lat)
+      throw InputError(in_.name() + ": has lat_deg/lon_deg/date columns: drop --lat/--lon/--date to use them");
+  } else if (!L_.lat && o_.model_opt->count()) {
+    throw InputError("--model needs --lat, --lon and --date, or lat_deg/lon_deg/date columns in the input");
+  }
+  refs_ = std::make_unique<ReferencePolicy>(reference_options(o_, calibration_F, L_.lat.has_value()),
+                                            "--lat/--lon/--height-km/--date");
+  if (o_.smooth && refs_->uses_model() && L_.lat)
+    throw InputError(
+        "--smooth takes one set of references for the whole recording: with lat_deg/lon_deg/date "
+        "columns, run without --smooth (or give --lat/--lon/--date)");
+  refs_->configure(settings_);
+  if (const auto& p = refs_->fixed_point()) {
+    const PointReferences r = refs_->resolve(*p);
+    settings_.declination_rad = r.declination_rad;
+    if (r.dip_rad) settings_.reference.dip_rad = r.dip_rad;
+    if (r.field_norm) settings_.reference.field_norm = r.field_norm;
+  }
+  if (!refs_->uses_model() && !o_.declination_opt->count())
     ctx_.err << "maghead: note: no declination given (--declination-deg or --lat/--lon/--date): "
                 "true_heading_deg equals magnetic_heading_deg\n";
-  }
-  if (o_.rate_opt->count() && !(o_.rate_hz > 0.0 && std::isfinite(o_.rate_hz)))
-    throw InputError("--rate-hz: must be a positive number");
+  if (!L_.m) ctx_.err << "maghead: note: " << in_.name() << ": no mx,my,mz columns: the heading is not referenced\n";
+  filter_ = std::make_unique<AhrsFilter>(settings_);  // validates the settings before any output
 
-  refuse_same_file(o_.input, o_.output);
-  LogInput in(o_.input, o_.columns, kRoles);
-  const Layout L = find_layout(in);
-  if (!L.t && !o_.rate_opt->count())
-    throw InputError(in.name() + ": no t_s column: give the sample rate with --rate-hz");
-  if (!L.m) ctx_.err << "maghead: note: " << in.name() << ": no mx,my,mz columns: the heading is not referenced\n";
-  AhrsFilter filter(s);  // validates the settings before any output
-  Output out(o_.output, ctx_.out, !o_.json_summary);
-  CsvWriter w(out.stream(), out.name(), in.live());
+  Output output(o_.output, ctx_.out, !o_.json_summary);
+  out_ = std::make_unique<CsvWriter>(output.stream(), output.name(), in_.live());
   {
     std::vector<std::string> names;
-    if (L.t) names.push_back(in.header()[*L.t]);
-    names.insert(names.end(), L.pass_names.begin(), L.pass_names.end());
+    if (L_.t) names.push_back(in_.header()[*L_.t]);
+    names.insert(names.end(), L_.pass.names.begin(), L_.pass.names.end());
     names.insert(names.end(), kOutputColumns.begin(), kOutputColumns.end());
-    w.header(names);
+    out_->header(names);
   }
-  BadRows bad(ctx_.err, in.name(), o_.max_messages, "row skipped");
-  // --smooth keeps the good rows (sample, and the text before the results) until the end.
-  std::vector<AhrsSample> samples;
-  std::vector<std::string> kept_text;
-  std::string prefix;
-  while (in.next()) {
-    ++rows_;
-    const Row r = read_row(in, L);
-    ++index_;
-    if (!r.reason.empty()) {
-      bad.add(in.line(), r.reason);
-      continue;
-    }
-    prefix.clear();
-    if (L.t) {
-      append_csv_field(prefix, in.field(*L.t));
-      prefix.push_back(',');
-    }
-    for (const std::size_t c : L.pass) {
-      append_csv_field(prefix, in.field(c));
-      prefix.push_back(',');
-    }
-    if (o_.smooth) {
-      samples.push_back(r.sample);
-      kept_text.push_back(prefix);
-      continue;
-    }
-    write_row(w, prefix, filter.update(r.sample));
+  AhrsReader::Config rc;
+  rc.gyro_deg_s = o_.gyro_unit == "deg/s";
+  if (o_.rate_opt->count()) rc.rate_hz = o_.rate_hz;
+  rc.height_km = o_.height_km;
+  rc.calibration_F = calibration_F;
+  rc.calibration = calibration;
+  rc.text = out_->enabled();
+  rc.batch_rows = in_.live() ? 1 : kBatchRows;  // a live input: each row on its way as it arrives
+  AhrsReader reader(in_, L_, rc, *refs_);
+  holding_ = !in_.live() && !o_.smooth && out_->enabled();
+  try {
+    run_staged<AhrsBatch>(
+        o_.threads, kBatches, [&reader](AhrsBatch& b) { return reader.fill(b); },
+        [this](const AhrsBatch& b) { consume(b); });
+  } catch (const WriteError&) {
+    throw;
+  } catch (const InputError& e) {
+    if (holding_) throw;  // nothing written: the message is the whole answer
+    out_->flush();
+    output.finish();
+    throw InputError(std::string(e.what()) + " (after " + std::to_string(rows_) + " rows, whose results were written)");
   }
-  AhrsOutput last = filter.output();
-  if (o_.smooth && !samples.empty()) {
-    std::vector<AhrsOutput> res(samples.size());
-    smooth_ahrs(s, samples, res);
-    for (std::size_t i = 0; i < res.size(); ++i) write_row(w, kept_text[i], res[i]);
+  if (holding_) release_held();  // the input ended before a verdict: undecided
+  AhrsOutput last = filter_->output();
+  if (o_.smooth && !samples_.empty()) {
+    std::vector<AhrsOutput> res(samples_.size());
+    smooth_ahrs(settings_, samples_, res);
+    std::size_t begin = 0;
+    for (std::size_t i = 0; i < res.size(); ++i) {
+      write_row(std::string_view(kept_text_).substr(begin, kept_end_[i] - begin), res[i]);
+      begin = kept_end_[i];
+    }
     last = res.back();
   }
-  w.flush();
-  out.finish();
-  bad.finish(rows_, "skipped");
-  if (o_.json_summary) {
-    nlohmann::json flags = nlohmann::json::object();
-    for (int b = 0; b < kAhrsFlagCount; ++b) flags[ahrs_flag_name(b)] = per_flag_[b];
-    const AhrsState& st = filter.get_state();
-    nlohmann::json j = {
-        {"rows", rows_},
-        {"bad_rows", bad.count()},
-        {"flags", flags},
-        {"mode", o_.smooth ? "smoothed" : "real-time"},
-        {"final",
-         {{"true_heading_deg", rad_to_deg(last.true_heading_rad)},
-          {"heading_sigma_deg", rad_to_deg(last.heading_sigma_rad)},
-          {"gyro_bias_rad_s", {last.gyro_bias_b.x(), last.gyro_bias_b.y(), last.gyro_bias_b.z()}},
-          {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}}}},
-        {"settings",
-         {{"input", o_.input},
-          {"sensor_axes", s.axes.spec},
-          {"gyro_unit", o_.gyro_unit},
-          {"accelerometer_unit", acc_scale_ == 1.0 ? "m/s^2" : "g"},
-          {"calibration", o_.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o_.calibration)},
-          {"declination_source", declination_source},
-          {"reference_field_norm", st.field_ref},
-          {"reference_dip_deg", rad_to_deg(st.dip_ref)}}}};
-    write_json(ctx_.out, j);
-  }
-  return bad.count() > 0 ? kExitBadInput : kExitOk;
+  out_->flush();
+  output.finish();
+  bad_.finish(rows_, "skipped");
+  if (o_.json_summary) write_json(ctx_.out, summary(last, reader.acc_unit()));
+  return bad_.count() > 0 ? kExitBadInput : kExitOk;
 }
 
 }  // namespace
@@ -355,17 +368,22 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   o->declination_opt = c->add_option("--declination-deg", o->declination_deg, "Declination, deg, positive east");
   o->lat_opt = c->add_option("--lat", o->lat_deg, "Latitude, deg (geomagnetic model)");
   o->lon_opt = c->add_option("--lon", o->lon_deg, "Longitude, deg");
-  c->add_option("--height-km", o->height_km, "Height above WGS84, km");
+  c->add_option("--height-km", o->height_km, "Height above WGS84, km (also for rows without a height_km column)");
   o->date_opt = c->add_option("--date", o->date, "Date, decimal year or YYYY-MM-DD");
   o->model_opt = c->add_option("--model,--geomag-model", o->model, "Geomagnetic model (name or coefficient file)");
   c->add_flag("--extrapolate", o->extrapolate, "Allow a date outside the model's validity");
+  o->field_norm_opt = c->add_option("--field-norm", o->field_norm, "Reference field norm, data unit (else learned)");
+  o->dip_opt = c->add_option("--dip-deg", o->dip_deg, "Reference dip, deg (else the model's, or learned)");
   c->add_option("--sensor-axes", o->sensor_axes, "Sensor axes along body forward,right,down (e.g. x,-y,-z)");
-  c->add_option("--columns", o->columns, "Column names: gx=..,gy=..,gz=..,ax=..,ay=..,az=..,mx=..,my=..,mz=..,t_s=..");
+  c->add_option("--columns", o->columns,
+                "Column names: gx=..,gy=..,gz=..,ax=..,ay=..,az=..,mx=..,my=..,mz=..,t_s=..,lat_deg=..,lon_deg=..,"
+                "height_km=..,date=..");
   c->add_option("--gyro-unit", o->gyro_unit, "rad/s (default) or deg/s");
   o->rate_opt = c->add_option("--rate-hz", o->rate_hz, "Sample rate when there is no t_s column, Hz");
   c->add_flag("--smooth", o->smooth, "Offline: forward filter and backward pass over the whole recording");
   c->add_flag("--json-summary", o->json_summary, "Print a JSON summary instead of the rows (unless --output)");
   c->add_option("--max-messages", o->max_messages, "Bad rows reported individually (default 20)");
+  c->add_option("--threads", o->threads, "1: read and compute in turn; 2 (default): reading on its own thread");
   c->callback([o, &ctx] { ctx.exit_code = AhrsRun(*o, ctx).run(); });
 }
 

@@ -24,16 +24,6 @@ ReferencePolicy::ReferencePolicy(ReferenceOptions options, const std::string& po
   }
 }
 
-void ReferencePolicy::configure(PipelineSettings& s) const {
-  if (o_.declination_rad) s.declination_rad = *o_.declination_rad;
-  if (o_.field_norm) {
-    s.reference.field_norm = *o_.field_norm;
-  } else if (o_.calibration_field_magnitude) {
-    s.reference.field_norm = *o_.calibration_field_magnitude;
-  }
-  if (o_.dip_rad) s.reference.dip_rad = *o_.dip_rad;
-}
-
 void ReferencePolicy::start(HeadingPipeline& p) {
   if (fixed_) apply(*fixed_, p);
 }
@@ -52,13 +42,22 @@ std::optional<ModelPoint> ReferencePolicy::at(double lat_deg, double lon_deg, do
   return ModelPoint{p.D_deg, p.I_deg, p.F_nT};
 }
 
-void ReferencePolicy::apply(const ModelPoint& m, HeadingPipeline& p) {
-  p.set_declination_rad(deg_to_rad(m.D_deg));
-  if (!o_.dip_rad) p.set_reference_dip_rad(deg_to_rad(m.I_deg));
+PointReferences ReferencePolicy::resolve(const ModelPoint& m) {
+  PointReferences r;
+  r.declination_rad = deg_to_rad(m.D_deg);
+  if (!o_.dip_rad) r.dip_rad = deg_to_rad(m.I_deg);
   if (o_.calibration_field_magnitude && !o_.field_norm) {
     if (first_F_nT_ == 0.0) first_F_nT_ = m.F_nT;
-    p.set_reference_field_norm(*o_.calibration_field_magnitude * m.F_nT / first_F_nT_);
+    r.field_norm = *o_.calibration_field_magnitude * m.F_nT / first_F_nT_;
   }
+  return r;
+}
+
+void ReferencePolicy::apply(const ModelPoint& m, HeadingPipeline& p) {
+  const PointReferences r = resolve(m);
+  p.set_declination_rad(r.declination_rad);
+  if (r.dip_rad) p.set_reference_dip_rad(*r.dip_rad);
+  if (r.field_norm) p.set_reference_field_norm(*r.field_norm);
 }
 
 std::string ReferencePolicy::model_name() const { return model_ ? geomag::model_name(*model_) : std::string(); }

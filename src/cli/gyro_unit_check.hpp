@@ -1,0 +1,81 @@
+#pragma once
+// Internal: is the gyro column in the unit the user declared (rad/s or deg/s)? A physical consistency check that
+// works for slow motion too, where the rate itself is plausible in either unit. Over a one-second stretch, the
+// integrated gyro R(t) (body now to body at the stretch's start) must explain how the vectors fixed in the world
+// move in sensor axes:
+//  - accelerometer: f(t) = R(t)^T g + a(t): gravity fixed in the start frame, plus linear acceleration;
+//  - magnetometer:  m(t) = R(t)^T m0 + b: the field fixed in the start frame, plus a body-fixed offset b (an
+//    uncalibrated hard iron or an attached magnet does not matter: it is fitted too).
+// For each vector the least-squares residual of that model is computed for both hypotheses, the declared unit and
+// the other (a factor 180/pi apart). With the right unit the residual is linear acceleration (accelerometer) or
+// noise, soft iron and field gradients (magnetometer); with the wrong one (57 times too much or too little
+// rotation) the vector's own motion is left in it. A stretch votes for a hypothesis when its residual is below a
+// quarter of the other's for one vector and the other vector does not vote against it; a clear majority of
+// stretches decides. Rest, rotation that moves neither vector and mixed evidence stay undecided (nothing said).
+// Frame-free: all three sensors in sensor axes.
+#include <cstddef>
+#include <string>
+
+#include "maghead/orientation_error.hpp"
+#include "maghead/types.hpp"
+
+namespace maghead::cli {
+
+class GyroUnitCheck {
+ public:
+  enum class Verdict { pending, consistent, undecided, wrong_unit };
+  /// declared_deg_s: the gyro was declared in deg/s (else rad/s); gravity_m_s2: the accelerometer's 1 g.
+  explicit GyroUnitCheck(bool declared_deg_s, double gravity_m_s2 = 9.80665);
+
+  /// One good sample: gyro converted with the declared unit (rad/s), specific force (m/s^2), dt since the
+  /// previous sample (s; <= 0 or non-finite for the first). Returns the verdict after it (pending until decided).
+  /// mag: the magnetometer triple (any unit), null when the row has none.
+  Verdict add(const Vec3& gyr_rad_s, const Vec3& acc_m_s2, const Vec3* mag, double dt_s) noexcept;
+  Verdict verdict() const noexcept { return verdict_; }
+  /// The stretches that voted each way so far.
+  std::size_t votes_declared() const noexcept { return votes_[0]; }
+  std::size_t votes_other() const noexcept { return votes_[1]; }
+  /// For a wrong_unit verdict: the evidence and the option that fixes it.
+  std::string explain() const;
+
+  // Decision constants (derivations in gyro_unit_check.cpp).
+  static constexpr double kStretch_s = 1.0;             // one stretch: the gyro integrated from its start
+  static constexpr double kNearG = 0.15;                // mean |f| within 15 % of g (not a vehicle accelerating)
+  static constexpr double kAccFloor = 0.1;              // the larger accelerometer residual > (0.32 m/s^2)^2
+  static constexpr double kMagFloor = 0.05 * 0.05;      // the larger magnetometer residual > (5 % of |m|)^2
+  static constexpr double kRatio = 0.25;                // a vote: one mean-square residual below this of the other
+  static constexpr std::size_t kMinMag = 8;             // magnetometer samples for its vote in a stretch
+  static constexpr std::size_t kVotes = 6;              // votes for a verdict, with a 4:1 majority
+  static constexpr double kWindow_s = 120.0;            // the check looks at the first two minutes ...
+  static constexpr std::size_t kWindowSamples = 65536;  // ... or this many samples, whichever ends first
+
+ private:
+  // Least-squares sums of v(t) = R(t)^T v0 [+ b] for one vector and one hypothesis.
+  struct Fit {
+    Mat3 sum_R = Mat3::Zero();
+    Vec3 sum_Rv = Vec3::Zero(), sum_v = Vec3::Zero();
+    double sum_vv = 0.0;
+    std::size_t n = 0;
+    void add(const Mat3& R, const Vec3& v) noexcept;
+    double residual(bool offset) const noexcept;  // mean square
+  };
+  void end_stretch() noexcept;
+  int vote(const Fit (&fit)[2], bool offset, double floor) const noexcept;  // -1: none, else the hypothesis
+
+  double scale_[2];  // rad/s per declared rad/s: [0] the declared unit (1), [1] the other unit
+  double g_;
+  Verdict verdict_ = Verdict::pending;
+  double time_s_ = 0.0;
+  std::size_t samples_ = 0;
+  // The current stretch: rotation since its start per hypothesis, the fits.
+  Quat q_[2] = {Quat::Identity(), Quat::Identity()};
+  Fit acc_[2], mag_[2];
+  double norm_sum_ = 0.0, stretch_s_ = 0.0;
+  std::size_t n_ = 0;
+  Vec3 m_prev_ = Vec3::Zero();
+  bool has_m_prev_ = false;
+  std::size_t votes_[2] = {0, 0};
+  std::size_t votes_acc_ = 0, votes_mag_ = 0;  // which sensor cast the votes for the other unit
+};
+
+}  // namespace maghead::cli
