@@ -83,7 +83,10 @@ target_compile_definitions(validate_ahrs PRIVATE MAGHEAD_SHARED_DIR="${MAGHEAD_S
 add_test(NAME ahrs.validate_broad COMMAND validate_ahrs --check)
 set_tests_properties(ahrs.validate_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
-maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp)
+maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/cli_ahrs_test.cpp
+                 ahrs/cli_ahrs_refs_test.cpp ahrs/cli_ahrs_unit_test.cpp)
+target_compile_definitions(ahrs_tests PRIVATE MAGHEAD_BINARY="$<TARGET_FILE:maghead_app>")
+add_dependencies(ahrs_tests maghead_app)
 
 # Fault injection: the LD_PRELOAD shim that fails reads and writes at chosen byte offsets, and the tests using it.
 add_subdirectory(fault)

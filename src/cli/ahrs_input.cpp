@@ -147,6 +147,8 @@ void AhrsReader::checks(const AhrsRow& r) {
 
 bool AhrsReader::fill(AhrsBatch& b) {
   b.clear();
+  // Pending from the start: a check that throws while this batch fills leaves it pending (held, not written).
+  b.unit_pending = c_.unit_check && check_.verdict() == GyroUnitCheck::Verdict::pending;
   while (b.rows.size() < c_.batch_rows && in_.next()) {
     AhrsRow& r = b.rows.emplace_back();
     r.line = in_.line();

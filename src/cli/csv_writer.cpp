@@ -12,7 +12,15 @@ constexpr std::size_t kMaxFixedChars = 420;                // put_fixed writes a
 }  // namespace
 
 void append_csv_field(std::string& out, std::string_view s) {
-  if (s.find_first_of(",\"\r\n") == std::string_view::npos) {
+  // A plain loop, not find_first_of (which calls memchr on the 4-char set for every character: the pass-through
+  // fields of millions of rows).
+  bool plain = true;
+  for (const char c : s)
+    if (c == ',' || c == '"' || c == '\r' || c == '\n') {
+      plain = false;
+      break;
+    }
+  if (plain) {
     out.append(s);
     return;
   }

@@ -1,0 +1,195 @@
+// `maghead ahrs`: the gyro-unit consistency check (src/cli/gyro_unit_check.hpp) on simulated slow motion with
+// known units, on the 11 shared BROAD trials (rad/s) and the x-io Fusion log (deg/s), each in its right unit
+// (no alarm) and in the wrong one (caught); and the live pipe (each row answered while the input is open).
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ahrs_sim.hpp"
+#include "maghead/conventions.hpp"
+#include "test_support.hpp"
+
+namespace maghead {
+namespace {
+
+using test::run_cli;
+using test::TempFile;
+
+std::string num(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
+// t_s, gx..gz times `gyro_factor` (rad/s data: 1; deg/s data: 180/pi), ax..az, and mx..mz unless !mag.
+std::string make_csv(const test::SimData& d, double gyro_factor, bool mag = true) {
+  std::string csv = mag ? "t_s,gx,gy,gz,ax,ay,az,mx,my,mz\n" : "t_s,gx,gy,gz,ax,ay,az\n";
+  for (std::size_t i = 0; i < d.samples.size(); ++i) {
+    const auto& s = d.samples[i];
+    const Vec3 g = gyro_factor * s.gyr_s;
+    csv += num(0.01 * double(i));
+    for (const Vec3* v : {&g, &s.acc_s, &s.mag_s}) {
+      if (v == &s.mag_s && !mag) break;
+      for (int k = 0; k < 3; ++k) csv += "," + num((*v)[k]);
+    }
+    csv += "\n";
+  }
+  return csv;
+}
+
+// Slow motion: a tilt swaying by 0.3 rad at 0.5 rad/s (peak rate 0.15 rad/s = 8.6 deg/s) while turning at
+// 0.1 rad/s: in deg/s the numbers read as rad/s stay far below the 2000 deg/s full-scale test (8.6 < 34.9).
+test::SimData slow_motion() {
+  test::SimConfig c;
+  c.duration_s = 30.0;
+  c.bias_b = Vec3(0.003, -0.002, 0.001);
+  return test::simulate(c, [](double t) { return test::quat_from_euler(0.3 * std::sin(0.5 * t), 0.1, 0.1 * t); });
+}
+
+TEST(CliAhrsUnit, SlowMotionInDegreesDeclaredRadiansIsCaughtBeforeAnyRow) {
+  const auto d = slow_motion();
+  TempFile deg(make_csv(d, 1.0 / kRadPerDeg), "deg.csv"), rad(make_csv(d, 1.0), "rad.csv");
+  const auto wrong = run_cli({"ahrs", "--input", deg.path()});
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.err.find("deg.csv:"), std::string::npos) << wrong.err;
+  EXPECT_NE(wrong.err.find("use --gyro-unit deg/s"), std::string::npos) << wrong.err;
+  EXPECT_TRUE(wrong.out.empty()) << "a gyro in the wrong unit writes no row: " << wrong.out.substr(0, 300);
+  const auto reverse = run_cli({"ahrs", "--input", rad.path(), "--gyro-unit", "deg/s"});
+  EXPECT_EQ(reverse.code, 2);
+  EXPECT_NE(reverse.err.find("use --gyro-unit rad/s"), std::string::npos) << reverse.err;
+  for (const auto& ok :
+       {run_cli({"ahrs", "--input", deg.path(), "--gyro-unit", "deg/s"}), run_cli({"ahrs", "--input", rad.path()})}) {
+    EXPECT_EQ(ok.code, 0) << ok.err;
+    EXPECT_EQ(std::count(ok.out.begin(), ok.out.end(), '\n'), std::ptrdiff_t(d.samples.size() + 1));
+  }
+}
+
+TEST(CliAhrsUnit, RotationAboutTheVerticalWithoutMagnetometerSaysNothing) {
+  // Turning about the vertical only, no magnetometer: gravity does not move in either unit -- undecidable, so
+  // the wrong unit (deg/s numbers read as rad/s: 0.3 rad/s becomes 17 rad/s, below the full-scale test) passes.
+  test::SimConfig c;
+  c.duration_s = 20.0;
+  const auto d = test::simulate(c, [](double t) { return test::quat_from_euler(0.0, 0.0, 0.3 * t); });
+  TempFile in(make_csv(d, 1.0 / kRadPerDeg, false), "yaw.csv");
+  const auto r = run_cli({"ahrs", "--input", in.path()});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("--gyro-unit"), std::string::npos) << r.err;
+}
+
+// A shared file's first `rows` data rows with the gyro columns (1..3) multiplied by `factor`.
+std::string scaled_copy(const std::string& path, double factor, std::size_t rows) {
+  std::ifstream f(path);
+  std::string line, out;
+  std::getline(f, line);
+  out = line + "\n";
+  for (std::size_t i = 0; i < rows && std::getline(f, line); ++i) {
+    auto v = test::split_csv_line(line);
+    for (int k = 1; k <= 3; ++k) v[k] = num(factor * std::stod(v[k]));
+    for (std::size_t k = 0; k < v.size(); ++k) out += (k ? "," : "") + v[k];
+    out += "\n";
+  }
+  return out;
+}
+
+const char* const kBroadColumns =
+    "gx=gyr_x_rad_s,gy=gyr_y_rad_s,gz=gyr_z_rad_s,ax=acc_x_m_s2,ay=acc_y_m_s2,az=acc_z_m_s2,mx=mag_x_uT,"
+    "my=mag_y_uT,mz=mag_z_uT";
+
+TEST(CliAhrsUnit, BroadTrialsPassInRadiansAndAreCaughtInTheWrongUnit) {
+  const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << dir << " absent";
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().extension() == ".csv") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  ASSERT_EQ(files.size(), 11u);
+  for (const auto& f : files) {
+    const std::string name = std::filesystem::path(f).filename().string();
+    const auto base = [&](std::vector<std::string> extra, const std::string& input) {
+      std::vector<std::string> a = {"ahrs", "--input", input, "--columns", kBroadColumns, "--json-summary"};
+      a.insert(a.end(), extra.begin(), extra.end());
+      return run_cli(a);
+    };
+    const auto ok = base({}, f);
+    EXPECT_EQ(ok.code, 0) << name << ": " << ok.err;
+    // deg/s numbers declared rad/s (the data converted to deg/s; the first 70 s): 57 times too much rotation,
+    // even the bias at rest turns gravity and the field by tens of degrees per second.
+    TempFile deg(scaled_copy(f, 1.0 / kRadPerDeg, 20000), "deg_" + name);
+    const auto as_rad = base({}, deg.path());
+    EXPECT_EQ(as_rad.code, 2) << name;
+    EXPECT_NE(as_rad.err.find("use --gyro-unit deg/s"), std::string::npos) << name << ": " << as_rad.err;
+    // rad/s declared deg/s: 57 times too little rotation. Trials 10 (slow translation) and 27 (phone vibration)
+    // hardly turn (their field moves by less than the magnetometer noise within seconds): undecidable, nothing
+    // said; every other trial is caught.
+    const auto as_deg = base({"--gyro-unit", "deg/s"}, f);
+    if (name.rfind("10_", 0) == 0 || name.rfind("27_", 0) == 0) {
+      EXPECT_EQ(as_deg.code, 0) << name << ": " << as_deg.err;
+    } else {
+      EXPECT_EQ(as_deg.code, 2) << name;
+      EXPECT_NE(as_deg.err.find("use --gyro-unit rad/s"), std::string::npos) << name << ": " << as_deg.err;
+    }
+  }
+}
+
+TEST(CliAhrsUnit, FusionLogInRadiansIsCaught) {
+  const std::string path = std::string(MAGHEAD_SHARED_DIR) + "/data/fusion_sensor_data.csv";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " absent";
+  const std::string cols =
+      "t_s=Time (s),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s),ax=Accelerometer X (g),"
+      "ay=Accelerometer Y (g),az=Accelerometer Z (g),mx=Magnetometer X (uT),my=Magnetometer Y (uT),"
+      "mz=Magnetometer Z (uT)";
+  const auto wrong = run_cli({"ahrs", "--input", path, "--columns", cols, "--json-summary"});
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.err.find("use --gyro-unit deg/s"), std::string::npos) << wrong.err;
+  const auto ok = run_cli({"ahrs", "--input", path, "--columns", cols, "--gyro-unit", "deg/s", "--json-summary"});
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
+
+// A live input (a pipe): the result row of the first input row comes while the pipe is still open.
+TEST(CliAhrsUnit, LiveInputRowsAreAnsweredAsTheyArrive) {
+  int in_pipe[2], out_pipe[2];
+  ASSERT_EQ(::pipe(in_pipe), 0);
+  ASSERT_EQ(::pipe(out_pipe), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::dup2(in_pipe[0], STDIN_FILENO);
+    ::dup2(out_pipe[1], STDOUT_FILENO);
+    for (int fd : {in_pipe[0], in_pipe[1], out_pipe[0], out_pipe[1]}) ::close(fd);
+    ::execl(MAGHEAD_BINARY, MAGHEAD_BINARY, "ahrs", "--input", "-", "--declination-deg", "1", nullptr);
+    ::_exit(127);
+  }
+  ::close(in_pipe[0]);
+  ::close(out_pipe[1]);
+  const std::string rows = "t_s,gx,gy,gz,ax,ay,az,mx,my,mz\n0,0,0,0,0,0,-9.80665,20,0,40\n";
+  ASSERT_EQ(::write(in_pipe[1], rows.data(), rows.size()), static_cast<ssize_t>(rows.size()));
+  constexpr int kWaitMs = 10000;  // at most 10 s for the header and the first row, with the input still open
+  std::string got;
+  while (std::count(got.begin(), got.end(), '\n') < 2) {
+    pollfd p{out_pipe[0], POLLIN, 0};
+    if (::poll(&p, 1, kWaitMs) <= 0) break;
+    char buf[4096];
+    const ssize_t n = ::read(out_pipe[0], buf, sizeof buf);
+    if (n <= 0) break;
+    got.append(buf, static_cast<std::size_t>(n));
+  }
+  EXPECT_EQ(std::count(got.begin(), got.end(), '\n'), 2) << got;
+  EXPECT_NE(got.find("\n0,"), std::string::npos) << got;
+  ::close(in_pipe[1]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  ::close(out_pipe[0]);
+}
+
+}  // namespace
+}  // namespace maghead
