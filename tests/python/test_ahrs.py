@@ -18,11 +18,14 @@ M_N = field_ned(F_uT, D_deg, I_deg)
 RATE_HZ = 100.0
 BIAS = np.array([0.002, -0.003, 0.005])  # rad/s: a MEMS turn-on bias (0.1 to 0.3 deg/s), within the filter's prior
 
-# The level is learned from the accelerometer, whose quiet direction noise the filter assumes to be acc_sigma_rad
-# = 0.01 rad (0.57 deg): once converged the tilt must be within that one-reading noise.
-kTiltTol_deg = np.degrees(maghead.AHRS_PARAMS["acc_sigma_rad"])
 # The bias is learned to 80 % of the smallest injected component (0.002 rad/s).
 kBiasTol_rad_s = 0.2 * 0.002
+# In a level turn at rate w a horizontal gyro-bias error b turns with the body: the tilt it causes is the integral
+# of a rotating vector, bounded by |b| / w (less as the accelerometer corrects it). Before the horizontal bias is
+# learned b is the injected one; once learned (kHorizontalBiasAfter_s) it is within kBiasTol_rad_s.
+TURN_RATE_DEG_S = 10.0
+kTiltEarlyTol_deg = np.degrees(np.hypot(BIAS[0], BIAS[1]) / np.radians(TURN_RATE_DEG_S))  # 1.18 deg
+kTiltTol_deg = np.degrees(kBiasTol_rad_s / np.radians(TURN_RATE_DEG_S))  # 0.13 deg
 # A tilt error delta shows in the magnetic heading as up to delta tan(dip) (Groves 6.1.3); a residual yaw-bias error
 # integrates over the magnetometer's correlation time mag_corr_time_s before the magnetometer corrects it.
 kHeadingTol_deg = kTiltTol_deg * np.tan(np.radians(I_deg)) + np.degrees(
@@ -33,7 +36,7 @@ kConvergedAfter_s = 20.0  # "converging within a few seconds" for the level; the
 kHorizontalBiasAfter_s = 40.0
 
 
-def turn(seconds=60.0, rate_deg_s=10.0, yaw0_deg=30.0):
+def turn(seconds=60.0, rate_deg_s=TURN_RATE_DEG_S, yaw0_deg=30.0):
     """A level constant-rate yaw turn: gyro (with BIAS), specific force and field (error-free), times, true yaw."""
     n = int(seconds * RATE_HZ)
     t = np.arange(n) / RATE_HZ
@@ -71,8 +74,11 @@ def test_turn_heading_and_bias_converge(turning):
     late = t >= kConvergedAfter_s
     err = angle_diff_deg(o["true_heading_deg"], yaw)
     assert np.abs(err[late]).max() < kHeadingTol_deg
-    assert np.abs(o["roll_deg"][late]).max() < kTiltTol_deg
-    assert np.abs(o["pitch_deg"][late]).max() < kTiltTol_deg
+    learned = t >= kHorizontalBiasAfter_s
+    assert np.abs(o["roll_deg"][late]).max() < kTiltEarlyTol_deg
+    assert np.abs(o["pitch_deg"][late]).max() < kTiltEarlyTol_deg
+    assert np.abs(o["roll_deg"][learned]).max() < kTiltTol_deg
+    assert np.abs(o["pitch_deg"][learned]).max() < kTiltTol_deg
     assert np.abs(bias_of(o)[late, 2] - BIAS[2]).max() < kBiasTol_rad_s
     assert np.abs(bias_of(o)[t >= kHorizontalBiasAfter_s, :2] - BIAS[:2]).max() < kBiasTol_rad_s
     # The declination is added: true = magnetic + D.
@@ -97,7 +103,7 @@ def test_quaternion_convention(turning):
                                0.0, atol=1e-6)
     down = quat_rotate(q, np.tile([0.0, 0.0, 1.0], (len(q), 1)))
     tilt_deg = np.degrees(np.arccos(np.clip(down[:, 2], -1, 1)))
-    assert tilt_deg[t >= kConvergedAfter_s].max() < np.sqrt(2) * kTiltTol_deg  # roll and pitch each within the tol
+    assert tilt_deg[t >= kHorizontalBiasAfter_s].max() < np.sqrt(2) * kTiltTol_deg  # roll and pitch each within it
 
 
 def test_rest_measures_the_bias():
