@@ -76,13 +76,13 @@ struct AhrsParams {
   double gyro_scale_tau_s = 1.0;                ///< tau_sf: correlation time of that error's effect, s
   double gyro_heading_scale_sigma = 0.0035;     ///< k_sf for the heading (vertical) axis (docs/ahrs.md)
   // --- accelerometer ---
-  double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
-  double acc_sigma_rad = 0.002;   ///< direction error of the low-passed gravity in quiet conditions, rad (the
-                                  ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
-  double acc_lin_gain = 0.05;     ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
-                                  ///< linear acceleration at f ~ 1 Hz that survives the low-pass, 1 / (2 pi f acc_tau_s)
-  double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
-  double acc_reject_rel = 0.5;    ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
+  double acc_tau_s = 3.0;        ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
+  double acc_sigma_rad = 0.002;  ///< direction error of the low-passed gravity in quiet conditions, rad (the
+                                 ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
+  double acc_lin_gain = 0.05;    ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
+                                 ///< linear acceleration at f ~ 1 Hz that survives the low-pass, 1 / (2 pi f acc_tau_s)
+  double acc_rate_gain_s = 0.0;  ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
+  double acc_reject_rel = 0.5;   ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
   double gravity_m_s2 = 9.80665;  ///< g, m/s^2 (the accelerometer input unit)
   // --- magnetometer ---
   double mag_heading_sigma_rad = 0.05;  ///< azimuth error of one magnetometer reading (noise + residual iron), rad
@@ -171,9 +171,10 @@ struct AhrsState {
   /// the time (w), oldest at rest_ring_head. Motion discards them: the detector's low-pass lags the onset of motion.
   std::array<Eigen::Vector4d, kAhrsRestRing> rest_ring{};
   int rest_ring_head = 0, rest_ring_count = 0;
-  Vec3 mag_pending = Vec3::Zero();  ///< the newest magnetometer sample (body axes, calibrated) not yet fused
-  double mag_elapsed_s = 0.0;       ///< time since the last magnetometer sample that was fused
-  std::uint32_t mag_flags = 0;      ///< flags of the last magnetometer decision (held until the next sample)
+  Vec3 mag_pending = Vec3::Zero();        ///< the newest magnetometer sample (body axes, calibrated) not yet fused
+  Quat mag_pending_q = Quat::Identity();  ///< the attitude when it arrived (it is fused against that attitude)
+  double mag_elapsed_s = 0.0;             ///< time since the last magnetometer sample that was fused
+  std::uint32_t mag_flags = 0;            ///< flags of the last magnetometer decision (held until the next sample)
   bool ref_known = false;
   bool iron_open = false;  ///< d_m re-opened by a disturbance and not yet learned
   bool has_prev_mag = false;
@@ -243,6 +244,7 @@ class AhrsFilter {
   void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void confirm_rest() noexcept;
+  void mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
   // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).

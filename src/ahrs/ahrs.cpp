@@ -223,6 +223,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
   state_.mag_elapsed_s += dt;
   if (mag_new) {
     state_.mag_pending = m_b;
+    state_.mag_pending_q = state_.q_n_b;
     state_.has_mag_pending = true;
   }
   // Measurement updates once per epoch (update_interval_s): the low-passed gravity and the correlated
@@ -237,7 +238,10 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
       state_.rest_sum_s = 0.0;
     }
     if (state_.has_mag_pending) {
-      update_mag(state_.mag_pending, state_.mag_elapsed_s);
+      // Against the attitude when the sample arrived: fused at the epoch's end, it would otherwise be compared
+      // with an attitude up to an epoch later (and, in the smoother's backward pass, earlier).
+      flush_propagation();
+      mag_update_at(state_.mag_pending, state_.mag_elapsed_s, state_.mag_pending_q);
       state_.mag_elapsed_s = 0.0;
       state_.has_mag_pending = false;
     }

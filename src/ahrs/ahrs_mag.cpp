@@ -57,9 +57,13 @@ void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noex
 
 void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
   flush_propagation();
+  mag_update_at(m_b, dt, state_.q_n_b);
+}
+
+void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept {
   const AhrsParams& p = settings_.params;
   const Vec3 m_c = m_b - state_.iron_b;
-  const Mat3 C_n_b = state_.q_n_b.toRotationMatrix();
+  const Mat3 C_n_b = q_n_b.toRotationMatrix();
   const Vec3 m_n = C_n_b * m_c;
   const double H2 = m_n.x() * m_n.x() + m_n.y() * m_n.y();
   const double Hh = std::sqrt(H2), norm = m_c.norm();
