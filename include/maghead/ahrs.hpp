@@ -175,6 +175,8 @@ struct AhrsState {
   Quat mag_pending_q = Quat::Identity();  ///< the attitude when it arrived (it is fused against that attitude)
   double mag_elapsed_s = 0.0;             ///< time since the last magnetometer sample that was fused
   std::uint32_t mag_flags = 0;            ///< flags of the last magnetometer decision (held until the next sample)
+  double pending_norm = 0.0, pending_dip = 0.0;  ///< set_references() values waiting for the learned other one
+  bool has_pending_norm = false, has_pending_dip = false;
   bool ref_known = false;
   bool iron_open = false;  ///< d_m re-opened by a disturbance and not yet learned
   bool has_prev_mag = false;
@@ -227,6 +229,10 @@ class AhrsFilter {
   void set_declination_rad(double declination_rad) noexcept { declination_ = declination_rad; }
   /// Replaces the reference norm (data unit, > 0) / dip (rad) from now on.
   void set_reference(double field_norm, double dip_rad) noexcept;
+  /// Replaces the references that are given from now on; one not given stays the filter's own (given in the
+  /// settings or learned). While the filter is still learning its references (mag_reference_time_s), the given
+  /// ones wait and replace the learned values when learning ends. Does not check its input (norm > 0, |dip| <= pi/2).
+  void set_references(std::optional<double> field_norm, std::optional<double> dip_rad) noexcept;
 
   const AhrsState& get_state() const noexcept { return state_; }
   void set_state(const AhrsState& s) noexcept { state_ = s; }
@@ -271,5 +277,18 @@ class AhrsFilter {
 /// the attitude and bias). out must have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats
 /// per sample. Flags: the forward filter's.
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);
+
+/// References that change along a recording (per-row positions on a route): from sample `index` on, the
+/// declination and the given references (AhrsFilter::set_references; nullopt = the filter's own).
+struct AhrsReferenceChange {
+  std::size_t index = 0;
+  double declination_rad = 0.0;
+  std::optional<double> field_norm;
+  std::optional<double> dip_rad;
+};
+/// smooth_ahrs with references changing along the recording: `changes` sorted by index (throws InputError
+/// otherwise); both passes use at each sample the references valid there.
+void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out,
+                 std::span<const AhrsReferenceChange> changes);
 
 }  // namespace maghead

@@ -75,8 +75,13 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     state_.ref_sum_dip += dip * dt;
     state_.ref_time_s += dt;
     if (state_.ref_time_s >= p.mag_reference_time_s) {
-      state_.field_ref = settings_.reference.field_norm.value_or(state_.ref_sum_norm / state_.ref_time_s);
-      state_.dip_ref = settings_.reference.dip_rad.value_or(state_.ref_sum_dip / state_.ref_time_s);
+      state_.field_ref = state_.has_pending_norm
+                             ? state_.pending_norm
+                             : settings_.reference.field_norm.value_or(state_.ref_sum_norm / state_.ref_time_s);
+      state_.dip_ref = state_.has_pending_dip
+                           ? state_.pending_dip
+                           : settings_.reference.dip_rad.value_or(state_.ref_sum_dip / state_.ref_time_s);
+      state_.has_pending_norm = state_.has_pending_dip = false;
       state_.ref_known = true;
     }
   }

@@ -144,6 +144,19 @@ void AhrsFilter::set_reference(double field_norm, double dip_rad) noexcept {
   state_.ref_known = true;
 }
 
+void AhrsFilter::set_references(std::optional<double> field_norm, std::optional<double> dip_rad) noexcept {
+  if (!field_norm && !dip_rad) return;
+  if (state_.ref_known || (field_norm && dip_rad)) {
+    set_reference(field_norm.value_or(state_.field_ref), dip_rad.value_or(state_.dip_ref));
+    state_.has_pending_norm = state_.has_pending_dip = false;
+    return;
+  }
+  if (field_norm) state_.pending_norm = *field_norm;
+  if (dip_rad) state_.pending_dip = *dip_rad;
+  state_.has_pending_norm = state_.has_pending_norm || field_norm.has_value();
+  state_.has_pending_dip = state_.has_pending_dip || dip_rad.has_value();
+}
+
 void AhrsFilter::initialize(const Vec3& f_b, const Vec3* m_b) noexcept {
   const AhrsParams& p = settings_.params;
   // Levelling (Groves eq. 5.101) and, with a magnetometer, the compass (eq. 6.6, 6.7).

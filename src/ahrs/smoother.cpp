@@ -6,6 +6,7 @@
 
 #include "ahrs_internal.hpp"
 #include "maghead/ahrs.hpp"
+#include "maghead/error.hpp"
 
 namespace maghead {
 
@@ -27,20 +28,45 @@ Mat3 unpack(const std::array<float, 6>& a) {
 }  // namespace
 
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out) {
+  smooth_ahrs(settings, in, out, {});
+}
+
+void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out,
+                 std::span<const AhrsReferenceChange> changes) {
+  for (std::size_t k = 1; k < changes.size(); ++k)
+    if (changes[k].index < changes[k - 1].index) throw InputError("smooth_ahrs: reference changes not sorted by index");
   const std::size_t n = std::min(in.size(), out.size());
   if (n == 0) return;
+  const auto apply = [](AhrsFilter& f, const AhrsReferenceChange& c) {
+    f.set_declination_rad(c.declination_rad);
+    f.set_references(c.field_norm, c.dip_rad);
+  };
   std::vector<ForwardCov> cov(n);
   {
     AhrsFilter f(settings);
+    std::size_t next = 0;
     for (std::size_t i = 0; i < n; ++i) {
+      for (; next < changes.size() && changes[next].index <= i; ++next) apply(f, changes[next]);
       out[i] = f.update(in[i]);
       const auto& P = f.get_state().P;
       cov[i] = {pack(P.topLeftCorner<3, 3>()), pack(P.block<3, 3>(3, 3))};
     }
   }
   AhrsFilter b(settings);
+  // Backwards, sample i uses the last change at or before i: `active` counts the changes with index <= i.
+  std::size_t active = 0;
+  while (active < changes.size() && changes[active].index <= n - 1) ++active;
+  std::size_t applied = changes.size() + 1;  // none yet
   for (std::size_t j = 0; j < n; ++j) {
     const std::size_t i = n - 1 - j;
+    while (active > 0 && changes[active - 1].index > i) --active;
+    if (active > 0 && applied != active - 1) {
+      applied = active - 1;
+      apply(b, changes[applied]);
+    } else if (active == 0 && applied < changes.size()) {  // before the first change: the settings' references
+      applied = changes.size();
+      apply(b, {0, settings.declination_rad, settings.reference.field_norm, settings.reference.dip_rad});
+    }
     // Backwards from sample i + 1 to i: the inverse of the forward step, which used sample i + 1's rate and dt.
     AhrsSample s = in[i];
     if (i + 1 < n) {

@@ -107,7 +107,6 @@ class AhrsRun {
   AhrsSettings make_settings(std::optional<double>& calibration_F, MagCalibration& calibration);
   void consume(const AhrsBatch& b);
   void new_point(const ModelPoint& p);
-  void apply_pending_reference();
   void write_row(std::string_view prefix, const AhrsOutput& r);
   void release_held();
   nlohmann::json summary(const AhrsOutput& last, const char* acc_unit) const;
@@ -123,14 +122,12 @@ class AhrsRun {
   std::unique_ptr<CsvWriter> out_;
   std::size_t rows_ = 0;
   std::array<std::size_t, kAhrsFlagCount> per_flag_{};
-  // A model point's references wait until the filter knows the other one (a learned norm or dip).
-  std::optional<double> pending_norm_, pending_dip_;
-  bool pending_ = false;
   // Rows held back (file input) until the gyro-unit check has a verdict.
   bool holding_ = false;
   std::string held_;
   // --smooth: the good rows (sample, and the text before the results) until the end.
   std::vector<AhrsSample> samples_;
+  std::vector<AhrsReferenceChange> changes_;  // the model points along a route, from which sample on
   std::string kept_text_;
   std::vector<std::size_t> kept_end_;
 };
@@ -147,28 +144,16 @@ AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCal
   return s;
 }
 
-// A new model point: its declination at once; the norm and dip references (AhrsFilter::set_reference sets both)
-// once the filter has the other one (given, or learned over its first seconds).
+// A new model point: its declination at once; its norm and dip references (AhrsFilter::set_references: a
+// learned other one first, given or over the filter's first seconds). --smooth: from this sample on.
 void AhrsRun::new_point(const ModelPoint& p) {
   const PointReferences r = refs_->resolve(p);
+  if (o_.smooth) {
+    changes_.push_back({samples_.size(), r.declination_rad, r.field_norm, r.dip_rad});
+    return;
+  }
   filter_->set_declination_rad(r.declination_rad);
-  pending_norm_ = r.field_norm;
-  pending_dip_ = r.dip_rad;
-  pending_ = r.field_norm || r.dip_rad;
-  apply_pending_reference();
-}
-
-void AhrsRun::apply_pending_reference() {
-  const AhrsState& st = filter_->get_state();
-  const std::optional<double> norm = pending_norm_  ? pending_norm_
-                                     : st.ref_known ? std::optional(st.field_ref)
-                                                    : std::nullopt;
-  const std::optional<double> dip = pending_dip_   ? pending_dip_
-                                    : st.ref_known ? std::optional(st.dip_ref)
-                                                   : std::nullopt;
-  if (!norm || !dip) return;
-  filter_->set_reference(*norm, *dip);
-  pending_ = false;
+  filter_->set_references(r.field_norm, r.dip_rad);
 }
 
 void AhrsRun::write_row(std::string_view prefix, const AhrsOutput& r) {
@@ -205,15 +190,14 @@ void AhrsRun::consume(const AhrsBatch& b) {
       continue;
     }
     const std::string_view prefix(b.text.data() + row.text_begin, row.text_end - row.text_begin);
+    if (row.new_point) new_point(row.point);
     if (o_.smooth) {
       samples_.push_back(row.sample);
       kept_text_.append(prefix);
       kept_end_.push_back(kept_text_.size());
       continue;
     }
-    if (row.new_point) new_point(row.point);
     write_row(prefix, filter_->update(row.sample));
-    if (pending_) apply_pending_reference();
   }
   if (holding_ && !b.unit_pending) release_held();  // the verdict came (consistent or undecided)
 }
@@ -289,10 +273,6 @@ int AhrsRun::run() {
   }
   refs_ = std::make_unique<ReferencePolicy>(reference_options(o_, calibration_F, L_.lat.has_value()),
                                             "--lat/--lon/--height-km/--date");
-  if (o_.smooth && refs_->uses_model() && L_.lat)
-    throw InputError(
-        "--smooth takes one set of references for the whole recording: with lat_deg/lon_deg/date "
-        "columns, run without --smooth (or give --lat/--lon/--date)");
   refs_->configure(settings_);
   if (const auto& p = refs_->fixed_point()) {
     const PointReferences r = refs_->resolve(*p);
@@ -341,7 +321,7 @@ int AhrsRun::run() {
   AhrsOutput last = filter_->output();
   if (o_.smooth && !samples_.empty()) {
     std::vector<AhrsOutput> res(samples_.size());
-    smooth_ahrs(settings_, samples_, res);
+    smooth_ahrs(settings_, samples_, res, changes_);
     std::size_t begin = 0;
     for (std::size_t i = 0; i < res.size(); ++i) {
       write_row(std::string_view(kept_text_).substr(begin, kept_end_[i] - begin), res[i]);

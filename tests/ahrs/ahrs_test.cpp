@@ -348,6 +348,34 @@ TEST(Ahrs, SmootherIsAtLeastAsGoodAsTheFilterAndMoreCertain) {
   EXPECT_LT(heading_error_deg(sm.front().q_n_b, d.truth.front()), 1.0);
 }
 
+// References changing along the recording (a route): both passes use the declination valid at each sample. The
+// data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
+// must be the simulated one turned by 5 deg, and before it the simulated one.
+TEST(Ahrs, SmootherTakesReferenceChangesInBothPasses) {
+  SimConfig c;
+  c.duration_s = 60.0;
+  const auto d = simulate(c, coning);
+  const std::size_t n = d.samples.size(), mid = n / 2;
+  const double D = deg_to_rad(5.0);
+  const std::vector<AhrsReferenceChange> changes = {{0, 0.0, std::nullopt, std::nullopt},
+                                                    {mid, D, std::nullopt, std::nullopt}};
+  std::vector<AhrsOutput> sm(n);
+  smooth_ahrs(AhrsSettings{}, d.samples, sm, changes);
+  const Quat turn(Eigen::AngleAxisd(D, Vec3::UnitZ()));
+  const std::size_t settle = std::size_t(10.0 * c.rate_hz);  // the magnetometer's correlation time, many times
+  // 0.2 uT on a 22 uT horizontal field, averaged, and the tilt coupling: the filter tests' 0.5 deg, doubled for
+  // the change's transient in the pass that meets it late.
+  constexpr double kHeadingTol_deg = 1.0;
+  for (std::size_t i = settle; i + settle < mid; ++i)
+    ASSERT_LT(heading_error_deg(sm[i].q_n_b, d.truth[i]), kHeadingTol_deg) << i;
+  for (std::size_t i = mid + settle; i + settle < n; ++i) {
+    ASSERT_LT(heading_error_deg(sm[i].q_n_b, turn * d.truth[i]), kHeadingTol_deg) << i;
+    ASSERT_DOUBLE_EQ(sm[i].declination_rad, D);
+  }
+  const std::vector<AhrsReferenceChange> unsorted = {changes[1], changes[0]};
+  EXPECT_THROW(smooth_ahrs(AhrsSettings{}, d.samples, sm, unsorted), InputError);
+}
+
 TEST(Ahrs, RejectsInvalidSettings) {
   AhrsSettings s;
   s.params.gyro_noise_rad_s_sqrt_hz = -1;

@@ -99,31 +99,37 @@ TEST(CliAhrsRefs, RouteUsesTheModelsDeclinationAndReferencesPerRow) {
   TempFile cal("{\"hard_iron\": [0, 0, 0], \"soft_iron\": [[1,0,0],[0,1,0],[0,0,1]], \"field_magnitude\": " +
                    num(legs[0].p.F_nT / 1000.0) + "}",
                "cal.json");
-  const auto r = run_cli({"ahrs", "--input", in.path(), "--calibration", cal.path()});
-  ASSERT_EQ(r.code, 0) << r.err;
-  const auto L = lines(r.out);
-  ASSERT_EQ(L.size(), log.truth.size() + 1);
-  const auto header = test::split_csv_line(L[0]);
-  const auto col = [&](const char* name) {
-    return std::size_t(std::find(header.begin(), header.end(), name) - header.begin());
-  };
-  const std::size_t iD = col("declination_deg"), iT = col("true_heading_deg"), iM = col("magnetic_heading_deg"),
-                    iq = col("q_w"), iflags = col("flags");
-  ASSERT_LT(iflags, header.size());
-  EXPECT_EQ(col("lat_deg"), header.size());  // the position columns are inputs, not passed through
-  const std::size_t per_leg = std::size_t(kLeg_s * kRate);
-  for (std::size_t k = 1; k < L.size(); ++k) {
-    const auto f = test::split_csv_line(L[k]);
-    // The wiring: the declination column is the model's at the row's point (printed with 6 decimals).
-    ASSERT_NEAR(std::stod(f[iD]), log.D_deg[k - 1], 1e-6) << "row " << k;
-    EXPECT_NEAR(wrap_difference_deg(std::stod(f[iT]) - std::stod(f[iM])), log.D_deg[k - 1], 2e-6);
-    // Norm and dip follow the route: the references never reject the (undisturbed) field.
-    EXPECT_EQ(f[iflags].find("mag_rejected"), std::string::npos) << "row " << k << ": " << f[iflags];
-    // The attitude against the truth at the end of each leg (after the 3 s initialisation): the 0.2 uT noise on
-    // a 13-20 uT horizontal field and the slow turn give well under a degree (cli_ahrs_test bounds 1 deg).
-    if (k % per_leg == 0) {
-      const Quat q(std::stod(f[iq]), std::stod(f[iq + 1]), std::stod(f[iq + 2]), std::stod(f[iq + 3]));
-      EXPECT_LT(rad_to_deg(test::attitude_error_n(q, log.truth[k - 1]).norm()), 1.5) << "row " << k;
+  // Real time and --smooth (both passes of the smoother take the references valid at each sample).
+  for (const char* mode : {"", "--smooth"}) {
+    SCOPED_TRACE(mode);
+    std::vector<std::string> args = {"ahrs", "--input", in.path(), "--calibration", cal.path()};
+    if (*mode) args.emplace_back(mode);
+    const auto r = run_cli(args);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto L = lines(r.out);
+    ASSERT_EQ(L.size(), log.truth.size() + 1);
+    const auto header = test::split_csv_line(L[0]);
+    const auto col = [&](const char* name) {
+      return std::size_t(std::find(header.begin(), header.end(), name) - header.begin());
+    };
+    const std::size_t iD = col("declination_deg"), iT = col("true_heading_deg"), iM = col("magnetic_heading_deg"),
+                      iq = col("q_w"), iflags = col("flags");
+    ASSERT_LT(iflags, header.size());
+    EXPECT_EQ(col("lat_deg"), header.size());  // the position columns are inputs, not passed through
+    const std::size_t per_leg = std::size_t(kLeg_s * kRate);
+    for (std::size_t k = 1; k < L.size(); ++k) {
+      const auto f = test::split_csv_line(L[k]);
+      // The wiring: the declination column is the model's at the row's point (printed with 6 decimals).
+      ASSERT_NEAR(std::stod(f[iD]), log.D_deg[k - 1], 1e-6) << "row " << k;
+      EXPECT_NEAR(wrap_difference_deg(std::stod(f[iT]) - std::stod(f[iM])), log.D_deg[k - 1], 2e-6);
+      // Norm and dip follow the route: the references never reject the (undisturbed) field.
+      EXPECT_EQ(f[iflags].find("mag_rejected"), std::string::npos) << "row " << k << ": " << f[iflags];
+      // The attitude against the truth at the end of each leg (after the 3 s initialisation): the 0.2 uT noise on
+      // a 13-20 uT horizontal field and the slow turn give well under a degree (cli_ahrs_test bounds 1 deg).
+      if (k % per_leg == 0) {
+        const Quat q(std::stod(f[iq]), std::stod(f[iq + 1]), std::stod(f[iq + 2]), std::stod(f[iq + 3]));
+        EXPECT_LT(rad_to_deg(test::attitude_error_n(q, log.truth[k - 1]).norm()), 1.5) << "row " << k;
+      }
     }
   }
   // A fixed declination (the first point's) is off by the declination change at the end: the test tells.
@@ -204,9 +210,12 @@ TEST(CliAhrsRefs, BadPositionCellsAreReportedAndSkipped) {
   const auto both = run_cli({"ahrs", "--input", in.path(), "--lat", "1", "--lon", "2", "--date", "2026"});
   EXPECT_EQ(both.code, 2);
   EXPECT_NE(both.err.find("drop --lat/--lon/--date"), std::string::npos) << both.err;
+  // --smooth along the route: the same bad rows reported and skipped.
   const auto smooth = run_cli({"ahrs", "--input", in.path(), "--smooth"});
   EXPECT_EQ(smooth.code, 2);
-  EXPECT_NE(smooth.err.find("--smooth"), std::string::npos) << smooth.err;
+  EXPECT_NE(smooth.err.find("route.csv:6:"), std::string::npos) << smooth.err;
+  EXPECT_NE(smooth.err.find("route.csv:10:"), std::string::npos) << smooth.err;
+  EXPECT_EQ(lines(smooth.out).size(), log.truth.size() + 1 - 2);
 }
 
 }  // namespace
