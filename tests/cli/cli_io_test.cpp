@@ -167,40 +167,12 @@ TEST(CliIo, DashIsStandardInputForInputInEveryCommand) {
 // A live input (a pipe): each result row is written as soon as its input row arrives, not when the input ends.
 // The binary is fed one row and must answer it while the pipe is still open.
 TEST(CliIo, LiveInputRowsAreAnsweredAsTheyArrive) {
-  int in_pipe[2], out_pipe[2];
-  ASSERT_EQ(::pipe(in_pipe), 0);
-  ASSERT_EQ(::pipe(out_pipe), 0);
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::dup2(in_pipe[0], STDIN_FILENO);
-    ::dup2(out_pipe[1], STDOUT_FILENO);
-    for (int fd : {in_pipe[0], in_pipe[1], out_pipe[0], out_pipe[1]}) ::close(fd);
-    ::execl(MAGHEAD_BINARY, MAGHEAD_BINARY, "heading", "--input", "-", "--declination-deg", "1", nullptr);
-    ::_exit(127);
-  }
-  ::close(in_pipe[0]);
-  ::close(out_pipe[1]);
-  const std::string rows = "t_s,mx,my,mz,ax,ay,az\n0,20,0,40,0,0,-9.80665\n";
-  ASSERT_EQ(::write(in_pipe[1], rows.data(), rows.size()), static_cast<ssize_t>(rows.size()));
-  // Wait (at most 10 s) for the header and the first result row, with the input still open.
-  constexpr int kWaitMs = 10000;
-  std::string got;
-  while (std::count(got.begin(), got.end(), '\n') < 2) {
-    pollfd p{out_pipe[0], POLLIN, 0};
-    if (::poll(&p, 1, kWaitMs) <= 0) break;
-    char buf[4096];
-    const ssize_t n = ::read(out_pipe[0], buf, sizeof buf);
-    if (n <= 0) break;
-    got.append(buf, static_cast<std::size_t>(n));
-  }
-  EXPECT_EQ(std::count(got.begin(), got.end(), '\n'), 2) << got;
-  EXPECT_NE(got.find("\n0,"), std::string::npos) << got;
-  ::close(in_pipe[1]);  // the end of the input: the command ends
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
-  ::close(out_pipe[0]);
+  // The header and the first row must come while the input is still open.
+  const auto live = test::run_live(MAGHEAD_BINARY, {"heading", "--input", "-", "--declination-deg", "1"},
+                                   "t_s,mx,my,mz,ax,ay,az\n0,20,0,40,0,0,-9.80665\n", 2);
+  EXPECT_EQ(std::count(live.out.begin(), live.out.end(), '\n'), 2) << live.out;
+  EXPECT_NE(live.out.find("\n0,"), std::string::npos) << live.out;
+  EXPECT_TRUE(WIFEXITED(live.exit_status) && WEXITSTATUS(live.exit_status) == 0) << live.exit_status;
 }
 
 // ---- --columns roles ----

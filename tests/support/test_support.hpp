@@ -2,7 +2,11 @@
 // Shared helpers for the tests: running the CLI in-process, temporary files, locating data.
 #include <gtest/gtest.h>
 
+#include <poll.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <algorithm>
 
 #include <atomic>
 #include <filesystem>
@@ -79,6 +83,58 @@ inline std::string read_file(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+/// What a live (piped) run answered before its input ended, and how it exited.
+struct LiveAnswer {
+  std::string out;      ///< stdout read while stdin was still open
+  int exit_status = 0;  ///< waitpid status after stdin was closed
+};
+
+/// Runs `binary args...` as a child with pipes on stdin and stdout, writes `rows` to its stdin and, with stdin
+/// still open, reads stdout until `lines` lines arrived (at most 10 s); then closes stdin and waits for the exit.
+/// A streaming command answers before the end of its input; a buffering one times out with fewer lines.
+inline LiveAnswer run_live(const char* binary, const std::vector<std::string>& args, const std::string& rows,
+                           long lines) {
+  LiveAnswer a;
+  int in_pipe[2], out_pipe[2];
+  if (::pipe(in_pipe) != 0 || ::pipe(out_pipe) != 0) {
+    ADD_FAILURE() << "pipe failed";
+    return a;
+  }
+  std::vector<std::string> argv_s = {binary};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& x : argv_s) argv.push_back(x.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ADD_FAILURE() << "fork failed";
+    return a;
+  }
+  if (pid == 0) {
+    ::dup2(in_pipe[0], STDIN_FILENO);
+    ::dup2(out_pipe[1], STDOUT_FILENO);
+    for (int fd : {in_pipe[0], in_pipe[1], out_pipe[0], out_pipe[1]}) ::close(fd);
+    ::execv(binary, argv.data());
+    ::_exit(127);
+  }
+  ::close(in_pipe[0]);
+  ::close(out_pipe[1]);
+  EXPECT_EQ(::write(in_pipe[1], rows.data(), rows.size()), static_cast<ssize_t>(rows.size()));
+  constexpr int kWaitMs = 10000;
+  while (std::count(a.out.begin(), a.out.end(), '\n') < lines) {
+    pollfd p{out_pipe[0], POLLIN, 0};
+    if (::poll(&p, 1, kWaitMs) <= 0) break;
+    char buf[4096];
+    const ssize_t n = ::read(out_pipe[0], buf, sizeof buf);
+    if (n <= 0) break;
+    a.out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(in_pipe[1]);  // the end of the input: the command ends
+  ::waitpid(pid, &a.exit_status, 0);
+  ::close(out_pipe[0]);
+  return a;
 }
 
 }  // namespace maghead::test
