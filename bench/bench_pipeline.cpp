@@ -134,7 +134,7 @@ struct Samples {
 
 maghead::PipelineSettings bench_settings() {
   maghead::PipelineSettings s;
-  s.calibration.hard_iron_b = Vec3(3.0, -2.0, 1.5);
+  s.calibration.hard_iron_s = Vec3(3.0, -2.0, 1.5);
   s.calibration.W << 1.02, 0.01, 0, 0.01, 0.98, 0.02, 0, 0.02, 1.0;
   s.axes = maghead::parse_sensor_axes("y,x,-z");
   s.declination_rad = 0.05;

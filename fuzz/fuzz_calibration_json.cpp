@@ -14,7 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const maghead::MagCalibration c =
         maghead::calibration_from_json(maghead::parse_json_text(text, "cal.json"), "cal.json");
-    if (!c.W.allFinite() || !c.hard_iron_b.allFinite()) std::abort();
+    if (!c.W.allFinite() || !c.hard_iron_s.allFinite()) std::abort();
   } catch (const maghead::InputError&) {
   }
   return 0;

@@ -151,7 +151,7 @@ struct CalibrationResult {
   std::optional<CalibrationModel> suggested_model;  ///< when refused: the most complete simpler model that
                                                     ///< calibrates the same data without refusal, if any
   CalibrationModel model = CalibrationModel::ellipsoid;
-  MagCalibration calibration;      ///< b_m (data unit) and W; valid when status == ok
+  MagCalibration calibration;      ///< b_m (sensor axes, data unit) and W; valid when status == ok
   double field_magnitude = 0.0;    ///< F, data unit
   double residual_rms = 0.0;       ///< RMS of |W^-1(m - b)| - F (attitude-aided: per-axis RMS of
                                    ///< W^-1(m - b) - C_n^b m^n), data unit, outliers excluded
@@ -194,7 +194,8 @@ struct CalibrationResult {
 inline constexpr double kOutlierSigmas = 4.0;
 
 /// Magnetometer-only calibration with options.model sphere, diagonal or ellipsoid (attitude_aided is refused
-/// here: use calibrate_with_attitude). m_m_b: raw measurements, body axes, one unit.
+/// here: use calibrate_with_attitude). m_m_b: raw measurements, sensor axes (the result is in the same axes), one
+/// unit.
 CalibrationResult calibrate_magnetometer(std::span<const Vec3> m_m_b, const CalibrationOptions& options);
 
 /// Attitude-aided calibration: m_m_b[i] measured at attitude C_b_n[i] (Groves C_n^b) in the field m_n (NED, same

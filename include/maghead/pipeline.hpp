@@ -14,7 +14,7 @@
 /// roots, three divisions (two angles share one) and no library trigonometry (fast_trig in src/pipeline, accurate
 /// to 1e-11 rad).
 /// Nothing is allocated and nothing throws per sample; poor data is reported through the flags.
-/// Recordings go faster through the span overloads of process(): they work in blocks of 64 samples, computing the
+/// Recordings go faster through the span overloads of process(): they work in blocks of samples, computing the
 /// stateless geometry of a whole block in one loop that the compiler vectorises, then the flags and the running
 /// references in sample order. A span call gives the results and flags of the same samples passed one at a time,
 /// in any chunking (to 1e-13 rad: on AVX-512 CPUs the vectorised loop fuses multiply-adds).
@@ -28,10 +28,10 @@
 /// Flags (bits of SampleResult::flags; names as written in the CLI's `flags` column, joined by '|'):
 /// | flag     | raised when                                                              | default threshold |
 /// |----------|--------------------------------------------------------------------------|-------------------|
-/// | `norm`   | | |m_b| - F_ref | > norm_rel * F_ref                                     | 0.06 (6 %)        |
-/// | `dip`    | | dip - dip_ref | > dip_rad                                              | 4 deg             |
-/// | `tilt`   | | |f_b| - g_ref | > tilt_rel * g_ref (accelerometer levelling only)      | 0.05 (5 %)        |
-/// | `weak_h` | H < weak_h_rel * F_ref: the heading noise sigma_m / H is large           | 0.15              |
+/// | `norm`   | | |m_b| - F_ref | > norm_tol * F_ref                                     | 0.06 (6 %)        |
+/// | `dip`    | | dip - dip_ref | > dip_tol_rad                                          | 4 deg             |
+/// | `tilt`   | | |f_b| - g_ref | > tilt_tol * g_ref (accelerometer levelling only)      | 0.05 (5 %)        |
+/// | `weak_h` | H < weak_h * F_ref: the heading noise sigma_m / H is large               | 0.15              |
 /// | `stale`  | the raw magnetometer triple equals the previous sample's (a held value)  | exact equality    |
 /// | `bad_row`| set by callers that could not read a row (the CLI); never by the pipeline|                   |
 /// References: F_ref is ReferenceSettings::field_norm or the value given with set_reference_field_norm() (the CLI
@@ -45,12 +45,13 @@
 /// check), then follows the data by
 /// at most `tracking_rate` per sample (relative for F, radians for dip), and only with samples that pass its check, so
 /// that a disturbance does not drag the reference with it. After the warm-up the checks compare with the estimate
-/// as it was at the start of the current run of 64 samples (counted from the first sample; it lags by at most
-/// 64 tracking steps), which lets consecutive samples be computed in parallel. A disturbance present from the very
-/// start of a log is taken as the reference: give field_norm / dip when that can happen.
+/// as it was a few samples earlier (refreshed at fixed sample counts from the first sample, so that consecutive
+/// samples can be computed in parallel: the check value lags the estimate by a bounded number of tracking steps,
+/// far below any threshold for the default tracking_rate). A disturbance present from the very start of a log is
+/// taken as the reference: give field_norm / dip when that can happen.
 #include <cstddef>
 #include <cstdint>
-#include <limits>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -62,13 +63,7 @@
 namespace maghead {
 
 namespace detail {
-/// Internal: the constants of the per-sample geometry, as row-major arrays for the vectorised loops.
-struct PipelineKernel {
-  double a[9];         ///< C_b_s W^-1
-  double c[9];         ///< C_b_s (accelerometer)
-  double b[3];         ///< hard iron b_m, sensor axes
-  double declination;  ///< alpha_nE in (-pi, pi]
-};
+struct PipelineState;  // internal (src/pipeline/state.hpp)
 }  // namespace detail
 
 /// Bits of SampleResult::flags.
@@ -87,13 +82,15 @@ const char* flag_name(int index) noexcept;
 std::size_t format_flags(std::uint32_t flags, char* out) noexcept;
 inline constexpr std::size_t kMaxFlagsText = 40;
 
-/// Thresholds of the checks (see the table above).
+/// Thresholds of the checks (see the table above). Named as the CLI options and the JSON summary (`--norm-tol`,
+/// `norm_tol`; docs/cli.md, "Names"); up to 0.1.0 the members were norm_rel, dip_rad, tilt_rel and weak_h_rel.
 struct FlagThresholds {
-  double norm_rel = 0.06;  ///< fraction of F_ref. 6 % is ~4 sigma of the field-norm scatter of a good sphere fit
+  double norm_tol = 0.06;  ///< fraction of F_ref. 6 % is ~4 sigma of the field-norm scatter of a good sphere fit
                            ///< (BROAD: 0.8 uT on 44 uT = 1.8 %) plus margin for soft-iron residue.
-  double dip_rad = 0.069813170079773182;  ///< 4 deg: the dip error that accompanies a ~2.5 uT anomaly on a 44 uT field.
-  double tilt_rel = 0.05;    ///< fraction of g: 0.05 g of linear acceleration tilts the levelling by up to ~2.9 deg.
-  double weak_h_rel = 0.15;  ///< fraction of F_ref: H < 0.15 F (dip > 81 deg) makes 1 % field noise ~4 deg of heading.
+  double dip_tol_rad =
+      0.069813170079773182;  ///< 4 deg: the dip error that accompanies a ~2.5 uT anomaly on a 44 uT field.
+  double tilt_tol = 0.05;    ///< fraction of g: 0.05 g of linear acceleration tilts the levelling by up to ~2.9 deg.
+  double weak_h = 0.15;      ///< fraction of F_ref: H < 0.15 F (dip > 81 deg) makes 1 % field noise ~4 deg of heading.
 };
 
 /// Where the check references come from (see the file comment).
@@ -156,56 +153,26 @@ class HeadingPipeline {
   /// replaces the running estimate.
   void set_reference_field_norm(double field_norm) noexcept;
   /// Forgets the previous sample (for `stale`), e.g. after an unreadable row.
-  void forget_previous() noexcept { has_previous_ = false; }
+  void forget_previous() noexcept;
 
   /// Current references (after the samples processed so far; 0 before the first sample where estimated).
-  double reference_field_norm() const noexcept { return field_ref_.value; }
-  double reference_dip_rad() const noexcept { return dip_ref_.value; }
+  double reference_field_norm() const noexcept;
+  double reference_dip_rad() const noexcept;
   /// 0 while no plausible accelerometer norm has been seen (see the file comment).
-  double reference_gravity() const noexcept { return gravity_known_ ? gravity_ : 0.0; }
+  double reference_gravity() const noexcept;
   const PipelineSettings& settings() const noexcept { return settings_; }
 
+  /// Copies carry the whole state (the next sample of a copy gives what it gives in the original). A moved-from
+  /// pipeline may only be assigned to or destroyed.
+  HeadingPipeline(const HeadingPipeline& other);
+  HeadingPipeline& operator=(const HeadingPipeline& other);
+  HeadingPipeline(HeadingPipeline&& other) noexcept;
+  HeadingPipeline& operator=(HeadingPipeline&& other) noexcept;
+  ~HeadingPipeline();
+
  private:
-  /// A reference given or estimated from the data (see the file comment).
-  struct Reference {
-    double value = 0.0;  // the estimate (or the given value)
-    double check = 0.0;  // the value the checks use (see refresh)
-    bool fixed = false;
-    std::size_t count = 0;
-    static Reference given(double v) noexcept { return {v, v, true, 0}; }
-    // Before the checks of a sample: the first sample starts the estimate; during the warm-up the checks use the
-    // mean so far, afterwards the estimate as it was at the start of the current epoch of kCheckEpoch samples.
-    // Samples that are not `usable` (non-finite, a zero field) neither start nor feed the estimate.
-    void refresh(double x, bool usable, bool epoch_start, std::size_t warmup) noexcept;
-    // After the checks: warm-up mean of the samples that are not held values, then a step of at most `step`
-    // towards x for samples that passed.
-    void update(double x, bool passed, bool held, bool usable, std::size_t warmup, double step) noexcept;
-  };
-  // The checks of a tracked reference use its value refreshed every kCheckEpoch samples: the decision to track
-  // then does not wait for the previous sample's update, so consecutive samples do not form one long chain of
-  // dependent operations. The check value lags the estimate by at most kCheckEpoch * tracking_rate.
-  static constexpr std::size_t kCheckEpoch = 64;
-
-  struct Block;
-  // One block of at most kBlock samples: f_s == nullptr means roll/pitch given.
-  void process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad, std::size_t n,
-                     SampleResult* out) noexcept;
-  // The ordered stage: flags and running references of the samples of a block.
-  void finish_block(const Block& b, const Vec3* m_s, bool accelerometer, std::size_t begin, std::size_t n,
-                    SampleResult* out) noexcept;
-  // One sample's checks and reference updates, in order (the single-sample calls and the warm-up).
-  std::uint32_t check_sample(double norm, double dip, double horizontal, double f_norm, bool accelerometer,
-                             const Vec3& m_s) noexcept;
-  void init_gravity(double f_norm) noexcept;
-
   PipelineSettings settings_;
-  detail::PipelineKernel kernel_{};
-  double gravity_ = std::numeric_limits<double>::quiet_NaN();  // NaN until known: every tilt check fails
-  bool gravity_known_ = false;
-  Reference field_ref_, dip_ref_;
-  Vec3 previous_m_s_ = Vec3::Zero();
-  bool has_previous_ = false;
-  std::size_t samples_ = 0;  // processed so far (epochs of the check references)
+  std::unique_ptr<detail::PipelineState> state_;  // kernel, running references, previous sample
 };
 
 }  // namespace maghead

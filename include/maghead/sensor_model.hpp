@@ -7,7 +7,7 @@
 ///
 /// | symbol  | meaning                                   | code           | JSON key (calibration file) |
 /// |---------|-------------------------------------------|----------------|-----------------------------|
-/// | b_m     | hard-iron offset, body axes               | `hard_iron_b`  | `hard_iron`                 |
+/// | b_m     | hard-iron offset, sensor axes (*)         | `hard_iron_s`  | `hard_iron`                 |
 /// | M_m     | soft-iron (and scale/misalignment) matrix | `soft_iron_M`  | (scenario: `soft_iron_body`)|
 /// | W       | I_3 + M_m                                 | `W`            | `soft_iron`                 |
 /// | W^-1    | correction matrix                         | `correction()` | `correction`                |
@@ -15,6 +15,9 @@
 /// | w_m     | white measurement noise, each body axis   | `noise_sigma`  | `noise_uT`                  |
 ///
 /// Fusion/Magneto convention m_c = S (m - h):  S = W^-1, h = b_m.
+/// (*) Groves writes the model in body axes, taking the sensor axes as the body's; a calibration holds its offset
+/// in the axes of the raw data (MagCalibration::hard_iron_s; the heading pipeline maps them to the body after
+/// calibrating). The simulation functions below work in body axes, as eq. (6.9).
 #include <random>
 
 #include "maghead/types.hpp"
@@ -23,7 +26,7 @@ namespace maghead {
 
 /// Hard and soft iron of a magnetometer, in the form of eq. (6.9). W must be invertible to apply it.
 struct MagCalibration {
-  Vec3 hard_iron_b = Vec3::Zero();  ///< b_m, unit of the measurements
+  Vec3 hard_iron_s = Vec3::Zero();  ///< b_m, sensor axes, unit of the measurements (named hard_iron_b up to 0.1.0)
   Mat3 W = Mat3::Identity();        ///< I_3 + M_m (dimensionless)
 
   /// M_m = W - I_3.
@@ -40,8 +43,9 @@ Vec3 magnetometer_measurement(const Mat3& C_b_n, const Vec3& m_E_n, const Vec3& 
 Vec3 magnetometer_measurement(const Mat3& C_b_n, const Vec3& m_E_n, const Vec3& m_A_n, const Vec3& hard_iron_b,
                               const Mat3& soft_iron_M, double noise_sigma, std::mt19937_64& rng);
 
-/// Applies a calibration: m_b = W^-1 (m_m_b - b_m). Pass a precomputed W^-1 for many samples.
-Vec3 apply_calibration(const Mat3& correction, const Vec3& hard_iron_b, const Vec3& m_m_b) noexcept;
+/// Applies a calibration: W^-1 (m_m - b_m), in the axes of the measurements. Pass a precomputed W^-1 for many
+/// samples.
+Vec3 apply_calibration(const Mat3& correction, const Vec3& hard_iron_s, const Vec3& m_m_b) noexcept;
 Vec3 apply_calibration(const MagCalibration& cal, const Vec3& m_m_b);
 
 }  // namespace maghead

@@ -84,10 +84,10 @@ AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const s
     throw InputError("calibration: soft_iron must have shape (3, 3)");
   AhrsSettings s;
   for (int i = 0; i < 3; ++i) {
-    s.calibration.hard_iron_b(i) = hard_iron.data()[i];
+    s.calibration.hard_iron_s(i) = hard_iron.data()[i];
     for (int k = 0; k < 3; ++k) s.calibration.W(i, k) = W.data()[3 * i + k];
   }
-  if (!s.calibration.hard_iron_b.allFinite()) throw InputError("calibration: hard_iron is not finite");
+  if (!s.calibration.hard_iron_s.allFinite()) throw InputError("calibration: hard_iron is not finite");
   if (!s.calibration.W.allFinite()) throw InputError("calibration: soft_iron is not finite");
   s.axes = parse_sensor_axes(sensor_axes);
   if (!std::isfinite(declination_rad)) throw InputError("declination_deg: must be finite");

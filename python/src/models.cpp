@@ -235,7 +235,7 @@ py::tuple calibration_parts(const CalibrationFile& f) {
   py::array_t<double> b = new_f64(3);
   py::array_t<double> W({3, 3});
   for (int i = 0; i < 3; ++i) {
-    b.mutable_data()[i] = f.calibration.hard_iron_b(i);
+    b.mutable_data()[i] = f.calibration.hard_iron_s(i);
     for (int k = 0; k < 3; ++k) W.mutable_data()[3 * i + k] = f.calibration.W(i, k);
   }
   return py::make_tuple(b, W, f.field_magnitude ? py::object(py::float_(*f.field_magnitude)) : py::object(py::none()));

@@ -137,13 +137,13 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
     if (std::abs(*settings_.reference.dip_rad) > kPi / 2)
       throw InputError("AHRS reference dip_rad: outside [-pi/2, pi/2]");
   }
-  if (!settings_.calibration.W.allFinite() || !settings_.calibration.hard_iron_b.allFinite())
+  if (!settings_.calibration.W.allFinite() || !settings_.calibration.hard_iron_s.allFinite())
     throw InputError("AHRS calibration: not finite");
   const double det = settings_.calibration.W.determinant();
   if (!(std::abs(det) > 1e-9)) throw InputError("AHRS calibration: soft-iron matrix W is singular");
 
   mag_matrix_ = settings_.axes.C_b_s * settings_.calibration.W.inverse();
-  mag_offset_ = settings_.calibration.hard_iron_b;
+  mag_offset_ = settings_.calibration.hard_iron_s;
   declination_ = settings_.declination_rad;
   coeff_.q_theta_white = p.gyro_noise_rad_s_sqrt_hz * p.gyro_noise_rad_s_sqrt_hz;
   coeff_.q_theta_rate = p.gyro_scale_sigma * p.gyro_scale_sigma * p.gyro_scale_tau_s;

@@ -127,7 +127,7 @@ CalibrationResult fit_with_attitude(std::span<const Vec3> m_m_b, std::span<const
     return calib::refuse(r, RefusalReason::ill_conditioned, "the fitted W is singular");
 
   r.calibration.W = f.W;
-  r.calibration.hard_iron_b = f.b;
+  r.calibration.hard_iron_s = f.b;
   // Sandwich covariance per axis k of (W row k, b_k): the design [v_i^T 1] and the weights are shared by the axes.
   bool cov_ok = true;
   {

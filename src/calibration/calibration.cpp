@@ -181,7 +181,7 @@ CalibrationResult fit_model(std::span<const Vec3> m_m_b, const CalibrationOption
     F = c * F_ref;
     residual_scale = c;
   }
-  r.calibration.hard_iron_b = g.b;
+  r.calibration.hard_iron_s = g.b;
   r.calibration.W = W;
   r.field_magnitude = F;
 

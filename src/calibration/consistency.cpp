@@ -134,7 +134,7 @@ std::optional<ConsistencyCheck> consistency_check(std::span<const Vec3> m_m_b, s
   for (std::size_t i = 0; i < m_m_b.size(); ++i) {
     const double n = down_b[i].norm();
     if (!std::isfinite(n) || std::abs(n - med) > kQuasiStaticTol * med) continue;
-    const Vec3 mc = Cinv * (m_m_b[i] - cal.hard_iron_b);
+    const Vec3 mc = Cinv * (m_m_b[i] - cal.hard_iron_s);
     if (!(m_m_b[i].norm() > 0.0) || !(mc.norm() > 0.0) || !mc.allFinite()) continue;
     m.push_back(m_m_b[i]);
     c.push_back(mc);

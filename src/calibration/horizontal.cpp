@@ -233,7 +233,7 @@ CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<co
   Mat3 W_lev = Mat3::Identity();
   W_lev.topLeftCorner<2, 2>() = W2;
   r.calibration.W = T.transpose() * W_lev * T;
-  r.calibration.hard_iron_b = T.transpose() * Vec3(t(0), t(1), 0.0);
+  r.calibration.hard_iron_s = T.transpose() * Vec3(t(0), t(1), 0.0);
   const calib::ResidualSummary s = calib::summarize_residuals(res, sigma);
   r.residual_rms = s.rms;
   r.outliers = s.outliers;
@@ -286,7 +286,7 @@ CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<co
   const Mat3 Cinv = r.calibration.correction();
   std::vector<double> norms(n), psi_raw(n), psi_cal(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 mc = Cinv * (m_m_b[i] - r.calibration.hard_iron_b);
+    const Vec3 mc = Cinv * (m_m_b[i] - r.calibration.hard_iron_s);
     norms[i] = mc.norm();
     psi_raw[i] = calib::levelled_heading(lv.L[i] * m_m_b[i]);
     psi_cal[i] = calib::levelled_heading(lv.L[i] * mc);

@@ -9,7 +9,9 @@ add_library(maghead_cli STATIC
   log_input.cpp
   hints.cpp
   cmd_scenario.cpp
+  field_elements.cpp
   cmd_field.cpp
+  cmd_grid.cpp
   cmd_heading.cpp
   heading_options.cpp
   cmd_budget.cpp

@@ -93,7 +93,8 @@ int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
     app.require_subcommand(1);
     app.fallthrough(false);
     register_scenario_commands(app, ctx);
-    register_field_commands(app, ctx);
+    register_field_command(app, ctx);
+    register_grid_command(app, ctx);
     register_heading_command(app, ctx);
     register_budget_command(app, ctx);
     register_calibrate_command(app, ctx);

@@ -174,7 +174,7 @@ void print_table(std::ostream& out, const CalibrateOptions& o, const Calibration
                      calibration_status_name(r.status));
   if (!r.model_choice.empty()) out << fmt::format("  {:<26}{}\n", "model chosen", r.model_choice);
   if (r.status == CalibrationStatus::poor) out << fmt::format("  {:<26}{}\n", "POOR", r.message);
-  out << fmt::format("  {:<26}{}\n", "hard iron b_m", vec_fixed(r.calibration.hard_iron_b, 4));
+  out << fmt::format("  {:<26}{}\n", "hard iron b_m", vec_fixed(r.calibration.hard_iron_s, 4));
   out << fmt::format("  {:<26}{}{}\n", "hard iron 1-sigma", vec_fixed(r.hard_iron_sigma, 4),
                      r.vertical_hard_iron_observable ? "" : " (vertical: not observable, kept 0)");
   print_matrix(out, "soft iron W = I + M_m", r.calibration.W);

@@ -22,8 +22,10 @@ void register_heading_command(CLI::App& app, Context& ctx);
 void register_budget_command(CLI::App& app, Context& ctx);
 /// Registers `calibrate`.
 void register_calibrate_command(CLI::App& app, Context& ctx);
-/// Registers `field` and `grid`.
-void register_field_commands(CLI::App& app, Context& ctx);
+/// Registers `field`.
+void register_field_command(CLI::App& app, Context& ctx);
+/// Registers `grid`.
+void register_grid_command(CLI::App& app, Context& ctx);
 /// Registers `ahrs`.
 void register_ahrs_command(CLI::App& app, Context& ctx);
 

@@ -38,10 +38,10 @@ nlohmann::json summary_json(const Summary& s, std::size_t bad_rows, const Headin
       {"calibration", o.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o.calibration)},
       {"declination_source", d.declination},
       {"thresholds",
-       {{"norm_tol", th.norm_rel},
-        {"dip_tol_deg", rad_to_deg(th.dip_rad)},
-        {"tilt_tol", th.tilt_rel},
-        {"weak_h", th.weak_h_rel}}},
+       {{"norm_tol", th.norm_tol},
+        {"dip_tol_deg", rad_to_deg(th.dip_tol_rad)},
+        {"tilt_tol", th.tilt_tol},
+        {"weak_h", th.weak_h}}},
       {"references",
        {{"field_norm", p.reference_field_norm()},
         {"dip_deg", rad_to_deg(p.reference_dip_rad())},
@@ -66,10 +66,10 @@ void require_positive(double v, const char* option) {
 }  // namespace
 
 void check_heading_options(const HeadingOptions& o) {
-  require_positive(o.thresholds.norm_rel, "--norm-tol");
+  require_positive(o.thresholds.norm_tol, "--norm-tol");
   require_positive(o.dip_tol_deg, "--dip-tol-deg");
-  require_positive(o.thresholds.tilt_rel, "--tilt-tol");
-  require_positive(o.thresholds.weak_h_rel, "--weak-h");
+  require_positive(o.thresholds.tilt_tol, "--tilt-tol");
+  require_positive(o.thresholds.weak_h, "--weak-h");
   if (o.field_norm_opt->count()) require_positive(o.field_norm, "--field-norm");
   if (o.gravity_opt->count()) require_positive(o.gravity, "--gravity");
   if (o.dip_opt->count() && !(std::abs(o.dip_deg) <= 90.0))
@@ -102,12 +102,11 @@ CLI::App* add_heading_options(CLI::App& app, HeadingOptions& o) {
   c->add_option("--attitude", o.attitude, "Attitude source: auto (accelerometer if present), accel, columns")
       ->check(CLI::IsMember({"auto", "accel", "columns"}));
   c->add_flag("--json-summary", o.json_summary, "Print counts per flag, heading statistics and the settings (JSON)");
-  c->add_option("--norm-tol", o.thresholds.norm_rel,
+  c->add_option("--norm-tol", o.thresholds.norm_tol,
                 "norm flag: |field_norm - reference| / reference above this (0.06)");
   c->add_option("--dip-tol-deg", o.dip_tol_deg, "dip flag: |dip - reference dip| above this, deg (4)");
-  c->add_option("--tilt-tol", o.thresholds.tilt_rel, "tilt flag: | |f| - g | / g above this (0.05)");
-  c->add_option("--weak-h", o.thresholds.weak_h_rel,
-                "weak_h flag: horizontal_field / reference norm below this (0.15)");
+  c->add_option("--tilt-tol", o.thresholds.tilt_tol, "tilt flag: | |f| - g | / g above this (0.05)");
+  c->add_option("--weak-h", o.thresholds.weak_h, "weak_h flag: horizontal_field / reference norm below this (0.15)");
   o.field_norm_opt =
       c->add_option("--field-norm,--field-magnitude", o.field_norm,
                     "Reference field norm, data units (default: the calibration's field_magnitude, else a running "

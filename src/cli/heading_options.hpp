@@ -21,7 +21,7 @@ struct HeadingOptions {
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0;
   bool json_summary = false, extrapolate = false;
   FlagThresholds thresholds;
-  double dip_tol_deg = rad_to_deg(FlagThresholds{}.dip_rad);
+  double dip_tol_deg = rad_to_deg(FlagThresholds{}.dip_tol_rad);
   double field_norm = 0.0, dip_deg = 0.0, gravity = 0.0;
   int decimals = 6;
   int threads = 2;

@@ -52,8 +52,8 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
   }
   CalibrationFile file;
   MagCalibration& cal = file.calibration;
-  cal.hard_iron_b = o.vec3("hard_iron");
-  if (!(cal.hard_iron_b.cwiseAbs().maxCoeff() <= kMaxParameter))
+  cal.hard_iron_s = o.vec3("hard_iron");
+  if (!(cal.hard_iron_s.cwiseAbs().maxCoeff() <= kMaxParameter))
     o.fail("hard_iron", "a component beyond 1e100 is no sensor's offset in any unit (a corrupted file?)");
   const bool has_w = o.has("soft_iron"), has_c = o.has("correction");
   Mat3 W = Mat3::Identity();  // a hard iron alone: no soft iron (W = I)
@@ -104,7 +104,7 @@ MagCalibration load_calibration_file(const std::string& path) { return read_cali
 
 nlohmann::json calibration_core_json(const MagCalibration& cal) {
   nlohmann::json j;
-  j["hard_iron"] = {cal.hard_iron_b.x(), cal.hard_iron_b.y(), cal.hard_iron_b.z()};
+  j["hard_iron"] = {cal.hard_iron_s.x(), cal.hard_iron_s.y(), cal.hard_iron_s.z()};
   j["soft_iron"] = mat_rows(cal.W);
   j["correction"] = mat_rows(cal.correction());
   return j;

@@ -20,12 +20,12 @@ Vec3 magnetometer_measurement(const Mat3& C_b_n, const Vec3& m_E_n, const Vec3& 
   return m;
 }
 
-Vec3 apply_calibration(const Mat3& correction, const Vec3& hard_iron_b, const Vec3& m_m_b) noexcept {
-  return correction * (m_m_b - hard_iron_b);
+Vec3 apply_calibration(const Mat3& correction, const Vec3& hard_iron_s, const Vec3& m_m_b) noexcept {
+  return correction * (m_m_b - hard_iron_s);
 }
 
 Vec3 apply_calibration(const MagCalibration& cal, const Vec3& m_m_b) {
-  return apply_calibration(cal.correction(), cal.hard_iron_b, m_m_b);
+  return apply_calibration(cal.correction(), cal.hard_iron_s, m_m_b);
 }
 
 }  // namespace maghead

@@ -4,6 +4,7 @@ maghead_layer(pipeline
   SOURCES
     axes.cpp
     pipeline.cpp
+    geometry.cpp
     heading_stats.cpp
     reference_policy.cpp
   HEADERS
@@ -13,8 +14,8 @@ maghead_layer(pipeline
     reference_policy.hpp
   USES core geomag calibration
 )
-# The block kernel (pipeline.cpp) is written with selects instead of branches so that GCC vectorises it; two flags
-# let it: -fno-math-errno (the square roots never see a negative argument, and nothing reads errno) and
+# The block kernels (geometry.cpp, and the checks in pipeline.cpp) are written with selects instead of branches so
+# that GCC vectorises them; two flags let it: -fno-math-errno (the square roots never see a negative argument, and nothing reads errno) and
 # -fno-trapping-math (both sides of a select may be evaluated; nothing reads the floating-point exception flags).
 # Neither changes a result: no reassociation, no contraction, IEEE rounding as before.
-set_source_files_properties(pipeline.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(pipeline.cpp geometry.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -62,7 +62,7 @@ TEST_P(EllipsoidNoise, RecoversHardIronSymmetricSoftIronAndNoise) {
   const CalibrationResult r =
       calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN));
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + M), kSoftIronRelTol);
   EXPECT_NEAR(r.residual_rms / sigma, 1.0, kResidualRelTol);
   EXPECT_NEAR(r.fit_error_percent, 100.0 * r.residual_rms / m_n.norm(), 1e-12);
@@ -91,7 +91,7 @@ TEST(Calibration, LongRecordingsKeepTheFullDataAccuracy) {
   const CalibrationResult r =
       calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, n));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, n));
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + symmetric_M()), kSoftIronRelTol);
   EXPECT_NEAR(r.residual_rms / sigma, 1.0, kResidualRelTol);
 
@@ -101,7 +101,7 @@ TEST(Calibration, LongRecordingsKeepTheFullDataAccuracy) {
   o.model = CalibrationModel::attitude_aided;
   const CalibrationResult a = calibrate_with_attitude(aided.m_m_b, aided.C_b_n, m_n, o);
   expect_ok(a);
-  EXPECT_LT((a.calibration.hard_iron_b - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), 5.0 * sigma / std::sqrt(n * 1.0));
+  EXPECT_LT((a.calibration.hard_iron_s - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), 5.0 * sigma / std::sqrt(n * 1.0));
   EXPECT_LT((a.calibration.W - (Mat3::Identity() + s.soft_iron_M)).cwiseAbs().maxCoeff(),
             5.0 * sigma / (m_n.norm() * std::sqrt(n / 3.0)));
 }
@@ -119,7 +119,7 @@ TEST(Calibration, WithoutReferenceMagnitudeNormalisesDetW) {
   EXPECT_LT(rel_error(r.calibration.W, W_true / c), kSoftIronRelTol);
   EXPECT_NEAR(r.field_magnitude / (c * m_n.norm()), 1.0, kSoftIronRelTol);
   EXPECT_FALSE(r.field_magnitude_given);
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.1, kN));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.1, kN));
 }
 
 TEST(Calibration, NonSymmetricSoftIronGivesItsSymmetricPolarFactor) {
@@ -135,7 +135,7 @@ TEST(Calibration, NonSymmetricSoftIronGivesItsSymmetricPolarFactor) {
   expect_ok(r);
   EXPECT_LT(rel_error(r.calibration.W, P), kSoftIronRelTol);
   EXPECT_LT((r.calibration.W - r.calibration.W.transpose()).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_LT((r.calibration.hard_iron_b - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), hard_iron_tol(0.1, kN));
+  EXPECT_LT((r.calibration.hard_iron_s - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), hard_iron_tol(0.1, kN));
 }
 
 TEST(Calibration, SphereRecoversHardIronWithIdentityW) {
@@ -146,7 +146,7 @@ TEST(Calibration, SphereRecoversHardIronWithIdentityW) {
   const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, o);
   expect_ok(r);
   EXPECT_LT((r.calibration.W - Mat3::Identity()).cwiseAbs().maxCoeff(), 1e-12);  // det W = 1 and W = s I
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.2, kN));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.2, kN));
   // The fitted radius: the geometric fit is unbiased to O(sigma^2 / F) = 1e-3 uT.
   EXPECT_NEAR(r.field_magnitude, m_n.norm(), 5.0 * 0.2 / std::sqrt(static_cast<double>(kN)) + 1e-3);
   EXPECT_NEAR(r.residual_rms / 0.2, 1.0, kResidualRelTol);
@@ -160,7 +160,7 @@ TEST(Calibration, DiagonalRecoversAxisScales) {
   expect_ok(r);
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + M), kSoftIronRelTol);
   EXPECT_EQ(r.calibration.W(0, 1), 0.0);
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.2, kN));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(0.2, kN));
 }
 
 TEST(Calibration, TwoPercentOutliersDoNotMoveTheEstimate) {
@@ -179,7 +179,7 @@ TEST(Calibration, TwoPercentOutliersDoNotMoveTheEstimate) {
       calibrate_magnetometer(rec.m_m_b, with_magnitude(CalibrationModel::ellipsoid, m_n.norm()));
   expect_ok(r);
   // The clean tolerances, with 98 % of the samples.
-  EXPECT_LT((r.calibration.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN - injected));
+  EXPECT_LT((r.calibration.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), hard_iron_tol(sigma, kN - injected));
   EXPECT_LT(rel_error(r.calibration.W, Mat3::Identity() + M), kSoftIronRelTol);
   EXPECT_NEAR(r.residual_rms / sigma, 1.0, kResidualRelTol);
   // A spike along the sphere's tangent can stay within 4 sigma of the surface: most, not all, are flagged.
@@ -202,7 +202,7 @@ TEST(Calibration, AttitudeAidedRecoversFullExample61SoftIronAndHardIron) {
   const double tol_W = 5.0 * sigma / (m_n.norm() * std::sqrt(n / 3.0));
   const double tol_b = 5.0 * sigma / std::sqrt(static_cast<double>(n));
   EXPECT_LT((r.calibration.W - (Mat3::Identity() + s.soft_iron_M)).cwiseAbs().maxCoeff(), tol_W);
-  EXPECT_LT((r.calibration.hard_iron_b - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), tol_b);
+  EXPECT_LT((r.calibration.hard_iron_s - s.hard_iron_b_uT).cwiseAbs().maxCoeff(), tol_b);
   EXPECT_NEAR(r.residual_rms / sigma, 1.0, kResidualRelTol);
   EXPECT_DOUBLE_EQ(r.field_magnitude, m_n.norm());
   EXPECT_NEAR(r.horizontal_field, std::hypot(m_n.x(), m_n.y()), 1e-12);
@@ -344,7 +344,7 @@ TEST(CalibrationJson, IsALoadableCalibrationFile) {
   EXPECT_EQ(j["status"], "ok");
   const MagCalibration back = calibration_from_json(j, "test");
   EXPECT_LT((back.W - r.calibration.W).norm(), 1e-15);
-  EXPECT_LT((back.hard_iron_b - r.calibration.hard_iron_b).norm(), 1e-15);
+  EXPECT_LT((back.hard_iron_s - r.calibration.hard_iron_s).norm(), 1e-15);
 }
 
 TEST(CalibrationNames, RoundTrip) {

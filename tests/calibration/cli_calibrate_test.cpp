@@ -64,7 +64,7 @@ TEST(CliCalibrate, JsonAndOutputFileAreTheLoadableCalibration) {
   EXPECT_EQ(j["repeated_rows_removed"].get<int>(), 3 * 1500);  // each value held for 4 rows
   EXPECT_EQ(j["samples_used"].get<int>() + j["outliers"].get<int>(), 1500);
   const MagCalibration cal = load_calibration_file(out_path);
-  EXPECT_LT((cal.hard_iron_b - kHardIron).cwiseAbs().maxCoeff(), kHardIronTol_uT);
+  EXPECT_LT((cal.hard_iron_s - kHardIron).cwiseAbs().maxCoeff(), kHardIronTol_uT);
   EXPECT_LT((cal.W - (Mat3::Identity() + soft_iron_M())).norm() / cal.W.norm(), 1e-3);
   EXPECT_NE(r.err.find("4500 repeated magnetometer rows removed"), std::string::npos) << r.err;
 }

@@ -44,7 +44,7 @@ TEST(CalibrationUncertainty, EllipsoidSigmasCoverTheTruthOver200Recordings) {
     const Recording rec = simulate_uniform(kSamples, kField_n, b, soft_iron_M(), kNoise_uT, 1000U + k);
     const CalibrationResult r = calibrate_magnetometer(rec.m_m_b, o);
     ok += r.status == CalibrationStatus::ok ? 1 : 0;
-    const Vec3 e = r.calibration.hard_iron_b - b;
+    const Vec3 e = r.calibration.hard_iron_s - b;
     covered += (e.array().abs() <= kCoverSigmas * r.hard_iron_sigma.array()).all() ? 1 : 0;
     sum_sigma += r.hard_iron_sigma;
     sum_err += e;
@@ -140,7 +140,7 @@ TEST(ConsistencyCheck, TrueCalibrationHelpsAndAWrongOneIsWorse) {
   std::vector<Vec3> down(rec.C_b_n.size());
   for (std::size_t i = 0; i < down.size(); ++i) down[i] = rec.C_b_n[i].col(2);
   MagCalibration truth;
-  truth.hard_iron_b = b;
+  truth.hard_iron_s = b;
   const auto good = consistency_check(rec.m_m_b, down, truth);
   ASSERT_TRUE(good.has_value());
   EXPECT_FALSE(good->dip_worse);
@@ -171,16 +171,16 @@ TEST(HorizontalCalibration, LevelSwingRecoversTheHorizontalHardIron) {
   ASSERT_EQ(r.model, CalibrationModel::horizontal) << r.model_choice;
   ASSERT_EQ(r.status, CalibrationStatus::ok) << r.message;
   constexpr double kHardIronTol_uT = 0.1;  // the target
-  EXPECT_NEAR(r.calibration.hard_iron_b.x(), b.x(), kHardIronTol_uT);
-  EXPECT_NEAR(r.calibration.hard_iron_b.y(), b.y(), kHardIronTol_uT);
+  EXPECT_NEAR(r.calibration.hard_iron_s.x(), b.x(), kHardIronTol_uT);
+  EXPECT_NEAR(r.calibration.hard_iron_s.y(), b.y(), kHardIronTol_uT);
   // Kept 0 along the mean vertical, which is the body's z within the mean tilt (~0.1 deg here).
   constexpr double kVerticalTol_uT = 0.02;
-  EXPECT_NEAR(r.calibration.hard_iron_b.z(), 0.0, kVerticalTol_uT);
+  EXPECT_NEAR(r.calibration.hard_iron_s.z(), 0.0, kVerticalTol_uT);
   EXPECT_FALSE(r.vertical_hard_iron_observable);
   EXPECT_NEAR(r.hard_iron_sigma.z(), 0.0, kVerticalTol_uT);
   EXPECT_LT(r.hard_iron_sigma.x(), kHardIronTol_uT);
   // |error| within 4 sigma (sigma from the time-block sandwich).
-  EXPECT_LE(std::abs(r.calibration.hard_iron_b.x() - b.x()), 4.0 * r.hard_iron_sigma.x() + 0.02);
+  EXPECT_LE(std::abs(r.calibration.hard_iron_s.x() - b.x()), 4.0 * r.hard_iron_sigma.x() + 0.02);
   ASSERT_TRUE(r.consistency.has_value());
   EXPECT_LT(r.consistency->dip_spread_after_deg, r.consistency->dip_spread_before_deg);
   // Deviation before, against the calibrated heading: a hard iron of horizontal size r H gives the first
@@ -193,7 +193,7 @@ TEST(HorizontalCalibration, LevelSwingRecoversTheHorizontalHardIron) {
   // The heading with that calibration (eq. 6.6, accelerometer levelling) is within 0.5 deg rms of the truth.
   double sum2 = 0.0;
   for (std::size_t i = 0; i < s.m_m_b.size(); ++i) {
-    const Vec3 mc = r.calibration.correction() * (s.m_m_b[i] - r.calibration.hard_iron_b);
+    const Vec3 mc = r.calibration.correction() * (s.m_m_b[i] - r.calibration.hard_iron_s);
     const RollPitch lv = level_from_specific_force(s.f_b[i]);
     const double psi = magnetic_heading(mc, lv.roll_rad, lv.pitch_rad).heading_rad;
     const double e = std::remainder(psi - (s.yaw_rad[i] - std::atan2(kField_n.y(), kField_n.x())), kTwoPi);

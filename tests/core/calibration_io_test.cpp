@@ -21,11 +21,11 @@ std::string error_of(const std::string& text) {
 
 TEST(CalibrationIo, RoundTripThroughJson) {
   MagCalibration cal;
-  cal.hard_iron_b = Vec3(1.5, -2.25, 0.125);
+  cal.hard_iron_s = Vec3(1.5, -2.25, 0.125);
   cal.W << 1.02, 0.01, -0.003, 0.01, 0.97, 0.002, -0.003, 0.002, 1.01;
   const auto j = calibration_core_json(cal);
   const MagCalibration back = calibration_from_json(parse_json_text(j.dump(), "x"), "x");
-  EXPECT_EQ(back.hard_iron_b, cal.hard_iron_b);
+  EXPECT_EQ(back.hard_iron_s, cal.hard_iron_s);
   EXPECT_LT((back.W - cal.W).cwiseAbs().maxCoeff(), 1e-15);
 }
 
@@ -39,7 +39,7 @@ TEST(CalibrationIo, CorrectionAloneIsInverted) {
 
 TEST(CalibrationIo, HardIronAloneMeansNoSoftIron) {
   const auto cal = calibration_from_json(parse_json_text(R"({"hard_iron":[1.5,-2,3]})", "x"), "x");
-  EXPECT_EQ(cal.hard_iron_b, Vec3(1.5, -2, 3));
+  EXPECT_EQ(cal.hard_iron_s, Vec3(1.5, -2, 3));
   EXPECT_EQ(cal.W, Mat3::Identity());
 }
 

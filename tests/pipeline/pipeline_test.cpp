@@ -373,7 +373,7 @@ TEST(Pipeline, HugeGivenAnglesAreReducedNotGarbage) {
 
 TEST(PipelineSettingsCheck, RejectsBadSettings) {
   PipelineSettings s;
-  s.thresholds.norm_rel = -1;
+  s.thresholds.norm_tol = -1;
   EXPECT_THROW(HeadingPipeline{s}, InputError);
   s = PipelineSettings{};
   s.calibration.W = Mat3::Zero();

@@ -36,7 +36,7 @@ struct SyntheticSample {
 /// A calibration with a visible hard iron and a mild soft iron (W well conditioned).
 inline MagCalibration example_calibration() {
   MagCalibration c;
-  c.hard_iron_b = Vec3(12.0, -7.5, 4.0);
+  c.hard_iron_s = Vec3(12.0, -7.5, 4.0);
   c.W << 1.04, 0.02, -0.01, 0.02, 0.97, 0.015, -0.01, 0.015, 1.01;
   return c;
 }
@@ -53,7 +53,7 @@ inline std::vector<SyntheticSample> make_samples(const SyntheticTruth& t, std::s
     const Mat3 C_b_n = dcm_body_from_nav(s.attitude);
     const Vec3 m_true_s = C_s_b * (C_b_n * m_n);
     const Vec3 noise_m(gauss(rng), gauss(rng), gauss(rng));
-    s.m_s = t.calibration.hard_iron_b + t.calibration.W * m_true_s + t.mag_noise_uT * noise_m;
+    s.m_s = t.calibration.hard_iron_s + t.calibration.W * m_true_s + t.mag_noise_uT * noise_m;
     const Vec3 noise_a(gauss(rng), gauss(rng), gauss(rng));
     s.f_s = C_s_b * (C_b_n * Vec3(0.0, 0.0, -t.gravity)) + t.acc_noise * noise_a;
     s.roll_meas_rad = s.attitude.roll_rad + t.attitude_noise_rad * gauss(rng);
