@@ -6,15 +6,9 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
-#include <new>
 #include <optional>
 #include <string>
 #include <vector>
-
-#if defined(__linux__)
-#include <sys/mman.h>
-#endif
 
 #include "common.hpp"
 #include "maghead/axes.hpp"
@@ -22,6 +16,7 @@
 #include "maghead/error.hpp"
 #include "maghead/pipeline.hpp"
 #include "maghead/reference_policy.hpp"
+#include "output_arrays.hpp"
 
 namespace maghead::python {
 
@@ -59,79 +54,6 @@ struct Columns {
     }
   }
 };
-
-// Output arrays of at least this many bytes get memory of their own: whole 2 MiB huge pages, kept in a pool when
-// the arrays are freed and reused by the next call. Fresh output is first touched by the conversion, and on a
-// virtual machine every page fault is a trap into the hypervisor (measured on the benchmark's VM: ~25 us per 4 KiB
-// page, so the 68 bytes of output per sample cost more than the computation; huge pages are granted only when
-// the kernel has contiguous memory free). Smaller arrays come from numpy as usual.
-constexpr std::size_t kLargeArrayBytes = std::size_t{4} << 20;
-constexpr std::size_t kHugePage = std::size_t{2} << 20;
-// Most memory the pool keeps after the arrays that used it are gone.
-constexpr std::size_t kPoolMaxBytes = std::size_t{256} << 20;
-
-// Freed output blocks by size. Only touched with the GIL held (allocation, and the capsule destructors).
-struct BlockPool {
-  std::vector<std::pair<std::size_t, void*>> blocks;
-  std::size_t bytes = 0;
-};
-BlockPool& block_pool() {
-  static auto* pool = new BlockPool();  // never destroyed: capsules may be freed during interpreter shutdown
-  return *pool;
-}
-
-struct Block {
-  void* p;
-  std::size_t bytes;
-};
-
-void* take_block(std::size_t bytes) {
-  BlockPool& pool = block_pool();
-  for (auto it = pool.blocks.begin(); it != pool.blocks.end(); ++it) {
-    if (it->first == bytes) {
-      void* p = it->second;
-      pool.bytes -= bytes;
-      pool.blocks.erase(it);
-      return p;
-    }
-  }
-  void* p = std::aligned_alloc(kHugePage, bytes);
-  if (p == nullptr) throw std::bad_alloc();
-#if defined(__linux__) && defined(MADV_HUGEPAGE)
-  (void)madvise(p, bytes, MADV_HUGEPAGE);  // advice only: a refusal is harmless
-#endif
-  return p;
-}
-
-void give_block(void* p, std::size_t bytes) noexcept {
-  BlockPool& pool = block_pool();
-  if (pool.bytes + bytes > kPoolMaxBytes) {
-    std::free(p);
-    return;
-  }
-  try {
-    pool.blocks.emplace_back(bytes, p);
-    pool.bytes += bytes;
-  } catch (...) {
-    std::free(p);
-  }
-}
-
-// A new (n,) array for the outputs (see kLargeArrayBytes); its memory returns to the pool with the array.
-template <class T>
-py::array_t<T> output_array(std::size_t n) {
-  const std::size_t bytes = n * sizeof(T);
-  if (bytes < kLargeArrayBytes) return py::array_t<T>(static_cast<py::ssize_t>(n));
-  const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
-  auto* block = new Block{take_block(rounded), rounded};
-  const py::capsule owner(block, [](void* q) {
-    const auto* b = static_cast<Block*>(q);
-    give_block(b->p, b->bytes);
-    delete b;
-  });
-  return py::array_t<T>({static_cast<py::ssize_t>(n)}, {static_cast<py::ssize_t>(sizeof(T))}, static_cast<T*>(block->p),
-                        owner);
-}
 
 // The first row of an (n, 3) array with a non-finite or too large value, or n.
 std::size_t first_bad_row(const double* v, std::size_t n) noexcept {
@@ -215,19 +137,19 @@ std::size_t check_shapes(const F64Array& mag, const std::optional<F64Array>& acc
 // The pipeline settings from the calibration (b_m, W), axes, first per-sample values and thresholds.
 PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
                                std::optional<double> declination_rad, std::optional<double> dip_ref_rad,
-                               std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_rel,
-                               double dip_tol_rad, double tilt_rel, double weak_h_rel) {
+                               std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_tol,
+                               double dip_tol_rad, double tilt_tol, double weak_h) {
   if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("calibration: hard_iron must have shape (3,)");
   if (W.ndim() != 2 || W.shape(0) != 3 || W.shape(1) != 3)
     throw InputError("calibration: soft_iron must have shape (3, 3)");
   PipelineSettings s;
   for (int i = 0; i < 3; ++i) {
-    s.calibration.hard_iron_b(i) = hard_iron.data()[i];
+    s.calibration.hard_iron_s(i) = hard_iron.data()[i];
     for (int k = 0; k < 3; ++k) s.calibration.W(i, k) = W.data()[3 * i + k];
   }
-  if (!s.calibration.hard_iron_b.allFinite()) throw InputError("calibration: hard_iron is not finite");
+  if (!s.calibration.hard_iron_s.allFinite()) throw InputError("calibration: hard_iron is not finite");
   s.axes = parse_sensor_axes(sensor_axes);
-  s.thresholds = {norm_rel, dip_tol_rad, tilt_rel, weak_h_rel};
+  s.thresholds = {norm_tol, dip_tol_rad, tilt_tol, weak_h};
   if (declination_rad) s.declination_rad = *declination_rad;
   s.reference.dip_rad = dip_ref_rad;
   s.reference.field_norm = field_norm_ref;
@@ -334,8 +256,8 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
                           std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
                           const std::optional<F64Array>& lat_deg, const std::optional<F64Array>& lon_deg,
                           const std::optional<F64Array>& height_km, const std::optional<F64Array>& decimal_year,
-                          const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_rel,
-                          double dip_tol_rad, double tilt_rel, double weak_h_rel) {
+                          const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_tol,
+                          double dip_tol_rad, double tilt_tol, double weak_h) {
   const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
   Points points;
@@ -362,7 +284,7 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
   }
   ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
   PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
-                                     norm_rel, dip_tol_rad, tilt_rel, weak_h_rel);
+                                     norm_tol, dip_tol_rad, tilt_tol, weak_h);
   policy.configure(s);
   HeadingPipeline pipeline(s);  // validates the settings (InputError "pipeline setting ...")
   policy.start(pipeline);
@@ -383,10 +305,10 @@ class Streaming {
   Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
             std::optional<double> declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
             std::optional<double> calibration_field_magnitude, std::optional<std::array<double, 4>> point,
-            const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_rel,
-            double dip_tol_rad, double tilt_rel, double weak_h_rel)
+            const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_tol,
+            double dip_tol_rad, double tilt_tol, double weak_h)
       : pipeline_(make(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, calibration_field_magnitude,
-                       point, model, extrapolate, gravity, norm_rel, dip_tol_rad, tilt_rel, weak_h_rel, sources_)) {}
+                       point, model, extrapolate, gravity, norm_tol, dip_tol_rad, tilt_tol, weak_h, sources_)) {}
 
   // One sample: mag (3,), and acc (3,) or roll/pitch in deg. A dict of floats (flags an int), the columns' keys.
   py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
@@ -451,8 +373,8 @@ class Streaming {
                               std::optional<double> declination_rad, std::optional<double> field_norm,
                               std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
                               std::optional<std::array<double, 4>> point, const std::string& model, bool extrapolate,
-                              std::optional<double> gravity, double norm_rel, double dip_tol_rad, double tilt_rel,
-                              double weak_h_rel, ReferencePolicy::Description& sources) {
+                              std::optional<double> gravity, double norm_tol, double dip_tol_rad, double tilt_tol,
+                              double weak_h, ReferencePolicy::Description& sources) {
     ReferenceOptions o;
     o.declination_rad = declination_rad;
     o.field_norm = field_norm;
@@ -463,7 +385,7 @@ class Streaming {
     if (point) o.point = ReferenceOptions::Point{(*point)[0], (*point)[1], (*point)[2], date_text((*point)[3])};
     ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
     PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
-                                       norm_rel, dip_tol_rad, tilt_rel, weak_h_rel);
+                                       norm_tol, dip_tol_rad, tilt_tol, weak_h);
     policy.configure(s);
     HeadingPipeline p(s);
     policy.start(p);
@@ -503,8 +425,8 @@ void bind_heading(py::module_& m) {
       .def("references", &Streaming::references);
   const FlagThresholds t;
   m.attr("DEFAULT_THRESHOLDS") =
-      py::dict(py::arg("norm_tol") = t.norm_rel, py::arg("dip_tol_deg") = rad_to_deg(t.dip_rad),
-               py::arg("tilt_tol") = t.tilt_rel, py::arg("weak_h") = t.weak_h_rel);
+      py::dict(py::arg("norm_tol") = t.norm_tol, py::arg("dip_tol_deg") = rad_to_deg(t.dip_tol_rad),
+               py::arg("tilt_tol") = t.tilt_tol, py::arg("weak_h") = t.weak_h);
 }
 
 }  // namespace maghead::python
