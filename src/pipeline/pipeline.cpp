@@ -68,10 +68,10 @@ void settled_checks(const CheckLimits& k, double f_max, double d_max, const Bloc
                     const double* previous, std::size_t begin, std::size_t end, std::uint32_t* flags, double* f_step,
                     double* d_step) noexcept {
   for (std::size_t i = begin; i < end; ++i) {
-    const detail::Checked c = detail::check(k, b.norm[i], b.dip[i], b.horizontal[i], b.f_norm[i]);
-    flags[i] = c.flags;
-    f_step[i] = c.norm_ok ? f_max : 0.0;
-    d_step[i] = c.dip_ok ? d_max : 0.0;
+    const bool n_ok = detail::norm_ok(k, b.norm[i]), d_ok = detail::dip_ok(k, b.dip[i]);
+    flags[i] = detail::flags_of(n_ok, d_ok, detail::tilted(k, b.f_norm[i]), detail::weak_h(k, b.horizontal[i]));
+    f_step[i] = n_ok ? f_max : 0.0;
+    d_step[i] = d_ok ? d_max : 0.0;
   }
   const auto mark = [&](std::size_t i, bool stale) {
     flags[i] |= stale ? kFlagStale : 0u;
@@ -143,11 +143,11 @@ std::uint32_t PipelineState::check_sample(double norm, double dip, double horizo
   field_ref.refresh(norm, norm_usable, epoch_start, warmup);
   dip_ref.refresh(dip, dip_usable, epoch_start, warmup);
   const double f_ref = field_ref.check;
-  const Checked c =
-      check(CheckLimits(thresholds, f_ref, dip_ref.check, gravity, accelerometer), norm, dip, horizontal, f_norm);
-  field_ref.update(norm, c.norm_ok, stale, norm_usable, warmup, tracking_rate * f_ref);
-  dip_ref.update(dip, c.dip_ok, stale, dip_usable, warmup, tracking_rate);
-  return c.flags | (stale ? kFlagStale : 0u);
+  const CheckLimits k(thresholds, f_ref, dip_ref.check, gravity, accelerometer);
+  const bool n_ok = norm_ok(k, norm), d_ok = dip_ok(k, dip);
+  field_ref.update(norm, n_ok, stale, norm_usable, warmup, tracking_rate * f_ref);
+  dip_ref.update(dip, d_ok, stale, dip_usable, warmup, tracking_rate);
+  return flags_of(n_ok, d_ok, tilted(k, f_norm), weak_h(k, horizontal)) | (stale ? kFlagStale : 0u);
 }
 
 void PipelineState::process_block(const Vec3* m_s, const Vec3* f_s, const double* roll_rad, const double* pitch_rad,

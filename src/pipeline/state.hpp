@@ -46,23 +46,23 @@ struct CheckLimits {
         accelerometer(accelerometer_) {}
 };
 
-/// The outcome of the checks of one sample: the flags `norm`, `dip`, `tilt`, `weak_h`, and whether the sample may
-/// move the two references (it passed their checks).
-struct Checked {
-  std::uint32_t flags;
-  bool norm_ok, dip_ok;
-};
-
-/// The checks of one sample against fixed references (the table of pipeline.hpp). Written so that NaN (a reference
-/// without a usable sample yet, an undefined dip, gravity not yet known) fails the check.
-[[gnu::always_inline]] inline Checked check(const CheckLimits& k, double norm, double dip, double horizontal,
-                                            double f_norm) noexcept {
-  const bool norm_ok = std::abs(norm - k.f_ref) <= k.norm_tol;
-  const bool dip_ok = std::abs(dip - k.dip_ref) <= k.dip_tol;
-  const bool weak_h = !(horizontal >= k.weak_h_min);
-  const bool tilt = k.accelerometer && !(std::abs(f_norm - k.gravity) <= k.tilt_tol);
-  return {(norm_ok ? 0u : kFlagNorm) | (dip_ok ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak_h ? kFlagWeakH : 0u),
-          norm_ok, dip_ok};
+/// The checks of one sample against fixed references (the table of pipeline.hpp), one function each. Written so
+/// that NaN (a reference without a usable sample yet, an undefined dip, gravity not yet known) fails the check.
+[[gnu::always_inline]] inline bool norm_ok(const CheckLimits& k, double norm) noexcept {
+  return std::abs(norm - k.f_ref) <= k.norm_tol;
+}
+[[gnu::always_inline]] inline bool dip_ok(const CheckLimits& k, double dip) noexcept {
+  return std::abs(dip - k.dip_ref) <= k.dip_tol;
+}
+[[gnu::always_inline]] inline bool weak_h(const CheckLimits& k, double horizontal) noexcept {
+  return !(horizontal >= k.weak_h_min);
+}
+[[gnu::always_inline]] inline bool tilted(const CheckLimits& k, double f_norm) noexcept {
+  return k.accelerometer & !(std::abs(f_norm - k.gravity) <= k.tilt_tol);  // &: no branch
+}
+/// The flags `norm`, `dip`, `tilt` and `weak_h` from the outcomes of the checks.
+[[gnu::always_inline]] inline std::uint32_t flags_of(bool norm_pass, bool dip_pass, bool tilt, bool weak) noexcept {
+  return (norm_pass ? 0u : kFlagNorm) | (dip_pass ? 0u : kFlagDip) | (tilt ? kFlagTilt : 0u) | (weak ? kFlagWeakH : 0u);
 }
 
 /// The `stale` check: the raw magnetometer triple m equals the previous one (a held value).
