@@ -177,7 +177,7 @@ struct CalibrationResult {
   /// calibrated heading and after is the 1-sigma of the coefficients that the parameter uncertainty leaves.
   std::optional<DeviationCurve> deviation_before, deviation_after;
 
-  /// calibrate() with choose_model: which model was chosen and why (one line).
+  /// Which model was fitted and why (one line): chosen from the input (choose_model), or "given by the caller".
   std::string model_choice;
 
   // Small members last (no padding between the larger ones).

@@ -181,7 +181,7 @@ CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions
     o.model = mc.model;
     choice = mc.reason;
   } else {
-    choice = fmt::format("--model {} given", calibration_model_name(o.model));
+    choice = fmt::format("model {} given by the caller", calibration_model_name(o.model));
   }
   std::vector<Vec3> down_from_attitude;
   std::span<const Vec3> down = in.down_b;

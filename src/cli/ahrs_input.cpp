@@ -34,15 +34,11 @@ AhrsLayout find_ahrs_layout(const LogInput& in, std::span<const std::string_view
   }
   if (in.find("mx") || in.find("my") || in.find("mz"))
     L.m = std::array<std::size_t, 3>{in.require("mx"), in.require("my"), in.require("mz")};
-  L.lat = in.find("lat_deg");
-  L.lon = in.find("lon_deg");
-  L.date = in.find("date");
-  L.height = in.find("height_km");
-  if (L.lat || L.lon || L.date) {  // per-row positions need all three
-    in.require("lat_deg");
-    in.require("lon_deg");
-    in.require("date");
-  }
+  const PositionColumns pos = in.positions();
+  L.lat = pos.lat;
+  L.lon = pos.lon;
+  L.date = pos.date;
+  L.height = pos.height;
   std::vector<std::size_t> used;
   for (const auto& i : {L.t, L.lat, L.lon, L.date, L.height})
     if (i) used.push_back(*i);

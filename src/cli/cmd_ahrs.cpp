@@ -29,6 +29,7 @@
 #include "maghead/geomag.hpp"
 #include "maghead/reference_policy.hpp"
 #include "output.hpp"
+#include "reference_cli.hpp"
 #include "staged_reader.hpp"
 
 namespace maghead::cli {
@@ -65,20 +66,6 @@ constexpr std::array<std::string_view, 15> kOutputColumns = {"roll_deg",
 
 constexpr std::size_t kBatchRows = 1024;
 constexpr std::size_t kBatches = 4;
-
-ReferenceOptions reference_options(const AhrsOptions& o, std::optional<double> calibration_F, bool per_row) {
-  ReferenceOptions r;
-  if (o.declination_opt->count()) r.declination_rad = deg_to_rad(o.declination_deg);
-  if (o.field_norm_opt->count()) r.field_norm = o.field_norm;
-  if (o.dip_opt->count()) r.dip_rad = deg_to_rad(o.dip_deg);
-  if (!o.field_norm_opt->count()) r.calibration_field_magnitude = calibration_F;
-  r.model = o.model;
-  r.extrapolate = o.extrapolate;
-  if (o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count())
-    r.point = ReferenceOptions::Point{o.lat_deg, o.lon_deg, o.height_km, o.date};
-  r.per_sample_points = per_row && !r.declination_rad;
-  return r;
-}
 
 void check_options(const AhrsOptions& o) {
   if (o.gyro_unit != "rad/s" && o.gyro_unit != "deg/s")

@@ -273,7 +273,8 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   input.C_b_n = rec.C_b_n;
   input.down_b = rec.down_b;
   input.m_n = ref.m_n;
-  const CalibrationResult r = calibrate(input, opt, !forced);
+  CalibrationResult r = calibrate(input, opt, !forced);
+  if (forced) r.model_choice = fmt::format("--model {} given", calibration_model_name(opt.model));
   nlohmann::json j = calibration_result_json(r);
   j["repeated_rows_removed"] = rec.repeated_rows;
   if (r.status == CalibrationStatus::refused) {

@@ -26,6 +26,7 @@
 #include "maghead/pipeline.hpp"
 #include "maghead/reference_policy.hpp"
 #include "output.hpp"
+#include "reference_cli.hpp"
 #include "staged_reader.hpp"
 
 namespace maghead::cli {
@@ -59,15 +60,11 @@ InputLayout find_layout(const LogInput& in, const std::string& attitude) {
     L.rp[0] = in.require("roll_deg");
     L.rp[1] = in.require("pitch_deg");
   }
-  L.lat = in.find("lat_deg");
-  L.lon = in.find("lon_deg");
-  L.date = in.find("date");
-  L.height = in.find("height_km");
-  if (L.lat || L.lon || L.date) {  // per-row positions need all three
-    in.require("lat_deg");
-    in.require("lon_deg");
-    in.require("date");
-  }
+  const PositionColumns pos = in.positions();
+  L.lat = pos.lat;
+  L.lon = pos.lon;
+  L.date = pos.date;
+  L.height = pos.height;
   std::vector<std::size_t> used(L.m.begin(), L.m.end());
   for (const auto& i : {L.t, L.lat, L.lon, L.date, L.height})
     if (i) used.push_back(*i);
@@ -116,20 +113,6 @@ struct RowBatch {
     reasons.clear();
   }
 };
-
-ReferenceOptions reference_options(const HeadingOptions& o, std::optional<double> calibration_F, bool per_row) {
-  ReferenceOptions r;
-  if (o.declination_opt->count()) r.declination_rad = deg_to_rad(o.declination_deg);
-  if (o.field_norm_opt->count()) r.field_norm = o.field_norm;
-  if (o.dip_opt->count()) r.dip_rad = deg_to_rad(o.dip_deg);
-  if (!o.field_norm_opt->count()) r.calibration_field_magnitude = calibration_F;
-  r.model = o.model;
-  r.extrapolate = o.extrapolate;
-  if (o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count())
-    r.point = ReferenceOptions::Point{o.lat_deg, o.lon_deg, o.height_km, o.date};
-  r.per_sample_points = per_row && !r.declination_rad;
-  return r;
-}
 
 class HeadingRun {
  public:

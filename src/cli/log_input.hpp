@@ -32,6 +32,11 @@ struct Passthrough {
   std::vector<std::string> names;
 };
 
+/// Per-row position columns (lat_deg, lon_deg, date, and optionally height_km).
+struct PositionColumns {
+  std::optional<std::size_t> lat, lon, date, height;
+};
+
 class LogInput {
  public:
   /// Opens `path` ("-": standard input, named "<stdin>"), reads the header and checks `columns` (the --columns
@@ -49,6 +54,12 @@ class LogInput {
   std::optional<std::size_t> find(std::string_view role) const { return find_column(*csv_, map_, role); }
   /// Throws InputError naming the file and the missing column.
   std::size_t require(std::string_view role) const { return require_column(*csv_, map_, role); }
+  /// The per-row position columns; any of lat_deg, lon_deg, date requires the other two (InputError naming them).
+  PositionColumns positions() const {
+    PositionColumns p{find("lat_deg"), find("lon_deg"), find("date"), find("height_km")};
+    if (p.lat || p.lon || p.date) p = {require("lat_deg"), require("lon_deg"), require("date"), p.height};
+    return p;
+  }
   /// The columns not in `used`, renamed where they clash with `outputs` (the output's own columns).
   Passthrough passthrough(std::span<const std::size_t> used, std::span<const std::string_view> outputs) const;
 

@@ -1,0 +1,28 @@
+#pragma once
+// The reference options that `heading` and `ahrs` share (--declination-deg, --field-norm, --dip-deg, the
+// calibration's field_magnitude, --model/--extrapolate, --lat/--lon/--height-km/--date), read from a command's
+// option struct (the same member names in both) into the library's ReferenceOptions.
+#include <optional>
+
+#include "maghead/conventions.hpp"
+#include "maghead/reference_policy.hpp"
+
+namespace maghead::cli {
+
+/// calibration_F: the calibration file's field_magnitude, if any; per_row: the input has lat_deg/lon_deg/date.
+template <class Options>
+ReferenceOptions reference_options(const Options& o, std::optional<double> calibration_F, bool per_row) {
+  ReferenceOptions r;
+  if (o.declination_opt->count()) r.declination_rad = deg_to_rad(o.declination_deg);
+  if (o.field_norm_opt->count()) r.field_norm = o.field_norm;
+  if (o.dip_opt->count()) r.dip_rad = deg_to_rad(o.dip_deg);
+  if (!o.field_norm_opt->count()) r.calibration_field_magnitude = calibration_F;
+  r.model = o.model;
+  r.extrapolate = o.extrapolate;
+  if (o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count())
+    r.point = ReferenceOptions::Point{o.lat_deg, o.lon_deg, o.height_km, o.date};
+  r.per_sample_points = per_row && !r.declination_rad;
+  return r;
+}
+
+}  // namespace maghead::cli
