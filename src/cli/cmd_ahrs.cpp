@@ -247,19 +247,7 @@ int AhrsRun::run() {
   L_ = find_ahrs_layout(in_, kOutputColumns);
   if (!L_.t && !o_.rate_opt->count())
     throw InputError(in_.name() + ": no t_s column: give the sample rate with --rate-hz");
-  const bool fixed_point = o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count();
-  if (o_.declination_opt->count()) {
-    if (fixed_point) throw InputError("give either --declination-deg or --lat/--lon/--date, not both");
-  } else if (fixed_point) {
-    if (!o_.lat_opt->count() || !o_.lon_opt->count() || !o_.date_opt->count())
-      throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
-    if (L_.lat)
-      throw InputError(in_.name() + ": has lat_deg/lon_deg/date columns: drop --lat/--lon/--date to use them");
-  } else if (!L_.lat && o_.model_opt->count()) {
-    throw InputError("--model needs --lat, --lon and --date, or lat_deg/lon_deg/date columns in the input");
-  }
-  refs_ = std::make_unique<ReferencePolicy>(reference_options(o_, calibration_F, L_.lat.has_value()),
-                                            "--lat/--lon/--height-km/--date");
+  refs_ = make_reference_policy(o_, calibration_F, in_.name(), L_.lat.has_value());
   refs_->configure(settings_);
   if (const auto& p = refs_->fixed_point()) {
     const PointReferences r = refs_->resolve(*p);

@@ -354,19 +354,7 @@ int HeadingRun::run() {
   std::optional<double> calibration_F;
   PipelineSettings settings = make_settings(calibration_F);
   L_ = find_layout(in_, o_.attitude);
-  const bool fixed_point = o_.lat_opt->count() || o_.lon_opt->count() || o_.date_opt->count();
-  if (o_.declination_opt->count()) {
-    if (fixed_point) throw InputError("--declination-deg cannot be combined with --lat/--lon/--date");
-  } else if (fixed_point) {
-    if (!o_.lat_opt->count() || !o_.lon_opt->count() || !o_.date_opt->count())
-      throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
-    if (L_.lat)
-      throw InputError(in_.name() + ": has lat_deg/lon_deg/date columns: drop --lat/--lon/--date to use them");
-  } else if (!L_.lat && o_.model_opt->count()) {
-    throw InputError("--model needs --lat, --lon and --date, or lat_deg/lon_deg/date columns in the input");
-  }
-  refs_ = std::make_unique<ReferencePolicy>(reference_options(o_, calibration_F, L_.lat.has_value()),
-                                            "--lat/--lon/--height-km/--date");
+  refs_ = make_reference_policy(o_, calibration_F, in_.name(), L_.lat.has_value());
   refs_->configure(settings);
   pipeline_ = std::make_unique<HeadingPipeline>(settings);
   refs_->start(*pipeline_);

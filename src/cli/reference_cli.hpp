@@ -2,9 +2,12 @@
 // The reference options that `heading` and `ahrs` share (--declination-deg, --field-norm, --dip-deg, the
 // calibration's field_magnitude, --model/--extrapolate, --lat/--lon/--height-km/--date), read from a command's
 // option struct (the same member names in both) into the library's ReferenceOptions.
+#include <memory>
 #include <optional>
+#include <string>
 
 #include "maghead/conventions.hpp"
+#include "maghead/error.hpp"
 #include "maghead/reference_policy.hpp"
 
 namespace maghead::cli {
@@ -23,6 +26,27 @@ ReferenceOptions reference_options(const Options& o, std::optional<double> calib
     r.point = ReferenceOptions::Point{o.lat_deg, o.lon_deg, o.height_km, o.date};
   r.per_sample_points = per_row && !r.declination_rad;
   return r;
+}
+
+/// The reference policy of a command: checks the option combinations (InputError: --declination-deg with a
+/// position, a partial position, a position on the command line and in the input's columns, --model without any
+/// position), then builds the policy. input_name: for the messages; per_row: the input has lat_deg/lon_deg/date.
+template <class Options>
+std::unique_ptr<ReferencePolicy> make_reference_policy(const Options& o, std::optional<double> calibration_F,
+                                                       const std::string& input_name, bool per_row) {
+  const bool fixed_point = o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count();
+  if (o.declination_opt->count()) {
+    if (fixed_point) throw InputError("give either --declination-deg or --lat/--lon/--date, not both");
+  } else if (fixed_point) {
+    if (!o.lat_opt->count() || !o.lon_opt->count() || !o.date_opt->count())
+      throw InputError("the geomagnetic model needs all of --lat, --lon and --date");
+    if (per_row)
+      throw InputError(input_name + ": has lat_deg/lon_deg/date columns: drop --lat/--lon/--date to use them");
+  } else if (!per_row && o.model_opt->count()) {
+    throw InputError("--model needs --lat, --lon and --date, or lat_deg/lon_deg/date columns in the input");
+  }
+  return std::make_unique<ReferencePolicy>(reference_options(o, calibration_F, per_row),
+                                           "--lat/--lon/--height-km/--date");
 }
 
 }  // namespace maghead::cli
