@@ -34,7 +34,9 @@ struct Angles {
 // The AVX-512 version contracts a * b + c into one rounding, so its results can differ from the others' (and from
 // the single-sample calls) in the last bits: < 1e-15 rad, against the 1e-11 rad of the polynomials.
 // ThreadSanitizer builds get the baseline only: their runtime is not ready when the loader calls an ifunc
-// resolver, and the program crashes before main (seen with GCC 12).
+// resolver, and the program crashes before main (seen with GCC 12). Clang builds (the fuzzers) too: clang 14 ran
+// the AVX-512 body as the default of a clone declared in this header and defined in geometry.cpp (SIGILL on a CPU
+// without AVX-512, found by fuzz_cli_args).
 #if defined(__has_feature)
 #if __has_feature(thread_sanitizer)
 #define MAGHEAD_THREAD_SANITIZER 1
@@ -43,7 +45,8 @@ struct Angles {
 #if defined(__SANITIZE_THREAD__)
 #define MAGHEAD_THREAD_SANITIZER 1
 #endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(MAGHEAD_NO_KERNEL_CLONES) && !defined(MAGHEAD_THREAD_SANITIZER)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(MAGHEAD_NO_KERNEL_CLONES) && \
+    !defined(MAGHEAD_THREAD_SANITIZER)
 #define MAGHEAD_KERNEL_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define MAGHEAD_KERNEL_CLONES
