@@ -239,8 +239,8 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     }
     if (state_.has_mag_pending) {
       // Against the attitude when the sample arrived: fused at the epoch's end, it would otherwise be compared
-      // with an attitude up to an epoch later (and, in the smoother's backward pass, earlier).
-      flush_propagation();
+      // with an attitude up to an epoch later (and, in the smoother's backward pass, earlier). The propagation was
+      // flushed at the start of the epoch.
       mag_update_at(state_.mag_pending, state_.mag_elapsed_s, state_.mag_pending_q);
       state_.mag_elapsed_s = 0.0;
       state_.has_mag_pending = false;

@@ -22,12 +22,7 @@ namespace {
 using test::run_cli;
 using test::TempFile;
 
-std::string num(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
-}
+using test::num;
 
 std::vector<std::string> lines(const std::string& s) {
   std::vector<std::string> v;

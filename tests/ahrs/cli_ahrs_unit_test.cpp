@@ -23,12 +23,7 @@ namespace {
 using test::run_cli;
 using test::TempFile;
 
-std::string num(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
-}
+using test::num;
 
 // t_s, gx..gz times `gyro_factor` (rad/s data: 1; deg/s data: 180/pi), ax..az, and mx..mz unless !mag.
 std::string make_csv(const test::SimData& d, double gyro_factor, bool mag = true) {

@@ -28,6 +28,14 @@ inline std::vector<std::string> split_csv_line(const std::string& line) {
   return f;
 }
 
+/// x with 17 significant digits (round-trips a double): numbers written into test CSV files.
+inline std::string num(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
 struct CliResult {
   int code = -1;
   std::string out;
