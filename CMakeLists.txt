@@ -26,13 +26,14 @@ find_package(Threads REQUIRED)
 add_library(maghead_build_flags INTERFACE)
 target_compile_options(maghead_build_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
   $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)  # GCC 12 false positive in std::string (PR 105329)
-if(MAGHEAD_BUILD_FUZZERS)
-  # Coverage instrumentation for the whole library, so libFuzzer sees into the parsers.
-  target_compile_options(maghead_build_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
-  target_link_options(maghead_build_flags INTERFACE -fsanitize=address,undefined)
-elseif(MAGHEAD_SANITIZE)
+if(MAGHEAD_SANITIZE OR MAGHEAD_BUILD_FUZZERS)
   target_compile_options(maghead_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(maghead_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(MAGHEAD_BUILD_FUZZERS)
+  # Coverage instrumentation for the whole library, so libFuzzer sees into the parsers. The tests may be built in
+  # the same tree (CI does: one instrumented build serves the sanitizer lane and the fuzzers).
+  target_compile_options(maghead_build_flags INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 
 add_subdirectory(src)  # the layer libraries and the maghead umbrella (docs/architecture.md)

@@ -7,8 +7,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 build=$(pwd)/${FUZZ_BUILD:-build-fuzz}   # absolute: a target may change its working directory
-CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGHEAD_BUILD_FUZZERS=ON \
-  -DMAGHEAD_BUILD_TESTS=OFF >/dev/null
+# A tree already configured with the fuzzers (CI's sanitizer tree, which also holds the tests) is reused as it is.
+if ! grep -q '^MAGHEAD_BUILD_FUZZERS:BOOL=ON' "$build/CMakeCache.txt" 2>/dev/null; then
+  CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMAGHEAD_BUILD_FUZZERS=ON \
+    -DMAGHEAD_BUILD_TESTS=OFF >/dev/null
+fi
 cmake --build "$build" -j "$(nproc)"
 mkdir -p "$build/artifacts"
 status=0
