@@ -179,6 +179,7 @@ struct AhrsState {
   bool has_pending_norm = false, has_pending_dip = false;
   bool ref_known = false;
   bool iron_open = false;  ///< d_m re-opened by a disturbance and not yet learned
+  bool iron_cov = false;   ///< P has nonzero d_m rows (d_m opened at least once since the initialisation)
   bool has_prev_mag = false;
   bool initialized = false;
   bool acc_usable = false;  ///< an accelerometer sample usable for gravity since the last epoch
@@ -235,7 +236,7 @@ class AhrsFilter {
   void set_references(std::optional<double> field_norm, std::optional<double> dip_rad) noexcept;
 
   const AhrsState& get_state() const noexcept { return state_; }
-  void set_state(const AhrsState& s) noexcept { state_ = s; }
+  void set_state(const AhrsState& s) noexcept;
   const AhrsCoefficients& coefficients() const noexcept { return coeff_; }
   const AhrsSettings& settings() const noexcept { return settings_; }
   /// Back to the uninitialised state (the next sample initialises).
@@ -247,6 +248,14 @@ class AhrsFilter {
   void flush_propagation() noexcept;
   void acc_prefilter(const Vec3& f_b, double dt) noexcept;
   void acc_measurement(double dt) noexcept;
+  template <int N>
+  void acc_measurement_n(const Vec3& u, double R) noexcept;
+  template <int N>
+  void rest_update_n(const Vec3& w_b, double dt) noexcept;
+  template <int N>
+  void flush_propagation_n() noexcept;
+  template <int N>
+  void heading_update_n(const Eigen::Matrix<double, 1, 9>& H, double y, double R, const Vec3& u_b) noexcept;
   void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void confirm_rest() noexcept;
@@ -270,6 +279,11 @@ class AhrsFilter {
   double declination_ = 0.0;
   AhrsState state_;
   std::uint32_t sample_flags_ = 0;
+  // C_n_b of state_.q_n_b, computed once per attitude change (strapdown, correction) and shared by the
+  // propagation, the accelerometer and the output.
+  const Mat3& C_n_b() const noexcept;
+  mutable Mat3 C_n_b_ = Mat3::Identity();
+  mutable bool C_valid_ = false;
 };
 
 /// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording

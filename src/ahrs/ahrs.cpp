@@ -11,7 +11,6 @@
 
 namespace maghead {
 
-using detail::joseph_update;
 using detail::lowpass_alpha;
 using detail::Mat9;
 using detail::quat_exp;
@@ -21,10 +20,19 @@ using detail::Vec9;
 void AhrsFilter::correct(const Vec9& dx) noexcept {
   const Vec3 dth = dx.head<3>();
   const Quat dq = quat_exp(dth);
-  state_.q_n_b = (dq * state_.q_n_b).normalized();
+  state_.q_n_b = detail::renormalized(dq * state_.q_n_b);
+  C_valid_ = false;
   state_.acc_lp_n = dq * state_.acc_lp_n;
   state_.bias_b += dx.segment<3>(3);
   state_.iron_b += dx.tail<3>();
+}
+
+const Mat3& AhrsFilter::C_n_b() const noexcept {
+  if (!C_valid_) {
+    C_n_b_ = state_.q_n_b.toRotationMatrix();
+    C_valid_ = true;
+  }
+  return C_n_b_;
 }
 
 void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
@@ -32,12 +40,13 @@ void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
   // Error propagation: d(delta_theta)/dt = -C_n_b delta_b_g (+ noise); bias and iron are random walks. Each step is
   // F_k = I + N_k with N_k = [[0, -A_k, 0], 0, 0], A_k = C_n_b dt; N_j N_k = 0, so the product over an epoch is
   // exactly I + sum N_k: the sum of A_k and of the noise is applied to P once per epoch (flush_propagation).
-  state_.prop_A += state_.q_n_b.toRotationMatrix() * dt;
+  state_.prop_A += C_n_b() * dt;
   const double w2 = w.squaredNorm();
   state_.prop_q_theta += (coeff_.q_theta_white + coeff_.q_theta_rate * w2) * dt;
   state_.prop_q_heading += (coeff_.q_theta_white + coeff_.q_heading_rate * w2) * dt;
   state_.prop_dt += dt;
-  state_.q_n_b = (state_.q_n_b * quat_exp(w * dt)).normalized();
+  state_.q_n_b = detail::renormalized(state_.q_n_b * quat_exp(w * dt));
+  C_valid_ = false;
   const double a = alphas(dt).acc, wn = std::sqrt(w2);
   state_.rate_lp += a * (wn - state_.rate_lp);
   if (state_.iron_open) state_.iron_rotation_rad += wn * dt;
@@ -46,12 +55,20 @@ void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
 
 void AhrsFilter::flush_propagation() noexcept {
   if (!(state_.prop_dt > 0.0)) return;
+  if (state_.iron_cov)
+    flush_propagation_n<9>();
+  else
+    flush_propagation_n<6>();
+}
+
+template <int N>
+void AhrsFilter::flush_propagation_n() noexcept {
   Mat9& P = state_.P;
   const Mat3& A = state_.prop_A;
-  const Eigen::Matrix<double, 3, 9> AP = A * P.middleRows<3>(3);  // A * [P_bt P_bb P_bd]
-  P.topRows<3>() -= AP;
-  P.leftCols<3>() -= AP.transpose();
-  P.topLeftCorner<3, 3>() += AP.middleCols<3>(3) * A.transpose();
+  const Eigen::Matrix<double, 3, N> AP = A * P.block<3, N>(3, 0);  // A * [P_bt P_bb (P_bd)]
+  P.topLeftCorner<3, N>() -= AP;
+  P.topLeftCorner<N, 3>() -= AP.transpose();
+  P.topLeftCorner<3, 3>() += AP.template middleCols<3>(3) * A.transpose();
   const double dt = state_.prop_dt;
   const double q_b = coeff_.q_bias * dt;
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
@@ -77,7 +94,7 @@ void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
 void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const AhrsParams& p = settings_.params;
   const double g = p.gravity_m_s2;
-  const Vec3 f_n = state_.q_n_b * f_b;
+  const Vec3 f_n = C_n_b() * f_b;
   // Linear acceleration as the estimate sees it: |f_n - (0, 0, -g)| (horizontal accelerations included).
   const double lin = std::sqrt(f_n.x() * f_n.x() + f_n.y() * f_n.y() + (f_n.z() + g) * (f_n.z() + g));
   if (lin > 0.05 * g) sample_flags_ |= kAhrsLinAcc;
@@ -107,23 +124,32 @@ void AhrsFilter::acc_measurement(double dt) noexcept {
   // independent measurement.
   const double sl = p.acc_lin_gain * state_.lin_acc_lp / g, sr = p.acc_rate_gain_s * state_.rate_lp;
   const double R = (coeff_.acc_sigma2 + sl * sl + sr * sr) * std::max(1.0, 2.0 * p.acc_tau_s / dt);
-  Mat9& P = state_.P;
-  Vec9 dx = Vec9::Zero();
+  if (state_.iron_cov)
+    acc_measurement_n<9>(u, R);
+  else
+    acc_measurement_n<6>(u, R);
+}
+
+namespace {
+// A direct measurement z = sign * x_j + noise (variance R) of error-state component j: the update of dx (the
+// corrections so far in this epoch, so that measurements are processed in sequence) and of P's leading N x N block.
+template <int N>
+void direct_update(Mat9& P, Vec9& dx, int j, double sign, double z, double R) noexcept {
+  Vec9 h = Vec9::Zero(), k = Vec9::Zero();
+  h.head<N>() = sign * P.col(j).head<N>();
+  const double s = sign * h(j) + R;
+  k.head<N>() = h.head<N>() / s;
+  dx += k * (z - sign * dx(j));
+  sub_outer<N>(P, k, h);
+}
+}  // namespace
+
+template <int N>
+void AhrsFilter::acc_measurement_n(const Vec3& u, double R) noexcept {
   // z_N = delta_theta_E, z_E = -delta_theta_N (linearised (I - [delta_theta x]) (0, 0, -1)).
-  {
-    const Vec9 h = P.col(1);
-    const double s = h(1) + R;
-    const Vec9 k = h / s;
-    dx += k * (u.x() - dx(1));
-    sub_outer(P, k, h);
-  }
-  {
-    const Vec9 h = -P.col(0);
-    const double s = -h(0) + R;
-    const Vec9 k = h / s;
-    dx += k * (u.y() + dx(0));
-    sub_outer(P, k, h);
-  }
+  Vec9 dx = Vec9::Zero();
+  direct_update<N>(state_.P, dx, 1, 1.0, u.x(), R);
+  direct_update<N>(state_.P, dx, 0, -1.0, u.y(), R);
   correct(dx);
 }
 
@@ -136,17 +162,18 @@ void AhrsFilter::update_acc(const Vec3& f_b, double dt) noexcept {
 void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
   // At rest the gyro reads its bias: z = w_b - b_g = delta_b_g + noise, w_b the mean rate over dt, variance
   // N_g^2 / dt per axis (plus a floor of (1.7e-4 rad/s)^2 for residual motion, 0.01 deg/s).
+  if (state_.iron_cov)
+    rest_update_n<9>(w_b, dt);
+  else
+    rest_update_n<6>(w_b, dt);
+}
+
+template <int N>
+void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
   const double R = coeff_.q_theta_white / dt + 3e-8;
-  Mat9& P = state_.P;
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
-  for (int i = 0; i < 3; ++i) {
-    const Vec9 h = P.col(3 + i);
-    const double s = h(3 + i) + R;
-    const Vec9 k = h / s;
-    dx += k * (z(i) - dx(3 + i));
-    sub_outer(P, k, h);
-  }
+  for (int i = 0; i < 3; ++i) direct_update<N>(state_.P, dx, 3 + i, 1.0, z(i), R);
   correct(dx);
 }
 

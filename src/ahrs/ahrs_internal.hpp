@@ -17,30 +17,50 @@ using Vec9 = Eigen::Matrix<double, 9, 1>;
 inline Quat quat_exp(const Vec3& v) noexcept {
   const double a2 = v.squaredNorm();
   if (a2 < 0.0025) {
-    const double c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0, s = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0;
+    constexpr double k48 = 1.0 / 48.0, k384 = 1.0 / 384.0, k3840 = 1.0 / 3840.0;  // multiplications, not divisions
+    const double c = 1.0 - 0.125 * a2 + a2 * a2 * k384, s = 0.5 - a2 * k48 + a2 * a2 * k3840;
     return Quat(c, s * v.x(), s * v.y(), s * v.z());
   }
   const double a = std::sqrt(a2), s = std::sin(0.5 * a) / a;
   return Quat(std::cos(0.5 * a), s * v.x(), s * v.y(), s * v.z());
 }
 
-// Scalar Kalman update with gain k (any gain: Joseph form), h = P H^T, s = H P H^T + R.
-// P' = (I - k H) P (I - k H)^T + k R k^T = P - k h^T - h k^T + s k k^T.
-// P -= a b^T, column by column (Eigen's generic outer product is slower for this fixed size).
-inline void sub_outer(Mat9& P, const Vec9& a, const Vec9& b) noexcept {
-  for (int j = 0; j < 9; ++j) P.col(j) -= a * b(j);
+// q / |q| for a q within ~1e-6 of unit length (a product of unit quaternions, each exact to the 4e-13 of
+// quat_exp): one Newton step of 1 / sqrt(n2) from 1, 1.5 - 0.5 n2, whose error is 3/8 (n2 - 1)^2 (< 1e-24 here),
+// without the square root and the four divisions of Eigen's normalized(). The length then stays 1 to rounding.
+inline Quat renormalized(const Quat& q) noexcept {
+  Quat r;
+  r.coeffs() = q.coeffs() * (1.5 - 0.5 * q.squaredNorm());
+  return r;
 }
 
+// The active size of the error state: 9, or 6 while the d_m rows and columns of P are exactly zero (d_m closed
+// and never opened since the initialisation: AhrsState::iron_cov false). Every update then acts on the leading
+// N x N block only; the other entries of P, k, h and dx would stay zero, so the results are the same numbers.
+
+// P -= a b^T on the leading N x N block, column by column (Eigen's generic outer product is slower for this
+// fixed size).
+template <int N>
+inline void sub_outer(Mat9& P, const Vec9& a, const Vec9& b) noexcept {
+  for (int j = 0; j < N; ++j) P.col(j).head<N>() -= a.head<N>() * b(j);
+}
+
+// Scalar Kalman update with gain k (any gain: Joseph form), h = P H^T, s = H P H^T + R.
+// P' = (I - k H) P (I - k H)^T + k R k^T = P - k h^T - h k^T + s k k^T.
 // With v = h - (s / 2) k this is P - k v^T - v k^T: two rank-one updates.
+template <int N>
 inline void joseph_update(Mat9& P, const Vec9& k, const Vec9& h, double s) noexcept {
-  const Vec9 v = h - (0.5 * s) * k;
-  for (int j = 0; j < 9; ++j) P.col(j) -= k * v(j) + v * k(j);
+  const Eigen::Matrix<double, N, 1> v = h.head<N>() - (0.5 * s) * k.head<N>();
+  for (int j = 0; j < N; ++j) P.col(j).head<N>() -= k.head<N>() * v(j) + v * k(j);
 }
 
 inline double lowpass_alpha(double dt, double tau) noexcept { return tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0; }
 
 /// Output (Euler angles, headings, sigmas) of the attitude q_n_b with attitude-error covariance P_tt (NED, rad^2).
 AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& P_tt, const Vec3& bias_b, double declination_rad,
+                       std::uint32_t flags) noexcept;
+/// The same with C = C_n_b of q_n_b already at hand.
+AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& C, const Mat3& P_tt, const Vec3& bias_b, double declination_rad,
                        std::uint32_t flags) noexcept;
 
 }  // namespace maghead::detail

@@ -17,7 +17,6 @@ using detail::joseph_update;
 using detail::lowpass_alpha;
 using detail::Mat9;
 using detail::quat_exp;
-using detail::sub_outer;
 using detail::Vec9;
 
 void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept {
@@ -53,6 +52,23 @@ void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noex
   correct(dx);
   // Consistency of the body-fixed hypothesis: the normalised innovation squared (3 dof), low-passed over 1 s.
   state_.iron_nis_lp += mag_alpha(dt) * (nis - state_.iron_nis_lp);
+}
+
+template <int N>
+void AhrsFilter::heading_update_n(const Eigen::Matrix<double, 1, 9>& H, double y, double R, const Vec3& u_b) noexcept {
+  Mat9& P = state_.P;
+  Vec9 h = Vec9::Zero(), k = Vec9::Zero();
+  h.head<N>() = P.topLeftCorner<N, 3>() * H.head<3>().transpose();
+  if constexpr (N == 9) h += P.rightCols<3>() * H.tail<3>().transpose();
+  const double s = H.dot(h) + R;
+  k.head<N>() = h.head<N>() / s;
+  k(0) = 0.0;  // never tilt roll/pitch
+  k(1) = 0.0;
+  // The bias: only along the body-axes direction of nav down (the component that turns the heading), scaled by
+  // mag_bias_gain (0: none; a wrong bias from a disturbed field would leak into roll/pitch as the body turns).
+  k.segment<3>(3) = u_b * (settings_.params.mag_bias_gain * u_b.dot(k.segment<3>(3)));
+  joseph_update<N>(P, k, h, s);
+  correct(k * y);
 }
 
 void AhrsFilter::update_mag(const Vec3& m_b, double dt) noexcept {
@@ -115,6 +131,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
         const double o2 = (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
         for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
         state_.iron_open = true;
+        state_.iron_cov = true;
         state_.iron_nis_lp = 3.0;
         state_.iron_rotation_rad = 0.0;
       }
@@ -149,7 +166,6 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     if (fuse) flags |= kAhrsMagRejected;
     fuse = false;
   }
-  Mat9& P = state_.P;
   if (fuse) {
     // Heading-only azimuth update: y = azimuth(C_n_b m_c) - declination.
     double y = detail::fast_atan2(m_n.y(), m_n.x()) - declination_;  // (-pi - |decl|, pi + |decl|]: wrap once
@@ -161,27 +177,22 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     H(2) = -1.0;
     const Vec3 g_n(-m_n.y() / H2, m_n.x() / H2, 0.0);
     H.tail<3>() = (C_n_b.transpose() * g_n).transpose();
-    const Vec9 h = P.leftCols<3>() * H.head<3>().transpose() + P.rightCols<3>() * H.tail<3>().transpose();
     const double corr = std::max(1.0, 2.0 * p.mag_corr_time_s / dt);
     // Reading noise (correlated over mag_corr_time_s) and the timing mismatch with the gyro under rotation.
     const double lag = p.mag_lag_s * state_.rate_lp;
-    const double s = H.dot(h) + (p.mag_heading_sigma_rad * p.mag_heading_sigma_rad + lag * lag) * corr;
-    Vec9 k = h / s;
-    k(0) = 0.0;  // never tilt roll/pitch
-    k(1) = 0.0;
-    // The bias: only along the body-axes direction of nav down (the component that turns the heading), scaled by
-    // mag_bias_gain (0: none; a wrong bias from a disturbed field would leak into roll/pitch as the body turns).
+    const double R = (p.mag_heading_sigma_rad * p.mag_heading_sigma_rad + lag * lag) * corr;
     const Vec3 u_b = C_n_b.row(2).transpose();
-    k.segment<3>(3) = u_b * (p.mag_bias_gain * u_b.dot(k.segment<3>(3)));
-    const Vec9 dx = k * y;
-    joseph_update(P, k, h, s);
-    correct(dx);
+    if (state_.iron_cov)
+      heading_update_n<9>(H, y, R, u_b);
+    else
+      heading_update_n<6>(H, y, R, u_b);
   }
   if (state_.ref_known && state_.iron_open) {
     iron_update(m_c, C_n_b.transpose(), dt);
     // Learned (frozen from now on) when its uncertainty is down to the observable level plus what the attitude
     // uncertainty leaves (F times the attitude sigma), and the hypothesis fits.
     const double F = state_.field_ref;
+    const Mat9& P = state_.P;
     const double att = std::sqrt(std::max({P(0, 0), P(1, 1), P(2, 2)}));
     const double ob = p.mag_iron_observable_rel * F + F * att;
     const double dmax = std::max({P(6, 6), P(7, 7), P(8, 8)});

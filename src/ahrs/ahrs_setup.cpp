@@ -130,12 +130,21 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
 
 void AhrsFilter::reset() noexcept {
   state_ = AhrsState{};
+  C_valid_ = false;
   if (settings_.reference.field_norm && settings_.reference.dip_rad) {
     state_.field_ref = *settings_.reference.field_norm;
     state_.dip_ref = *settings_.reference.dip_rad;
     state_.ref_known = true;
   }
   sample_flags_ = 0;
+}
+
+void AhrsFilter::set_state(const AhrsState& s) noexcept {
+  state_ = s;
+  state_.q_n_b.normalize();  // the propagation keeps a unit quaternion unit (detail::renormalized), given one
+  C_valid_ = false;
+  // The 6-state fast path (ahrs_internal.hpp) only while P's d_m rows are exactly zero.
+  state_.iron_cov = s.iron_cov || s.iron_open || !s.P.bottomRows<3>().isZero(0.0);
 }
 
 void AhrsFilter::set_reference(double field_norm, double dip_rad) noexcept {
@@ -185,6 +194,7 @@ void AhrsFilter::initialize(const Vec3& f_b, const Vec3* m_b) noexcept {
   const double b2 = p.gyro_bias_sigma0_rad_s * p.gyro_bias_sigma0_rad_s;
   for (int i = 3; i < 6; ++i) state_.P(i, i) = b2;
   // d_m: zero with zero covariance (the calibration is taken as given) until a disturbance opens it.
+  C_valid_ = false;
   state_.acc_lp_n = state_.q_n_b * f_b;
   state_.rest_acc_lp = f_b;
   state_.initialized = true;
@@ -197,17 +207,21 @@ AhrsOutput AhrsFilter::output() const noexcept {
   P_tt(0, 0) += state_.prop_q_theta;
   P_tt(1, 1) += state_.prop_q_theta;
   P_tt(2, 2) += state_.prop_q_heading;
-  return detail::ahrs_output(state_.q_n_b, P_tt, state_.bias_b, declination_, sample_flags_);
+  return detail::ahrs_output(state_.q_n_b, C_n_b(), P_tt, state_.bias_b, declination_, sample_flags_);
 }
 
 namespace detail {
 AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& P_tt, const Vec3& bias_b, double declination_rad,
                        std::uint32_t flags) noexcept {
+  return ahrs_output(q_n_b, q_n_b.toRotationMatrix(), P_tt, bias_b, declination_rad, flags);
+}
+
+AhrsOutput ahrs_output(const Quat& q_n_b, const Mat3& C, const Mat3& P_tt, const Vec3& bias_b, double declination_rad,
+                       std::uint32_t flags) noexcept {
   AhrsOutput o;
   Quat q = q_n_b;
   if (q.w() < 0) q.coeffs() = -q.coeffs();
   o.q_n_b = q;
-  const Mat3 C = q.toRotationMatrix();  // C_n_b
   // Euler angles of C_b_n = C^T (conventions.hpp): roll = atan2(C32, C33), pitch = -asin(C31), yaw = atan2(C21, C11)
   // in C_n_b indices.
   // pitch = -asin(C31) = atan2(-C31, sqrt(C32^2 + C33^2)), the better-conditioned form near +-90 deg.

@@ -139,6 +139,31 @@ TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
   EXPECT_LT(max_heading, 2.0);
 }
 
+// While d_m has never been opened its rows and columns of P are zero and the filter updates the 6 x 6 block only
+// (ahrs_internal.hpp). Identity: the full 9-state arithmetic on the same zero blocks (forced through set_state's
+// iron_cov) gives the same numbers, to rounding (1e-12, a few ulp of a 1 rad quantity after 12 000 steps).
+TEST(Ahrs, SixStatePathEqualsFullArithmeticWhileIronIsClosed) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.008, -0.005, 0.006);
+  const auto d = simulate(c, coning);
+  AhrsFilter fast{AhrsSettings{}}, full{AhrsSettings{}};
+  fast.update(d.samples.front());
+  full.update(d.samples.front());
+  AhrsState st = full.get_state();
+  st.iron_cov = true;
+  full.set_state(st);
+  constexpr double kTol = 1e-12;
+  for (std::size_t i = 1; i < d.samples.size(); ++i) {
+    const AhrsOutput a = fast.update(d.samples[i]), b = full.update(d.samples[i]);
+    ASSERT_NEAR(a.q_n_b.angularDistance(b.q_n_b), 0.0, kTol) << "sample " << i;
+    ASSERT_NEAR((a.gyro_bias_b - b.gyro_bias_b).norm(), 0.0, kTol) << "sample " << i;
+    ASSERT_NEAR(a.heading_sigma_rad, b.heading_sigma_rad, kTol) << "sample " << i;
+  }
+  EXPECT_FALSE(fast.get_state().iron_cov);
+  EXPECT_TRUE(fast.get_state().P.bottomRows<3>().isZero(0.0));
+}
+
 TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {
   SimConfig c;
   c.duration_s = 60.0;
