@@ -43,23 +43,24 @@ namespace maghead {
 
 /// Bits of AhrsOutput::flags; names as in the CLI `flags` column (ahrs_flag_name).
 enum AhrsFlag : std::uint32_t {
-  kAhrsInit = 1u << 0,         ///< `init`: still converging after the start (or a reset)
-  kAhrsRest = 1u << 1,         ///< `rest`: rest detected, bias measured
-  kAhrsLinAcc = 1u << 2,       ///< `lin_acc`: linear acceleration, accelerometer trusted less
-  kAhrsAccRejected = 1u << 3,  ///< `acc_rejected`: |f| implausible for a gravity reading (free fall, impact)
-  kAhrsMagRejected = 1u << 4,  ///< `mag_rejected`: magnetometer not fused for heading (disturbed)
-  kAhrsMagNorm = 1u << 5,      ///< `mag_norm`: |m| off the reference by more than mag_norm_tol
-  kAhrsMagDip = 1u << 6,       ///< `mag_dip`: dip off the reference by more than mag_dip_tol_rad
-  kAhrsMagNewField = 1u << 7,  ///< `mag_new_field`: a new field was accepted as the reference at this sample
-  kAhrsMagHeld = 1u << 8,      ///< `mag_held`: the magnetometer triple repeats the previous one (not fused)
-  kAhrsNoMag = 1u << 9,        ///< `no_mag`: no magnetometer sample
-  kAhrsHardIron = 1u << 10,    ///< `hard_iron`: a hard-iron change |d_m| > 3 sigma is being estimated
-  kAhrsIronUnobs = 1u << 11,   ///< `iron_unobservable`: d_m opened but the rotation is too small to learn it
-  kAhrsGap = 1u << 12,         ///< `gap`: dt larger than max_dt_s (attitude uncertainty inflated)
-  kAhrsTime = 1u << 13,        ///< `time`: dt <= 0 or not finite: the sample was not used
-  kAhrsBadRow = 1u << 14,      ///< `bad_row`: set by callers that could not read a row; never by the filter
+  kAhrsInit = 1u << 0,          ///< `init`: still converging after the start (or a reset)
+  kAhrsRest = 1u << 1,          ///< `rest`: rest detected, bias measured
+  kAhrsLinAcc = 1u << 2,        ///< `lin_acc`: linear acceleration, accelerometer trusted less
+  kAhrsAccRejected = 1u << 3,   ///< `acc_rejected`: |f| implausible for a gravity reading (free fall, impact)
+  kAhrsMagRejected = 1u << 4,   ///< `mag_rejected`: magnetometer not fused for heading (disturbed)
+  kAhrsMagNorm = 1u << 5,       ///< `mag_norm`: |m| off the reference by more than mag_norm_tol
+  kAhrsMagDip = 1u << 6,        ///< `mag_dip`: dip off the reference by more than mag_dip_tol_rad
+  kAhrsMagNewField = 1u << 7,   ///< `mag_new_field`: a new field was accepted as the reference at this sample
+  kAhrsMagHeld = 1u << 8,       ///< `mag_held`: the magnetometer triple repeats the previous one (not fused)
+  kAhrsNoMag = 1u << 9,         ///< `no_mag`: no magnetometer sample
+  kAhrsHardIron = 1u << 10,     ///< `hard_iron`: a hard-iron change |d_m| > 3 sigma is being estimated
+  kAhrsIronUnobs = 1u << 11,    ///< `iron_unobservable`: d_m opened but the rotation is too small to learn it
+  kAhrsGap = 1u << 12,          ///< `gap`: dt larger than max_dt_s (attitude uncertainty inflated)
+  kAhrsTime = 1u << 13,         ///< `time`: dt <= 0 or not finite: the sample was not used
+  kAhrsBadRow = 1u << 14,       ///< `bad_row`: set by callers that could not read a row; never by the filter
+  kAhrsIronDropped = 1u << 15,  ///< `iron_dropped`: the learned d_m no longer fitted the field and was dropped
 };
-inline constexpr int kAhrsFlagCount = 15;
+inline constexpr int kAhrsFlagCount = 16;
 /// Name of flag bit `index`; "" outside [0, kAhrsFlagCount).
 const char* ahrs_flag_name(int index) noexcept;
 /// Writes the names of the set flags joined by '|' into out (at least kMaxAhrsFlagsText chars); returns the length.
@@ -160,6 +161,7 @@ struct AhrsState {
   double new_norm = 0.0, new_dip = 0.0;  ///< running mean of the disturbed field (new-field acceptance)
   double iron_rotation_rad = 0.0;        ///< rotation angle turned since d_m was opened
   double iron_nis_lp = 0.0;              ///< low-passed normalised innovation squared of the d_m update (3 dof)
+  double iron_doubt_s = 0.0;             ///< time the field has fitted the references without d_m but not with it
   Vec3 m_prev_s = Vec3::Zero();
   double time_s = 0.0;         ///< time since initialisation
   Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation

@@ -116,6 +116,30 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     const bool bad_dip = m_n.z() < Hh * tan_dip_lo_ || m_n.z() > Hh * tan_dip_hi_;
     if (bad_norm) flags |= kAhrsMagNorm;
     if (bad_dip) flags |= kAhrsMagDip;
+    // A learned d_m that the field no longer supports: the corrected field is off the references while the
+    // uncorrected one fits them (the attached magnet was removed, or d_m had absorbed an environmental gradient
+    // seen from a body that hardly turned). Counted up while so and down otherwise (single readings are noisy);
+    // after half of mag_iron_open_after_s, before the disturbance would re-open d_m (which, at rest, could not be
+    // learned again), d_m is dropped: zero with zero covariance from the next sample on, as at the start.
+    if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0) {
+      bool raw_fits = false;
+      if (bad_norm || bad_dip) {
+        const Vec3 r_n = C_n_b * m_b;
+        const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
+        raw_fits = std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && r_n.z() >= rh * tan_dip_lo_ &&
+                   r_n.z() <= rh * tan_dip_hi_;
+      }
+      state_.iron_doubt_s = raw_fits ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
+      if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
+        state_.iron_b.setZero();
+        state_.P.bottomRows<3>().setZero();
+        state_.P.rightCols<3>().setZero();
+        state_.iron_cov = false;
+        state_.bad_time_s = 0.0;
+        state_.iron_doubt_s = 0.0;
+        flags |= kAhrsIronDropped;
+      }
+    }
     if (bad_norm || bad_dip) {
       dip = std::atan2(m_n.z(), Hh);
       fuse = false;

@@ -19,7 +19,7 @@ namespace {
 
 constexpr const char* kFlagNames[kAhrsFlagCount] = {
     "init",     "rest",   "lin_acc",   "acc_rejected",      "mag_rejected", "mag_norm", "mag_dip", "mag_new_field",
-    "mag_held", "no_mag", "hard_iron", "iron_unobservable", "gap",          "time",     "bad_row"};
+    "mag_held", "no_mag", "hard_iron", "iron_unobservable", "gap",          "time",     "bad_row", "iron_dropped"};
 
 void require_finite(double v, const char* name) {
   if (!std::isfinite(v)) throw InputError(std::string("AHRS parameter ") + name + ": not a finite number");
@@ -187,6 +187,7 @@ void AhrsFilter::initialize(const Vec3& f_b, const Vec3* m_b) noexcept {
                   Eigen::AngleAxisd(roll, Vec3::UnitX()))
                      .normalized();
   state_.P.setZero();
+  state_.iron_cov = false;
   const double t2 = p.init_tilt_sigma_rad * p.init_tilt_sigma_rad;
   state_.P(0, 0) = t2;
   state_.P(1, 1) = t2;

@@ -271,6 +271,39 @@ TEST(Ahrs, BodyFixedHardIronChangeIsLearnedThroughRotation) {
   EXPECT_LT(max_heading, 2.5);
 }
 
+// The magnet comes off while the body rests: m - d_m is then off the references while m fits them. Re-opening
+// d_m would leave it unlearnable (no rotation at rest) and the heading unfused to the end; the filter drops d_m
+// instead and fuses the magnetometer again.
+TEST(Ahrs, HardIronIsDroppedWhenTheMagnetIsRemovedAtRest) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.002, -0.003, 0.001);
+  const Vec3 b_m(1.0, -0.5, -8.0);  // attached from 20 s to 75 s
+  c.iron_b = [&](double t) { return t > 20.0 && t < 75.0 ? b_m : Vec3::Zero(); };
+  const auto attitude = [](double t) { return coning(std::min(t, 70.0)); };  // at rest from 70 s
+  const auto d = simulate(c, attitude);
+  const auto out = run(AhrsSettings{}, d.samples);
+  std::size_t learned = 0, rejected_after = 0, after = 0, dropped = 0;
+  double max_heading = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double t = double(i) / c.rate_hz;
+    if (t > 60 && t < 70) learned += (out[i].flags & kAhrsHardIron) != 0;
+    // Events, not samples: a magnetometer decision's flags stay on until the next epoch's.
+    dropped += (out[i].flags & kAhrsIronDropped) != 0 && (i == 0 || !(out[i - 1].flags & kAhrsIronDropped));
+    if (t > 80) {
+      ++after;
+      rejected_after += (out[i].flags & kAhrsMagRejected) != 0;
+      max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
+    }
+  }
+  EXPECT_GT(learned, 900u);  // d_m learned during the rotation (10 s at 100 Hz, nearly all flagged)
+  EXPECT_EQ(dropped, 1u);
+  // Fused again: single readings may still fail the 6 % / 4 deg checks on noise (0.2 uT on 48 uT: rarely).
+  EXPECT_LT(double(rejected_after), 0.02 * double(after));
+  EXPECT_LT(max_heading, 2.5);  // the bound of the learning test above
+  EXPECT_TRUE(AhrsFilter(AhrsSettings{}).get_state().iron_b.isZero());
+}
+
 TEST(Ahrs, CovarianceIsConsistentOverMonteCarloRuns) {
   // NEES of the attitude (3 dof) with the filter's noise model matching the simulation; N = 8 runs, every 50th
   // sample after 10 s. For a consistent filter the mean NEES is 3; with ~8 x 20 effectively independent samples
