@@ -12,7 +12,9 @@
 //
 // Modes: (none) the tables; --check: exit 1 when a figure leaves its regression bound (below), 77 without the
 // data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md); --vqf: the VQF peer beside
-// VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement.
+// VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement; --trace K [STEP FROM],
+// --trace-backward, --trace-vqf: trial K's errors over time (filter, backward pass, VQF peer); --diag: flag shares;
+// --set name=value: a parameter changed (exploration only).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -246,6 +248,19 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
   return false;
 }
 
+// The VQF peer on a trial: its 9D quaternion (sensor to ENU, magnetic north) as q_n_b.
+static std::vector<maghead::AhrsOutput> run_vqf(const Trial& t, const maghead::Mat3& C_b_s) {
+  vqf_peer::Vqf vqf(t.samples.size() > 1 ? t.samples[1].dt_s : 1.0 / 285.714285714);
+  std::vector<maghead::AhrsOutput> out(t.samples.size());
+  for (std::size_t i = 0; i < t.samples.size(); ++i) {
+    const auto& s = t.samples[i];
+    vqf.update(s.gyr_s.data(), s.acc_s.data(), s.has_mag ? s.mag_s.data() : nullptr);
+    const auto q = vqf.quat9d();
+    out[i].q_n_b = maghead::nav_from_body_from_enu_sensor(Quat(q[0], q[1], q[2], q[3]), C_b_s);
+  }
+  return out;
+}
+
 // --vqf: the VQF peer (bench/peer/vqf_peer.hpp, a re-implementation of VQF at its defaults) on the same trials,
 // beside VQF 2.1.1's own real-time figures as issue 11 lists them (heading / inclination RMSE, deg), to show that
 // the peer is faithful. VQF's 9D quaternion is sensor to ENU with magnetic north, BROAD's reference frame.
@@ -263,15 +278,7 @@ static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3&
   std::array<std::array<double, 4>, 2> sums{};  // [undisturbed, disturbed][peer h, vqf h, peer i, vqf i]
   for (std::size_t k = 0; k < trials.size(); ++k) {
     const Trial& t = trials[k];
-    vqf_peer::Vqf vqf(t.samples.size() > 1 ? t.samples[1].dt_s : 1.0 / 285.714285714);
-    std::vector<maghead::AhrsOutput> out(t.samples.size());
-    for (std::size_t i = 0; i < t.samples.size(); ++i) {
-      const auto& s = t.samples[i];
-      vqf.update(s.gyr_s.data(), s.acc_s.data(), s.has_mag ? s.mag_s.data() : nullptr);
-      const auto q = vqf.quat9d();
-      out[i].q_n_b = maghead::nav_from_body_from_enu_sensor(Quat(q[0], q[1], q[2], q[3]), C_b_s);
-    }
-    const Score sc = score(t, out, false);
+    const Score sc = score(t, run_vqf(t, C_b_s), false);
     const double* o = official[k];
     if (std::abs(sc.heading_rmse_deg - o[0]) > kTolDeg || std::abs(sc.incl_rmse_deg - o[1]) > kTolDeg) {
       std::cerr << "validate_ahrs: VQF peer on " << t.name << " differs from VQF 2.1.1 by more than 0.02 deg\n";
@@ -366,9 +373,12 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  if (mode == "--trace" || mode == "--trace-backward") {  // --trace K [STEP FROM]: every 0.5 s of trial K (0-10)
+  if (mode == "--trace" || mode == "--trace-backward" || mode == "--trace-vqf") {
+    // --trace K [STEP FROM]: every 0.5 s of trial K (0-10): the filter, the backward pass or the VQF peer
     const std::size_t k = std::stoul(argv[2]);
-    const auto out = mode == "--trace" ? run_ahrs(trials[k], settings, false) : run_backward(trials[k], settings);
+    const auto out = mode == "--trace"            ? run_ahrs(trials[k], settings, false)
+                     : mode == "--trace-backward" ? run_backward(trials[k], settings)
+                                                  : run_vqf(trials[k], axes.C_b_s);
     const std::size_t step = argc > 3 ? std::stoul(argv[3]) : 143, from = argc > 4 ? std::stoul(argv[4]) : 0;
     for (std::size_t i = from; i < out.size(); i += step) {
       const auto e = maghead::orientation_error(out[i].q_n_b, trials[k].ref[i]);
