@@ -708,7 +708,9 @@ class _AhrsConfig:
 
     def __init__(self, func, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
                  date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z", gyro_unit="rad/s",
-                 field_norm=None, dip_deg=None, params=None):
+                 field_norm=None, dip_deg=None, params=None, per_sample=False):
+        # per_sample (ahrs()): declination_deg and the model position may be one value or one per sample; they are
+        # kept for the C++ side (the library's reference policy, as the CLI's) instead of evaluated here.
         params = params or {}
         unknown = sorted(set(params) - set(AHRS_PARAMS))
         if unknown:
@@ -730,11 +732,24 @@ class _AhrsConfig:
         self.dip_rad = None
         self.declination_rad = 0.0
         self.declination_source = "none (true heading = magnetic heading)"
+        self.user_field_norm = None
+        self.declinations_rad = None  # per_sample: (N,) or (1,) array
+        self.points = None            # per_sample: lat, lon, height, decimal year arrays
+        if not isinstance(model, (str, _os.PathLike)):
+            raise InputError(f"model: expected a model name or a file path, got {model!r}")
+        self.model = _os.fspath(model)
+        self.extrapolate = bool(extrapolate)
         if declination_deg is not None:
             if lat_deg is not None or lon_deg is not None or date is not None:
                 raise InputError("give either declination_deg or lat_deg/lon_deg/date, not both")
-            self.declination_rad = _scalar("declination_deg", declination_deg) * _DEG
+            if per_sample:
+                self.declinations_rad = _array("declination_deg", declination_deg).reshape(-1) * _DEG
+            else:
+                self.declination_rad = _scalar("declination_deg", declination_deg) * _DEG
             self.declination_source = "declination_deg"
+        elif per_sample and (lat_deg is not None or lon_deg is not None or date is not None):
+            self.points = _model_points(lat_deg, lon_deg, height_km, date)
+            self.declination_source = f"model {model}"
         elif lat_deg is not None or lon_deg is not None or date is not None:
             if lat_deg is None or lon_deg is None or date is None:
                 raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
@@ -749,7 +764,7 @@ class _AhrsConfig:
             self.dip_rad = float(f["I_deg"]) * _DEG
             self.declination_source = f"model {model}"
         if field_norm is not None:
-            self.field_norm = _scalar("field_norm", field_norm, positive=True)
+            self.field_norm = self.user_field_norm = _scalar("field_norm", field_norm, positive=True)
         if dip_deg is not None:
             self.dip_rad = _scalar("dip_deg", dip_deg) * _DEG
         if not isinstance(sensor_axes, str):
@@ -834,15 +849,17 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     of three NaN = no magnetometer sample at that time (the CLI's empty cells), or None. t_s: (N,) sample times, s,
     strictly increasing; or rate_hz (Hz). calibration: a Calibration, dict or file (sensor axes, the data's unit).
     sensor_axes: the sensor axis along body forward, right, down (e.g. "x,-y,-z"). Declination: declination_deg
-    (deg, + east) or lat_deg/lon_deg/height_km/date (one position) from ``model``, which also gives the dip
-    reference; the field-norm reference is the calibration's field_magnitude (field_norm, dip_deg override both;
-    otherwise they are learned over the first seconds). smooth: offline forward filter and backward pass over the
+    (deg, + east; one value or (N,) per sample) or lat_deg/lon_deg/height_km/date from ``model`` (one position, or
+    (N,) per sample along a route, as the CLI's per-row columns: the model is evaluated where the position
+    changes), which also gives the dip reference; the field-norm reference is the calibration's field_magnitude,
+    scaled by the model's F along a route (field_norm, dip_deg override both; otherwise they are learned over the
+    first seconds). smooth: offline forward filter and backward pass over the
     whole recording; else causal (row i depends on rows <= i only). Further keyword arguments: the filter's
     parameters, by the names of :data:`AHRS_PARAMS`.
 
     Returns a dict of arrays (the CLI's output columns): """
     cfg = _AhrsConfig("ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model, extrapolate,
-                      sensor_axes, gyro_unit, field_norm, dip_deg, params)
+                      sensor_axes, gyro_unit, field_norm, dip_deg, params, per_sample=True)
     if rate_hz is not None:
         rate_hz = _scalar("rate_hz", rate_hz, positive=True)
     g, a, m = cfg.arrays(gyr, acc, mag)
@@ -850,11 +867,11 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     out = {}
     if t_s is not None:
         out["t_s"] = _array("t_s", t_s, 1)
-    if smooth:
-        _core.ahrs_smooth(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
-                          cfg.declination_rad, cfg.field_norm, cfg.dip_rad, cfg.params)
-    else:
-        cfg.core().update_batch(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0)
+    lat, lon, hgt, yr = cfg.points if cfg.points is not None else (None, None, None, None)
+    _core.ahrs_samples(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
+                       cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
+                       None if cfg.cal is None else cfg.cal.field_magnitude, lat, lon, hgt, yr, cfg.model,
+                       cfg.extrapolate, cfg.params, bool(smooth))
     return out
 
 

@@ -1,4 +1,4 @@
-// maghead._maghead.Ahrs / ahrs_smooth: the AHRS (maghead/ahrs.hpp) over numpy arrays. Gyro rad/s, specific force
+// maghead._maghead.Ahrs / ahrs_samples: the AHRS (maghead/ahrs.hpp) over numpy arrays. Gyro rad/s, specific force
 // m/s^2, magnetometer any unit (a row of three NaN = no magnetometer sample), all in sensor axes; dt per sample.
 // The Python package (maghead/__init__.py) converts times, units and declinations and checks the arguments; this
 // file checks shapes and values again (it is reachable directly) and runs the filter with the GIL released.
@@ -19,6 +19,8 @@
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
+#include "maghead/reference_policy.hpp"
+#include "per_sample.hpp"
 
 namespace maghead::python {
 
@@ -328,22 +330,71 @@ class Streaming {
   AhrsFilter filter_;
 };
 
-// maghead.ahrs(..., smooth=True): the two-filter smoother over the whole recording (which it needs as one span).
-void ahrs_smooth(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc, const std::optional<F64Array>& mag,
-                 const F64Array& dt, double gyro_scale, double acc_scale, const F64Array& hard_iron, const F64Array& W,
-                 const std::string& sensor_axes, double declination_rad, std::optional<double> field_norm,
-                 std::optional<double> dip_rad, const py::dict& params) {
-  const AhrsSettings s = make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params);
-  { const AhrsFilter check(s); }  // validates the settings (InputError naming the parameter)
+// maghead.ahrs: the whole recording, causal (row i from rows <= i) or smoothed (forward filter and backward pass),
+// its references from the library's policy as the CLI's (maghead/reference_policy.hpp): given, the calibration's
+// field_magnitude, the geomagnetic model at one point or along per-sample points (a new point changes the
+// declination and, through AhrsFilter::set_references, the norm and dip references from that sample on);
+// declination_rad one value or one per sample.
+void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
+                  const std::optional<F64Array>& mag, const F64Array& dt, double gyro_scale, double acc_scale,
+                  const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                  const std::optional<F64Array>& declination_rad, std::optional<double> field_norm,
+                  std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
+                  const std::optional<F64Array>& lat_deg, const std::optional<F64Array>& lon_deg,
+                  const std::optional<F64Array>& height_km, const std::optional<F64Array>& decimal_year,
+                  const std::string& model, bool extrapolate, const py::dict& params, bool smooth) {
+  AhrsSettings s = make_settings(hard_iron, W, sensor_axes, 0.0, field_norm, dip_rad, params);
   const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
-  OutputColumns out(in.n);
-  if (in.n > 0) {
+  const std::size_t n = in.n;
+  const PerSample decl = per_sample(declination_rad, n, "declination_deg");
+  const Points points = points_of(lat_deg, lon_deg, height_km, decimal_year, n);
+  const ReferenceOptions o =
+      reference_options(decl, field_norm, dip_rad, calibration_field_magnitude, model, extrapolate, points);
+  ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
+  policy.configure(s);
+  if (const auto& p = policy.fixed_point()) {
+    const PointReferences r = policy.resolve(*p);
+    s.declination_rad = r.declination_rad;
+    if (r.dip_rad) s.reference.dip_rad = r.dip_rad;
+    if (r.field_norm) s.reference.field_norm = r.field_norm;
+  }
+  { const AhrsFilter check(s); }  // validates the settings (InputError naming the parameter)
+  // The reference changes along the recording: where the per-sample declination or model point changes (the model
+  // is evaluated only there).
+  std::vector<AhrsReferenceChange> changes;
+  if (o.per_sample_points) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i > 0 && points.same(i, i - 1)) continue;
+      if (auto m = policy.at(points.lat.at(i), points.lon.at(i), points.height.at(i), date_text(points.year.at(i)),
+                             fmt::format("lat_deg/lon_deg/height_km/date (sample {})", i))) {
+        const PointReferences r = policy.resolve(*m);
+        changes.push_back({i, r.declination_rad, r.field_norm, r.dip_rad});
+      }
+    }
+  } else if (decl.varies()) {
+    for (std::size_t i = 1; i < n; ++i)
+      if (decl.v[i] != decl.v[i - 1]) changes.push_back({i, decl.v[i], std::nullopt, std::nullopt});
+  }
+  OutputColumns out(n);
+  if (n > 0) {
     const py::gil_scoped_release release;
-    std::vector<AhrsSample> samples(in.n);
-    for (std::size_t i = 0; i < in.n; ++i) samples[i] = in.sample(i);
-    std::vector<AhrsOutput> res(in.n);
-    smooth_ahrs(s, samples, res);
-    for (std::size_t i = 0; i < in.n; ++i) out.put(i, res[i]);
+    if (smooth) {
+      std::vector<AhrsSample> samples(n);
+      for (std::size_t i = 0; i < n; ++i) samples[i] = in.sample(i);
+      std::vector<AhrsOutput> res(n);
+      smooth_ahrs(s, samples, res, changes);
+      for (std::size_t i = 0; i < n; ++i) out.put(i, res[i]);
+    } else {
+      AhrsFilter f(s);
+      std::size_t next = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        for (; next < changes.size() && changes[next].index <= i; ++next) {
+          f.set_declination_rad(changes[next].declination_rad);
+          f.set_references(changes[next].field_norm, changes[next].dip_rad);
+        }
+        out.put(i, f.update(in.sample(i)));
+      }
+    }
   }
   out.store(out_dict);
 }
@@ -355,9 +406,11 @@ void bind_ahrs(py::module_& m) {
   for (int i = 0; i < kAhrsFlagCount; ++i) flags[py::str(ahrs_flag_name(i))] = 1u << i;
   m.attr("AHRS_FLAGS") = flags;
   m.attr("AHRS_DEFAULT_PARAMS") = default_params();
-  m.def("ahrs_smooth", &ahrs_smooth, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
+  m.def("ahrs_samples", &ahrs_samples, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
         py::arg("gyro_scale"), py::arg("acc_scale"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
-        py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"));
+        py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"),
+        py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"), py::arg("decimal_year"), py::arg("model"),
+        py::arg("extrapolate"), py::arg("params"), py::arg("smooth"));
   py::class_<Streaming>(m, "Ahrs")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, double, std::optional<double>,
                     std::optional<double>, const py::dict&>(),

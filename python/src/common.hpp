@@ -39,6 +39,6 @@ inline py::array_t<double> new_f64(std::size_t n) { return py::array_t<double>(s
 void bind_field(py::module_& m);
 void bind_heading(py::module_& m);
 void bind_models(py::module_& m);  // scenario, budget, calibration
-void bind_ahrs(py::module_& m);    // AHRS: Ahrs (streaming), ahrs_smooth
+void bind_ahrs(py::module_& m);    // AHRS: Ahrs (streaming), ahrs_samples (whole recordings)
 
 }  // namespace maghead::python

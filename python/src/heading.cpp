@@ -17,6 +17,7 @@
 #include "maghead/pipeline.hpp"
 #include "maghead/reference_policy.hpp"
 #include "output_arrays.hpp"
+#include "per_sample.hpp"
 
 namespace maghead::python {
 
@@ -65,36 +66,12 @@ std::size_t first_bad_row(const double* v, std::size_t n) noexcept {
   return n;
 }
 
-std::size_t first_non_finite(const double* v, std::size_t n) noexcept {
-  for (std::size_t i = 0; i < n; ++i)
-    if (!std::isfinite(v[i])) return i;
-  return n;
-}
-
 void check_rows(const F64Array& a, std::size_t n, const char* name) {
   const std::size_t i = first_bad_row(a.data(), n);
   if (i == n) return;
   const double* r = a.data() + 3 * i;
   throw InputError(fmt::format("{}: row {}: ({}, {}, {}) is not finite or beyond 1e150 (the field norm would overflow)",
                                name, i, r[0], r[1], r[2]));
-}
-
-// A per-sample parameter: one value for all samples (size 1) or one per sample (size n).
-struct PerSample {
-  const double* v = nullptr;
-  std::size_t size = 0;
-  double at(std::size_t i) const noexcept { return size == 1 ? v[0] : v[i]; }
-  bool varies() const noexcept { return size > 1; }
-};
-
-PerSample per_sample(const std::optional<F64Array>& a, std::size_t n, const char* name) {
-  if (!a) return {};
-  const std::size_t len = length_of_n(*a, name);
-  if (len != 1 && len != n)
-    throw InputError(fmt::format("{}: expected one value or {} (one per sample), got {}", name, n, len));
-  const std::size_t bad = first_non_finite(a->data(), len);
-  if (bad != len) throw InputError(fmt::format("{}: value {} is not finite", name, bad));
-  return {a->data(), len};
 }
 
 constexpr std::array<const char*, 9> kColumns = {"roll_deg",         "pitch_deg",       "magnetic_heading_deg",
@@ -158,18 +135,6 @@ PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, con
 }
 
 // Model positions and dates (decimal years), one each or one per sample.
-struct Points {
-  PerSample lat, lon, height, year;
-  bool given() const noexcept { return lat.size > 0; }
-  bool varies() const noexcept { return lat.varies() || lon.varies() || height.varies() || year.varies(); }
-  bool same(std::size_t i, std::size_t j) const noexcept {
-    return lat.at(i) == lat.at(j) && lon.at(i) == lon.at(j) && height.at(i) == height.at(j) && year.at(i) == year.at(j);
-  }
-};
-
-// A decimal year as the text the reference policy parses back to the same double (shortest round trip).
-std::string date_text(double year) { return fmt::format("{}", year); }
-
 // Runs the samples through `pipeline` (continuing its state), fills out_dict with the columns (the keys of the
 // heading CLI) and returns the references after the last sample (field norm, dip in deg, gravity).
 // With per-sample model points, `policy` (the library's reference policy, maghead/reference_policy.hpp) gives
@@ -260,28 +225,9 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
                           double dip_tol_rad, double tilt_tol, double weak_h) {
   const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
-  Points points;
-  if (lat_deg || lon_deg || decimal_year) {
-    if (!lat_deg || !lon_deg || !height_km || !decimal_year)
-      throw InputError("the geomagnetic model needs all of lat_deg, lon_deg and date");
-    points = {per_sample(lat_deg, n, "lat_deg"), per_sample(lon_deg, n, "lon_deg"),
-              per_sample(height_km, n, "height_km"), per_sample(decimal_year, n, "date")};
-  }
-  ReferenceOptions o;
-  if (decl.size) o.declination_rad = decl.at(0);
-  o.field_norm = field_norm;
-  o.dip_rad = dip_rad;
-  o.calibration_field_magnitude = calibration_field_magnitude;
-  o.model = model;
-  o.extrapolate = extrapolate;
-  if (points.given()) {
-    if (points.varies()) {
-      o.per_sample_points = true;
-    } else {
-      o.point = ReferenceOptions::Point{points.lat.at(0), points.lon.at(0), points.height.at(0),
-                                        date_text(points.year.at(0))};
-    }
-  }
+  const Points points = points_of(lat_deg, lon_deg, height_km, decimal_year, n);
+  const ReferenceOptions o =
+      reference_options(decl, field_norm, dip_rad, calibration_field_magnitude, model, extrapolate, points);
   ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
   PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
                                      norm_tol, dip_tol_rad, tilt_tol, weak_h);

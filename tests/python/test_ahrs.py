@@ -307,13 +307,17 @@ def _read_cli(path):
     return {h: (np.array(v, dtype=float) if h != "flags" else v) for h, v in cols.items()}
 
 
+def _noisy_turn(seed):
+    """15 s of the turn with gyro (1e-3 rad/s) and magnetometer (0.05 uT) noise: gyr, acc, mag, t."""
+    gyr, acc, mag, t, _ = turn(15.0)
+    rng = np.random.default_rng(seed)
+    return gyr + rng.normal(0, 1e-3, gyr.shape), acc, mag + rng.normal(0, 0.05, mag.shape), t
+
+
 @pytest.mark.skipif(not (CLI and os.path.exists(CLI)), reason="the maghead CLI binary is not available")
 @pytest.mark.parametrize("smooth", [False, True])
 def test_same_numbers_as_the_cli(tmp_path, smooth):
-    gyr, acc, mag, t, yaw = turn(15.0)
-    rng = np.random.default_rng(3)
-    gyr = gyr + rng.normal(0, 1e-3, gyr.shape)
-    mag = mag + rng.normal(0, 0.05, mag.shape)
+    gyr, acc, mag, t = _noisy_turn(3)
     mag[2::4] = np.nan  # empty cells in the CSV
     src, out = tmp_path / "log.csv", tmp_path / "out.csv"
     _write_csv(src, t, gyr, acc, mag)
@@ -334,3 +338,67 @@ def test_same_numbers_as_the_cli(tmp_path, smooth):
     for key in ("gyro_bias_x_rad_s", "gyro_bias_y_rad_s", "gyro_bias_z_rad_s"):
         assert np.abs(c[key] - p[key]).max() <= kQPrint, key
     assert c["flags"] == ["|".join(maghead.ahrs_flag_names(f)) for f in p["flags"]]
+
+
+def _route(n):
+    """Per-sample model positions of a route: three legs (the position jumps at a third and two thirds)."""
+    leg = np.minimum(np.arange(n) * 3 // n, 2)
+    lat = np.array([45.0, 50.0, 55.0])[leg]
+    lon = np.array([-75.0, -70.0, -60.0])[leg]
+    return lat, lon, np.full(n, 2026.5)
+
+
+@pytest.mark.parametrize("smooth", [False, True])
+def test_route_declination_is_the_model_along_the_positions(smooth):
+    gyr, acc, mag, t, yaw = turn(15.0)
+    lat, lon, year = _route(len(t))
+    p = maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=lat, lon_deg=lon, date=year, smooth=smooth)
+    # Independent of the filter: the model itself (maghead.field, held to NOAA's test values) at each position.
+    expected = maghead.field(lat, lon, 0.0, date=year)["D_deg"]
+    kDeclTol_deg = 1e-12  # the same model evaluation, through the reference policy
+    assert np.abs(p["declination_deg"] - expected).max() <= kDeclTol_deg
+    assert len(np.unique(p["declination_deg"])) == 3
+    # true = magnetic + declination, sample by sample.
+    assert np.abs(angle_diff_deg(p["true_heading_deg"], p["magnetic_heading_deg"] + expected)).max() < 1e-9
+    # One position as (N,) equal values is the fixed-point case.
+    one = maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=np.full(len(t), 45.0), lon_deg=-75.0, date=2026.5,
+                       smooth=smooth)
+    fixed = maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=45.0, lon_deg=-75.0, date=2026.5, smooth=smooth)
+    np.testing.assert_array_equal(one["q"], fixed["q"])
+
+
+def test_route_rejects_bad_positions():
+    gyr, acc, mag, t, yaw = turn(2.0)
+    lat, lon, year = _route(len(t))
+    with pytest.raises(maghead.InputError, match="lat_deg: expected one value or"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=lat[:-1], lon_deg=lon, date=year)
+    bad = lat.copy()
+    bad[7] = np.nan
+    with pytest.raises(maghead.InputError, match="lat_deg: value 7 is not finite"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=bad, lon_deg=lon, date=year)
+    with pytest.raises(maghead.InputError, match="needs all of lat_deg, lon_deg and date"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=lat, lon_deg=lon)
+
+
+@pytest.mark.skipif(not (CLI and os.path.exists(CLI)), reason="the maghead CLI binary is not available")
+@pytest.mark.parametrize("smooth", [False, True])
+def test_route_same_numbers_as_the_cli(tmp_path, smooth):
+    gyr, acc, mag, t = _noisy_turn(5)
+    lat, lon, year = _route(len(t))
+    src, out = tmp_path / "route.csv", tmp_path / "out.csv"
+    _write_csv(src, t, gyr, acc, mag)
+    lines = open(src).read().splitlines()
+    with open(src, "w") as f:
+        f.write(lines[0] + ",lat_deg,lon_deg,date\n")
+        for i, line in enumerate(lines[1:]):
+            f.write(f"{line},{lat[i]:.17g},{lon[i]:.17g},{year[i]:.17g}\n")
+    args = [CLI, "ahrs", "--input", str(src), "--output", str(out)]
+    r = subprocess.run(args + (["--smooth"] if smooth else []), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    c = _read_cli(out)
+    p = maghead.ahrs(gyr, acc, mag, t_s=t, lat_deg=lat, lon_deg=lon, date=year, smooth=smooth)
+    kDegPrint, kQPrint = 0.5e-6 + 1e-12, 0.5e-9 + 1e-15  # the CLI's printed digits, as above
+    for key in ("true_heading_deg", "declination_deg", "heading_sigma_deg"):
+        assert np.abs(angle_diff_deg(c[key], p[key])).max() <= kDegPrint, key
+    for k, key in enumerate(("q_w", "q_x", "q_y", "q_z")):
+        assert np.abs(c[key] - p["q"][:, k]).max() <= kQPrint, key
