@@ -77,13 +77,17 @@ struct AhrsParams {
   double gyro_scale_tau_s = 1.0;                ///< tau_sf: correlation time of that error's effect, s
   double gyro_heading_scale_sigma = 0.0035;     ///< k_sf for the heading (vertical) axis (docs/ahrs.md)
   // --- accelerometer ---
-  double acc_tau_s = 3.0;        ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
-  double acc_sigma_rad = 0.002;  ///< direction error of the low-passed gravity in quiet conditions, rad (the
-                                 ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
-  double acc_lin_gain = 0.05;    ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
-                                 ///< linear acceleration at f ~ 1 Hz that survives the low-pass, 1 / (2 pi f acc_tau_s)
-  double acc_rate_gain_s = 0.0;  ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
-  double acc_reject_rel = 0.5;   ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
+  double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
+  int acc_lowpass_order = 2;      ///< 2: second-order Butterworth (as VQF's), cutoff f_c = sqrt(2) / (2 pi acc_tau_s)
+                                  ///< = 0.075 Hz, group delay acc_tau_s: a linear acceleration at f passes attenuated
+                                  ///< by (f_c / f)^2; 1: first-order low-pass (f_c / f, 0.05 at 1 Hz)
+  double acc_sigma_rad = 0.002;   ///< direction error of the low-passed gravity in quiet conditions, rad (the
+                                  ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
+  double acc_lin_gain = 0.0056;   ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
+                                  ///< linear acceleration at f ~ 1 Hz that survives the low-pass, (f_c / f)^2 for
+                                  ///< the second order (1 / (2 pi f acc_tau_s) = 0.05 for the first)
+  double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
+  double acc_reject_rel = 0.5;    ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
   double gravity_m_s2 = 9.80665;  ///< g, m/s^2 (the accelerometer input unit)
   // --- magnetometer ---
   double mag_heading_sigma_rad = 0.05;  ///< azimuth error of one magnetometer reading (noise + residual iron), rad
@@ -149,7 +153,12 @@ struct AhrsState {
   Vec3 bias_b = Vec3::Zero();  ///< gyro bias, rad/s, body
   Vec3 iron_b = Vec3::Zero();  ///< d_m, data unit, body
   Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Zero();
-  Vec3 acc_lp_n = Vec3::Zero();     ///< low-passed specific force, NED, m/s^2
+  Vec3 acc_lp_n = Vec3::Zero();                                 ///< low-passed specific force, NED, m/s^2
+  Vec3 acc_lp_s1_n = Vec3::Zero(), acc_lp_s2_n = Vec3::Zero();  ///< second-order low-pass: its two states, NED
+  bool acc_lp_primed = false;  ///< those states hold the steady state of acc_lp_n (set at the first sample)
+  /// The low-pass's lag in the measurement model: lag_A = integral of C_n_b dt, lag_lp its low-pass (the same
+  /// filter as acc_lp_n, states lag_s1 / lag_s2); lag_A - lag_lp maps the bias error into the low-passed tilt.
+  Mat3 lag_A = Mat3::Zero(), lag_lp = Mat3::Zero(), lag_s1 = Mat3::Zero(), lag_s2 = Mat3::Zero();
   Vec3 rest_acc_lp = Vec3::Zero();  ///< rest detector: low-passed f_b
   double rest_gyro_dev2 = 0.0, rest_acc_dev2 = 0.0, rest_time_s = 0.0;
   double lin_acc_lp = 0.0;                                         ///< low-passed | |f| - g |, m/s^2
@@ -213,6 +222,11 @@ struct AhrsSample {
 
 class AhrsFilter {
  public:
+  /// Low-pass coefficients of a sample interval dt: 1 - exp(-dt / tau) (acc, rest) and the second-order
+  /// Butterworth of the accelerometer (acc_b0, acc_a1, acc_a2; b1 = 2 b0, b2 = b0); internal.
+  struct Alphas {
+    double dt = -1.0, acc = 0.0, rest = 0.0, acc_b0 = 0.0, acc_a1 = 0.0, acc_a2 = 0.0;
+  };
   /// Validates the settings (finite, positive where needed, invertible W); throws InputError naming the parameter.
   explicit AhrsFilter(const AhrsSettings& settings);
 
@@ -265,9 +279,7 @@ class AhrsFilter {
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
   // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).
-  struct Alphas {
-    double dt = -1.0, acc = 0.0, rest = 0.0;
-  };
+
   const Alphas& alphas(double dt) noexcept;
   double mag_alpha(double dt) noexcept;  // tau 1 s, for the magnetometer's own sampling interval
 

@@ -75,6 +75,7 @@ py::dict default_params() {
   const AhrsParams p;
   py::dict d;
   for (const ParamField& f : kParams) d[py::str(f.name)] = p.*f.member;
+  d["acc_lowpass_order"] = double(p.acc_lowpass_order);  // 1 or 2 (an integer parameter)
   return d;
 }
 
@@ -101,6 +102,12 @@ AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const s
   s.reference.dip_rad = dip_rad;
   for (const auto& item : params) {
     const auto key = item.first.cast<std::string>();
+    if (key == "acc_lowpass_order") {
+      const double v = item.second.cast<double>();
+      if (v != 1.0 && v != 2.0) throw InputError("AHRS parameter acc_lowpass_order: must be 1 or 2");
+      s.params.acc_lowpass_order = int(v);
+      continue;
+    }
     const ParamField* found = nullptr;
     for (const ParamField& f : kParams)
       if (key == f.name) found = &f;

@@ -23,6 +23,10 @@ void AhrsFilter::correct(const Vec9& dx) noexcept {
   state_.q_n_b = detail::renormalized(dq * state_.q_n_b);
   C_valid_ = false;
   state_.acc_lp_n = dq * state_.acc_lp_n;
+  if (settings_.params.acc_lowpass_order == 2 && settings_.params.acc_tau_s > 0.0) {
+    state_.acc_lp_s1_n = dq * state_.acc_lp_s1_n;
+    state_.acc_lp_s2_n = dq * state_.acc_lp_s2_n;
+  }
   state_.bias_b += dx.segment<3>(3);
   state_.iron_b += dx.tail<3>();
 }
@@ -91,6 +95,21 @@ void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
   flush_propagation();
 }
 
+namespace {
+// One step of the accelerometer's low-pass on x (a vector or a matrix, entrywise): second order (transposed direct
+// form II, states s1, s2) or first order (alpha = al.acc); y is the output.
+template <class V>
+void lowpass_step(bool second, const AhrsFilter::Alphas& al, const V& x, V& y, V& s1, V& s2) noexcept {
+  if (second) {
+    y = al.acc_b0 * x + s1;
+    s1 = 2.0 * al.acc_b0 * x - al.acc_a1 * y + s2;
+    s2 = al.acc_b0 * x - al.acc_a2 * y;
+  } else {
+    y += al.acc * (x - y);
+  }
+}
+}  // namespace
+
 void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const AhrsParams& p = settings_.params;
   const double g = p.gravity_m_s2;
@@ -98,11 +117,22 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   // Linear acceleration as the estimate sees it: |f_n - (0, 0, -g)| (horizontal accelerations included).
   const double lin = std::sqrt(f_n.x() * f_n.x() + f_n.y() * f_n.y() + (f_n.z() + g) * (f_n.z() + g));
   if (lin > 0.05 * g) sample_flags_ |= kAhrsLinAcc;
-  const double a = alphas(dt).acc;
-  state_.lin_acc_lp += a * (lin - state_.lin_acc_lp);
+  const Alphas& al = alphas(dt);
+  state_.lin_acc_lp += al.acc * (lin - state_.lin_acc_lp);
   // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do); a sample
   // far from 1 g (free fall, impact) only skips the update.
-  state_.acc_lp_n += a * (f_n - state_.acc_lp_n);
+  const bool second = p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0;
+  if (second && !state_.acc_lp_primed) {
+    // Primed at the first sample to the steady state of the initial value (lag_*: zero, their steady state).
+    state_.acc_lp_s1_n = (1.0 - al.acc_b0) * state_.acc_lp_n;
+    state_.acc_lp_s2_n = (al.acc_b0 - al.acc_a2) * state_.acc_lp_n;
+    state_.acc_lp_primed = true;
+  }
+  lowpass_step(second, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
+  // The same low-pass on the integral of C_n_b (the measurement model's lag, acc_measurement_n). lag_A grows with
+  // time (|entries| <= t): in double precision its rounding stays below 1e-9 rad of tilt over 10^7 s.
+  state_.lag_A += C_n_b() * dt;
+  lowpass_step(second, al, Mat3(state_.lag_A), state_.lag_lp, state_.lag_s1, state_.lag_s2);
   if (std::abs(f_b.norm() - g) > p.acc_reject_rel * g) {
     sample_flags_ |= kAhrsAccRejected;
   } else {
@@ -144,12 +174,31 @@ void direct_update(Mat9& P, Vec9& dx, int j, double sign, double z, double R) no
 }
 }  // namespace
 
+namespace {
+// A scalar measurement z = H_t . delta_theta + H_b . delta_b_g + noise (variance R), sequential as direct_update.
+template <int N>
+void tilt_bias_update(Mat9& P, Vec9& dx, const Vec3& Ht, const Vec3& Hb, double z, double R) noexcept {
+  Vec9 h = Vec9::Zero(), k = Vec9::Zero();
+  h.head<N>() = P.topLeftCorner<N, 3>() * Ht + P.block<N, 3>(0, 3) * Hb;
+  const double s = Ht.dot(h.head<3>()) + Hb.dot(h.segment<3>(3)) + R;
+  k.head<N>() = h.head<N>() / s;
+  dx += k * (z - Ht.dot(dx.head<3>()) - Hb.dot(dx.segment<3>(3)));
+  sub_outer<N>(P, k, h);
+}
+}  // namespace
+
 template <int N>
 void AhrsFilter::acc_measurement_n(const Vec3& u, double R) noexcept {
-  // z_N = delta_theta_E, z_E = -delta_theta_N (linearised (I - [delta_theta x]) (0, 0, -1)).
+  // z_N = delta_theta_E, z_E = -delta_theta_N (linearised (I - [delta_theta x]) (0, 0, -1)), of the low-passed
+  // tilt: lowpass(delta_theta) = delta_theta + (lag_A - lowpass(lag_A)) delta_b_g (the bias error turned the
+  // estimate over the filter's window: d delta_theta / dt = -C_n_b delta_b_g).
+  // Without it (the tilt error taken as current) a bias error turning with the body is seen up to 90 deg late and
+  // corrected sideways: in a 20 deg/s coning turn with a 0.6 deg/s bias (ahrs_test.cpp) the bias ends 3.3e-3 rad/s
+  // off and the tilt 1.2 deg; with it, 6e-5 rad/s and 0.17 deg.
   Vec9 dx = Vec9::Zero();
-  direct_update<N>(state_.P, dx, 1, 1.0, u.x(), R);
-  direct_update<N>(state_.P, dx, 0, -1.0, u.y(), R);
+  const Mat3 D = state_.lag_A - state_.lag_lp;
+  tilt_bias_update<N>(state_.P, dx, Vec3(0, 1, 0), D.row(1).transpose(), u.x(), R);
+  tilt_bias_update<N>(state_.P, dx, Vec3(-1, 0, 0), -D.row(0).transpose(), u.y(), R);
   correct(dx);
 }
 

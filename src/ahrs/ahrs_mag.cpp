@@ -148,9 +148,12 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
         state_.new_norm = norm;
         state_.new_dip = dip;
       }
-      // A disturbance that lasts (bad_time_s, counted up while disturbed and down while not) may be a body-fixed
-      // offset (hard-iron change): re-open d_m so that the vector update can learn it.
-      state_.bad_time_s += dt;
+      // A norm disturbance that lasts (bad_time_s, counted up while the norm is off and down while the field
+      // fits) may be a body-fixed offset (hard-iron change): re-open d_m so that the vector update can learn it.
+      // The dip alone does not count: it is computed with the attitude, and in fast rotation the timing of the
+      // magnetometer against the gyro (rate x ~10 ms) and the tilt error move it by degrees with no offset at all
+      // (BROAD 07, fast rotation, undisturbed: 26 % of the samples off in dip, 5 % in norm).
+      if (bad_norm) state_.bad_time_s += dt;
       if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s) {
         const double o2 = (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
         for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;

@@ -40,7 +40,16 @@ using detail::lowpass_alpha;
 const AhrsFilter::Alphas& AhrsFilter::alphas(double dt) noexcept {
   if (dt != alphas_.dt) {
     const AhrsParams& p = settings_.params;
-    alphas_ = {dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s)};
+    alphas_ = {dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s), 1.0, 0.0, 0.0};
+    if (p.acc_tau_s > 0.0) {
+      // Bilinear transform of the Butterworth H(s) = wc^2 / (s^2 + sqrt(2) wc s + wc^2), wc = sqrt(2) / tau (its
+      // group delay at DC is tau, as the first-order filter's), prewarped: c = tan(wc dt / 2).
+      const double c = std::tan(0.5 * dt * std::sqrt(2.0) / p.acc_tau_s), c2 = c * c;
+      const double d = c2 + std::sqrt(2.0) * c + 1.0;
+      alphas_.acc_b0 = c2 / d;
+      alphas_.acc_a1 = 2.0 * (c2 - 1.0) / d;
+      alphas_.acc_a2 = (c2 - std::sqrt(2.0) * c + 1.0) / d;
+    }
   }
   return alphas_;
 }
@@ -75,6 +84,8 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
   require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
   require_nonnegative(p.acc_tau_s, "acc_tau_s");
+  if (p.acc_lowpass_order != 1 && p.acc_lowpass_order != 2)
+    throw InputError("AHRS parameter acc_lowpass_order: must be 1 or 2");
   require_positive(p.acc_sigma_rad, "acc_sigma_rad");
   require_nonnegative(p.acc_lin_gain, "acc_lin_gain");
   require_nonnegative(p.acc_rate_gain_s, "acc_rate_gain_s");

@@ -164,6 +164,27 @@ TEST(Ahrs, SixStatePathEqualsFullArithmeticWhileIronIsClosed) {
   EXPECT_TRUE(fast.get_state().P.bottomRows<3>().isZero(0.0));
 }
 
+// The accelerometer's low-pass (3 s) shows a bias error through the tilt it built up over the filter's window,
+// not the current one: modelled (acc_measurement_n: lowpass(delta_theta) = delta_theta + (A - lowpass(A)) delta_b,
+// A = integral of C_n_b dt), the bias is learned in motion to a small part of itself. Without the model the
+// rotating bias error is seen up to 90 deg late and the estimate ends 3.3e-3 rad/s off (this test, measured).
+TEST(Ahrs, LowPassLagIsInTheAccelerometerModel) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.008, -0.005, 0.006);  // 0.6 deg/s, no rest to learn it
+  const auto d = simulate(c, coning);
+  const auto out = run(AhrsSettings{}, d.samples);
+  // Bound: 6 % of the bias (5e-4 rad/s, 0.03 deg/s); the gyro noise alone (1e-4 rad/s/sqrt(Hz)) averages to 1e-5
+  // rad/s over the 100 s of motion, the scale-factor noise of the default model (0.5 % of ~0.5 rad/s) dominates.
+  constexpr double kBiasTol_rad_s = 5e-4;
+  EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), kBiasTol_rad_s);
+  double max_tilt = 0;
+  for (std::size_t i = 6000; i < out.size(); ++i)
+    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
+  // Once learned (after 60 s), the tilt stays within what 5e-4 rad/s does over the 3 s window: 0.1 deg, doubled.
+  EXPECT_LT(max_tilt, 0.2);
+}
+
 TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {
   SimConfig c;
   c.duration_s = 60.0;

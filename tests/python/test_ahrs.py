@@ -30,6 +30,10 @@ kTiltTol_deg = np.degrees(kBiasTol_rad_s / np.radians(TURN_RATE_DEG_S))  # 0.13 
 # integrates over the magnetometer's correlation time mag_corr_time_s before the magnetometer corrects it.
 kHeadingTol_deg = kTiltTol_deg * np.tan(np.radians(I_deg)) + np.degrees(
     kBiasTol_rad_s * maghead.AHRS_PARAMS["mag_corr_time_s"])
+# The same before the horizontal bias is learned (kConvergedAfter_s to kHorizontalBiasAfter_s), with that window's
+# tilt bound: 0.99 deg.
+kHeadingEarlyTol_deg = kTiltEarlyTol_deg * np.tan(np.radians(I_deg)) + np.degrees(
+    kBiasTol_rad_s * maghead.AHRS_PARAMS["mag_corr_time_s"])
 kConvergedAfter_s = 20.0  # "converging within a few seconds" for the level; the bias needs some turning first
 # The horizontal bias components show only through the tilt they cause, seen through the accelerometer's low-pass
 # (acc_tau_s = 3 s) while the turn modulates them: they are learned later than the vertical one (magnetometer).
@@ -73,8 +77,9 @@ def test_turn_heading_and_bias_converge(turning):
     assert o["q"].shape == (len(t), 4) and o["flags"].dtype == np.uint32
     late = t >= kConvergedAfter_s
     err = angle_diff_deg(o["true_heading_deg"], yaw)
-    assert np.abs(err[late]).max() < kHeadingTol_deg
     learned = t >= kHorizontalBiasAfter_s
+    assert np.abs(err[late]).max() < kHeadingEarlyTol_deg
+    assert np.abs(err[learned]).max() < kHeadingTol_deg
     assert np.abs(o["roll_deg"][late]).max() < kTiltEarlyTol_deg
     assert np.abs(o["pitch_deg"][late]).max() < kTiltEarlyTol_deg
     assert np.abs(o["roll_deg"][learned]).max() < kTiltTol_deg
@@ -186,7 +191,7 @@ def test_missing_magnetometer_samples(turning):
     r = maghead.ahrs(gyr, acc, m, t_s=t, declination_deg=D_deg)
     no_mag = (r["flags"] & maghead.AHRS_FLAGS["no_mag"]) != 0
     np.testing.assert_array_equal(no_mag, np.isnan(m[:, 0]))
-    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[t >= kConvergedAfter_s]).max() < kHeadingTol_deg
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[t >= kHorizontalBiasAfter_s]).max() < kHeadingTol_deg
     # No magnetometer at all: still an attitude, the heading unreferenced (from the gyro), never NaN.
     g = maghead.ahrs(gyr[:500], acc[:500], None, t_s=t[:500])
     assert all(np.isfinite(v).all() for v in g.values())
@@ -197,8 +202,8 @@ def test_sensor_axes_and_units(turning):
     flip = np.array([1.0, -1.0, -1.0])  # an FLU sensor: body FRD = (x, -y, -z)
     r = maghead.ahrs(np.degrees(gyr * flip), acc * flip / G, mag * flip, t_s=t, declination_deg=D_deg,
                      sensor_axes="x,-y,-z", gyro_unit="deg/s")
-    late = t >= kConvergedAfter_s
-    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[late]).max() < kHeadingTol_deg
+    learned = t >= kHorizontalBiasAfter_s
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[learned]).max() < kHeadingTol_deg
 
 
 def test_calibration_and_model(turning, examples_dir):
@@ -209,8 +214,8 @@ def test_calibration_and_model(turning, examples_dir):
     raw = b + mag @ W.T
     cal = maghead.Calibration(b, W, F_uT)
     r = maghead.ahrs(gyr, acc, raw, t_s=t, calibration=cal, declination_deg=D_deg)
-    late = t >= kConvergedAfter_s
-    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[late]).max() < kHeadingTol_deg
+    learned = t >= kHorizontalBiasAfter_s
+    assert np.abs(angle_diff_deg(r["true_heading_deg"], yaw)[learned]).max() < kHeadingTol_deg
     # Declination from the model at a place and date: the model's D (maghead.field) is added.
     f = maghead.field(48.85, 2.35, 0.1, date="2026-06-21")
     r2 = maghead.ahrs(gyr[:300], acc[:300], mag[:300], t_s=t[:300], lat_deg=48.85, lon_deg=2.35, height_km=0.1,

@@ -207,6 +207,10 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
   if (eq == std::string::npos) return false;
   const std::string k = kv.substr(0, eq);
   const double v = std::stod(kv.substr(eq + 1));
+  if (k == "acc_order") {
+    p.acc_lowpass_order = int(v);
+    return true;
+  }
   struct Entry {
     const char* name;
     double maghead::AhrsParams::*m;
