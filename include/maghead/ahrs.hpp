@@ -156,8 +156,9 @@ struct AhrsState {
   Vec3 acc_lp_n = Vec3::Zero();                                 ///< low-passed specific force, NED, m/s^2
   Vec3 acc_lp_s1_n = Vec3::Zero(), acc_lp_s2_n = Vec3::Zero();  ///< second-order low-pass: its two states, NED
   bool acc_lp_primed = false;  ///< those states hold the steady state of acc_lp_n (set at the first sample)
-  /// The low-pass's lag in the measurement model: lag_A = integral of C_n_b dt, lag_lp its low-pass (the same
-  /// filter as acc_lp_n, states lag_s1 / lag_s2); lag_A - lag_lp maps the bias error into the low-passed tilt.
+  /// The low-pass's lag in the measurement model: lag_A = integral of C_n_b dt, lag_lp its low-pass (the filter
+  /// of acc_lp_n, run once per epoch on the epoch's sum of C_n_b dt; states lag_s1 / lag_s2); lag_A - lag_lp maps
+  /// the bias error into the low-passed tilt.
   Mat3 lag_A = Mat3::Zero(), lag_lp = Mat3::Zero(), lag_s1 = Mat3::Zero(), lag_s2 = Mat3::Zero();
   Vec3 rest_acc_lp = Vec3::Zero();  ///< rest detector: low-passed f_b
   double rest_gyro_dev2 = 0.0, rest_acc_dev2 = 0.0, rest_time_s = 0.0;
@@ -281,11 +282,12 @@ class AhrsFilter {
   // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).
 
   const Alphas& alphas(double dt) noexcept;
-  double mag_alpha(double dt) noexcept;  // tau 1 s, for the magnetometer's own sampling interval
+  const Alphas& epoch_alphas(double dt) noexcept;  // the same for the epoch's interval (the lag model's low-pass)
+  double mag_alpha(double dt) noexcept;            // tau 1 s, for the magnetometer's own sampling interval
 
   AhrsSettings settings_;
   AhrsCoefficients coeff_{};
-  Alphas alphas_;
+  Alphas alphas_, epoch_alphas_;
   double mag_alpha_dt_ = -1.0, mag_alpha_ = 0.0;
   double dip_bounds_ref_ = std::numeric_limits<double>::quiet_NaN(), tan_dip_lo_ = 0.0, tan_dip_hi_ = 0.0;
   Mat3 mag_matrix_ = Mat3::Identity();  // C_b_s W^-1

@@ -17,15 +17,32 @@ using detail::quat_exp;
 using detail::sub_outer;
 using detail::Vec9;
 
+namespace {
+// One step of the accelerometer's low-pass on x (a vector or a matrix, entrywise): second order (transposed direct
+// form II, states s1, s2) or first order (alpha = al.acc); y is the output.
+template <class V>
+void lowpass_step(bool second, const AhrsFilter::Alphas& al, const V& x, V& y, V& s1, V& s2) noexcept {
+  if (second) {
+    y = al.acc_b0 * x + s1;
+    s1 = 2.0 * al.acc_b0 * x - al.acc_a1 * y + s2;
+    s2 = al.acc_b0 * x - al.acc_a2 * y;
+  } else {
+    y += al.acc * (x - y);
+  }
+}
+}  // namespace
+
 void AhrsFilter::correct(const Vec9& dx) noexcept {
   const Vec3 dth = dx.head<3>();
   const Quat dq = quat_exp(dth);
   state_.q_n_b = detail::renormalized(dq * state_.q_n_b);
   C_valid_ = false;
-  state_.acc_lp_n = dq * state_.acc_lp_n;
+  // The low-pass and its states turn with the estimate (one rotation matrix for the three vectors).
+  const Mat3 R = dq.toRotationMatrix();
+  state_.acc_lp_n = R * state_.acc_lp_n;
   if (settings_.params.acc_lowpass_order == 2 && settings_.params.acc_tau_s > 0.0) {
-    state_.acc_lp_s1_n = dq * state_.acc_lp_s1_n;
-    state_.acc_lp_s2_n = dq * state_.acc_lp_s2_n;
+    state_.acc_lp_s1_n = R * state_.acc_lp_s1_n;
+    state_.acc_lp_s2_n = R * state_.acc_lp_s2_n;
   }
   state_.bias_b += dx.segment<3>(3);
   state_.iron_b += dx.tail<3>();
@@ -73,6 +90,15 @@ void AhrsFilter::flush_propagation_n() noexcept {
   P.topLeftCorner<3, N>() -= AP;
   P.topLeftCorner<N, 3>() -= AP.transpose();
   P.topLeftCorner<3, 3>() += AP.template middleCols<3>(3) * A.transpose();
+  // The accelerometer's low-pass on the integral of C_n_b (the measurement model's lag, acc_measurement_n), once
+  // per epoch: A is smooth, and the filter's cutoff (0.075 Hz) is far below the epoch rate (50 Hz). lag_A grows
+  // with time (|entries| <= t): its rounding stays below 1e-9 rad of tilt over 10^7 s.
+  {
+    const AhrsParams& p = settings_.params;
+    state_.lag_A += A;
+    lowpass_step(p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0, epoch_alphas(state_.prop_dt), state_.lag_A,
+                 state_.lag_lp, state_.lag_s1, state_.lag_s2);
+  }
   const double dt = state_.prop_dt;
   const double q_b = coeff_.q_bias * dt;
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
@@ -95,21 +121,6 @@ void AhrsFilter::update_gyr(const Vec3& w_b, double dt) noexcept {
   flush_propagation();
 }
 
-namespace {
-// One step of the accelerometer's low-pass on x (a vector or a matrix, entrywise): second order (transposed direct
-// form II, states s1, s2) or first order (alpha = al.acc); y is the output.
-template <class V>
-void lowpass_step(bool second, const AhrsFilter::Alphas& al, const V& x, V& y, V& s1, V& s2) noexcept {
-  if (second) {
-    y = al.acc_b0 * x + s1;
-    s1 = 2.0 * al.acc_b0 * x - al.acc_a1 * y + s2;
-    s2 = al.acc_b0 * x - al.acc_a2 * y;
-  } else {
-    y += al.acc * (x - y);
-  }
-}
-}  // namespace
-
 void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const AhrsParams& p = settings_.params;
   const double g = p.gravity_m_s2;
@@ -129,10 +140,6 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
     state_.acc_lp_primed = true;
   }
   lowpass_step(second, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
-  // The same low-pass on the integral of C_n_b (the measurement model's lag, acc_measurement_n). lag_A grows with
-  // time (|entries| <= t): in double precision its rounding stays below 1e-9 rad of tilt over 10^7 s.
-  state_.lag_A += C_n_b() * dt;
-  lowpass_step(second, al, Mat3(state_.lag_A), state_.lag_lp, state_.lag_s1, state_.lag_s2);
   if (std::abs(f_b.norm() - g) > p.acc_reject_rel * g) {
     sample_flags_ |= kAhrsAccRejected;
   } else {
@@ -168,21 +175,22 @@ void direct_update(Mat9& P, Vec9& dx, int j, double sign, double z, double R) no
   Vec9 h = Vec9::Zero(), k = Vec9::Zero();
   h.head<N>() = sign * P.col(j).head<N>();
   const double s = sign * h(j) + R;
-  k.head<N>() = h.head<N>() / s;
+  k.head<N>() = h.head<N>() * (1.0 / s);  // one division
   dx += k * (z - sign * dx(j));
   sub_outer<N>(P, k, h);
 }
 }  // namespace
 
 namespace {
-// A scalar measurement z = H_t . delta_theta + H_b . delta_b_g + noise (variance R), sequential as direct_update.
+// A scalar measurement z = sign * delta_theta_j + H_b . delta_b_g + noise (variance R), sequential as
+// direct_update.
 template <int N>
-void tilt_bias_update(Mat9& P, Vec9& dx, const Vec3& Ht, const Vec3& Hb, double z, double R) noexcept {
+void tilt_bias_update(Mat9& P, Vec9& dx, int j, double sign, const Vec3& Hb, double z, double R) noexcept {
   Vec9 h = Vec9::Zero(), k = Vec9::Zero();
-  h.head<N>() = P.topLeftCorner<N, 3>() * Ht + P.block<N, 3>(0, 3) * Hb;
-  const double s = Ht.dot(h.head<3>()) + Hb.dot(h.segment<3>(3)) + R;
-  k.head<N>() = h.head<N>() / s;
-  dx += k * (z - Ht.dot(dx.head<3>()) - Hb.dot(dx.segment<3>(3)));
+  h.head<N>() = sign * P.col(j).head<N>() + P.block<N, 3>(0, 3) * Hb;
+  const double s = sign * h(j) + Hb.dot(h.segment<3>(3)) + R;
+  k.head<N>() = h.head<N>() * (1.0 / s);  // one division
+  dx += k * (z - sign * dx(j) - Hb.dot(dx.segment<3>(3)));
   sub_outer<N>(P, k, h);
 }
 }  // namespace
@@ -197,8 +205,8 @@ void AhrsFilter::acc_measurement_n(const Vec3& u, double R) noexcept {
   // off and the tilt 1.2 deg; with it, 6e-5 rad/s and 0.17 deg.
   Vec9 dx = Vec9::Zero();
   const Mat3 D = state_.lag_A - state_.lag_lp;
-  tilt_bias_update<N>(state_.P, dx, Vec3(0, 1, 0), D.row(1).transpose(), u.x(), R);
-  tilt_bias_update<N>(state_.P, dx, Vec3(-1, 0, 0), -D.row(0).transpose(), u.y(), R);
+  tilt_bias_update<N>(state_.P, dx, 1, 1.0, D.row(1).transpose(), u.x(), R);
+  tilt_bias_update<N>(state_.P, dx, 0, -1.0, -D.row(0).transpose(), u.y(), R);
   correct(dx);
 }
 

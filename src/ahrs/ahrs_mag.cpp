@@ -61,8 +61,8 @@ void AhrsFilter::heading_update_n(const Eigen::Matrix<double, 1, 9>& H, double y
   h.head<N>() = P.topLeftCorner<N, 3>() * H.head<3>().transpose();
   if constexpr (N == 9) h += P.rightCols<3>() * H.tail<3>().transpose();
   const double s = H.dot(h) + R;
-  k.head<N>() = h.head<N>() / s;
-  k(0) = 0.0;  // never tilt roll/pitch
+  k.head<N>() = h.head<N>() * (1.0 / s);  // one division
+  k(0) = 0.0;                             // never tilt roll/pitch
   k(1) = 0.0;
   // The bias: only along the body-axes direction of nav down (the component that turns the heading), scaled by
   // mag_bias_gain (0: none; a wrong bias from a disturbed field would leak into roll/pitch as the body turns).

@@ -37,21 +37,30 @@ void require_nonnegative(double v, const char* name) {
 
 using detail::lowpass_alpha;
 
-const AhrsFilter::Alphas& AhrsFilter::alphas(double dt) noexcept {
-  if (dt != alphas_.dt) {
-    const AhrsParams& p = settings_.params;
-    alphas_ = {dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s), 1.0, 0.0, 0.0};
-    if (p.acc_tau_s > 0.0) {
-      // Bilinear transform of the Butterworth H(s) = wc^2 / (s^2 + sqrt(2) wc s + wc^2), wc = sqrt(2) / tau (its
-      // group delay at DC is tau, as the first-order filter's), prewarped: c = tan(wc dt / 2).
-      const double c = std::tan(0.5 * dt * std::sqrt(2.0) / p.acc_tau_s), c2 = c * c;
-      const double d = c2 + std::sqrt(2.0) * c + 1.0;
-      alphas_.acc_b0 = c2 / d;
-      alphas_.acc_a1 = 2.0 * (c2 - 1.0) / d;
-      alphas_.acc_a2 = (c2 - std::sqrt(2.0) * c + 1.0) / d;
-    }
+namespace {
+AhrsFilter::Alphas make_alphas(const AhrsParams& p, double dt) noexcept {
+  AhrsFilter::Alphas a{dt, lowpass_alpha(dt, p.acc_tau_s), lowpass_alpha(dt, p.rest_filter_tau_s), 1.0, 0.0, 0.0};
+  if (p.acc_tau_s > 0.0) {
+    // Bilinear transform of the Butterworth H(s) = wc^2 / (s^2 + sqrt(2) wc s + wc^2), wc = sqrt(2) / tau (its
+    // group delay at DC is tau, as the first-order filter's), prewarped: c = tan(wc dt / 2).
+    const double c = std::tan(0.5 * dt * std::sqrt(2.0) / p.acc_tau_s), c2 = c * c;
+    const double d = c2 + std::sqrt(2.0) * c + 1.0;
+    a.acc_b0 = c2 / d;
+    a.acc_a1 = 2.0 * (c2 - 1.0) / d;
+    a.acc_a2 = (c2 - std::sqrt(2.0) * c + 1.0) / d;
   }
+  return a;
+}
+}  // namespace
+
+const AhrsFilter::Alphas& AhrsFilter::alphas(double dt) noexcept {
+  if (dt != alphas_.dt) alphas_ = make_alphas(settings_.params, dt);
   return alphas_;
+}
+
+const AhrsFilter::Alphas& AhrsFilter::epoch_alphas(double dt) noexcept {
+  if (dt != epoch_alphas_.dt) epoch_alphas_ = make_alphas(settings_.params, dt);
+  return epoch_alphas_;
 }
 
 double AhrsFilter::mag_alpha(double dt) noexcept {
