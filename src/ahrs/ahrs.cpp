@@ -179,9 +179,7 @@ void direct_update(Mat9& P, Vec9& dx, int j, double sign, double z, double R) no
   dx += k * (z - sign * dx(j));
   sub_outer<N>(P, k, h);
 }
-}  // namespace
 
-namespace {
 // A scalar measurement z = sign * delta_theta_j + H_b . delta_b_g + noise (variance R), sequential as
 // direct_update.
 template <int N>
