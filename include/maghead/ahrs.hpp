@@ -279,8 +279,7 @@ class AhrsFilter {
   void mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
-  // Low-pass coefficients 1 - exp(-dt / tau), recomputed only when dt changes (fixed-rate logs: never).
-
+  // Low-pass coefficients (Alphas), recomputed only when dt changes (fixed-rate logs: never).
   const Alphas& alphas(double dt) noexcept;
   const Alphas& epoch_alphas(double dt) noexcept;  // the same for the epoch's interval (the lag model's low-pass)
   double mag_alpha(double dt) noexcept;            // tau 1 s, for the magnetometer's own sampling interval
@@ -295,6 +294,7 @@ class AhrsFilter {
   double declination_ = 0.0;
   AhrsState state_;
   std::uint32_t sample_flags_ = 0;
+  bool acc_second_order_ = false;  // acc_lowpass_order 2 with acc_tau_s > 0 (else first order, or none at tau 0)
   // C_n_b of state_.q_n_b, computed once per attitude change (strapdown, correction) and shared by the
   // propagation, the accelerometer and the output.
   const Mat3& C_n_b() const noexcept;

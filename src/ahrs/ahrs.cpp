@@ -40,7 +40,7 @@ void AhrsFilter::correct(const Vec9& dx) noexcept {
   // The low-pass and its states turn with the estimate (one rotation matrix for the three vectors).
   const Mat3 R = dq.toRotationMatrix();
   state_.acc_lp_n = R * state_.acc_lp_n;
-  if (settings_.params.acc_lowpass_order == 2 && settings_.params.acc_tau_s > 0.0) {
+  if (acc_second_order_) {
     state_.acc_lp_s1_n = R * state_.acc_lp_s1_n;
     state_.acc_lp_s2_n = R * state_.acc_lp_s2_n;
   }
@@ -93,12 +93,9 @@ void AhrsFilter::flush_propagation_n() noexcept {
   // The accelerometer's low-pass on the integral of C_n_b (the measurement model's lag, acc_measurement_n), once
   // per epoch: A is smooth, and the filter's cutoff (0.075 Hz) is far below the epoch rate (50 Hz). lag_A grows
   // with time (|entries| <= t): its rounding stays below 1e-9 rad of tilt over 10^7 s.
-  {
-    const AhrsParams& p = settings_.params;
-    state_.lag_A += A;
-    lowpass_step(p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0, epoch_alphas(state_.prop_dt), state_.lag_A,
-                 state_.lag_lp, state_.lag_s1, state_.lag_s2);
-  }
+  state_.lag_A += A;
+  lowpass_step(acc_second_order_, epoch_alphas(state_.prop_dt), state_.lag_A, state_.lag_lp, state_.lag_s1,
+               state_.lag_s2);
   const double dt = state_.prop_dt;
   const double q_b = coeff_.q_bias * dt;
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
@@ -132,14 +129,13 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   state_.lin_acc_lp += al.acc * (lin - state_.lin_acc_lp);
   // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do); a sample
   // far from 1 g (free fall, impact) only skips the update.
-  const bool second = p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0;
-  if (second && !state_.acc_lp_primed) {
+  if (acc_second_order_ && !state_.acc_lp_primed) {
     // Primed at the first sample to the steady state of the initial value (lag_*: zero, their steady state).
     state_.acc_lp_s1_n = (1.0 - al.acc_b0) * state_.acc_lp_n;
     state_.acc_lp_s2_n = (al.acc_b0 - al.acc_a2) * state_.acc_lp_n;
     state_.acc_lp_primed = true;
   }
-  lowpass_step(second, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
+  lowpass_step(acc_second_order_, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
   if (std::abs(f_b.norm() - g) > p.acc_reject_rel * g) {
     sample_flags_ |= kAhrsAccRejected;
   } else {
@@ -168,22 +164,11 @@ void AhrsFilter::acc_measurement(double dt) noexcept {
 }
 
 namespace {
-// A direct measurement z = sign * x_j + noise (variance R) of error-state component j: the update of dx (the
-// corrections so far in this epoch, so that measurements are processed in sequence) and of P's leading N x N block.
+// A scalar measurement z = sign * x_j + H_b . delta_b_g + noise (variance R) of error-state component j (and the
+// bias): the update of dx (the corrections so far in this epoch, so that measurements are processed in sequence)
+// and of P's leading N x N block.
 template <int N>
-void direct_update(Mat9& P, Vec9& dx, int j, double sign, double z, double R) noexcept {
-  Vec9 h = Vec9::Zero(), k = Vec9::Zero();
-  h.head<N>() = sign * P.col(j).head<N>();
-  const double s = sign * h(j) + R;
-  k.head<N>() = h.head<N>() * (1.0 / s);  // one division
-  dx += k * (z - sign * dx(j));
-  sub_outer<N>(P, k, h);
-}
-
-// A scalar measurement z = sign * delta_theta_j + H_b . delta_b_g + noise (variance R), sequential as
-// direct_update.
-template <int N>
-void tilt_bias_update(Mat9& P, Vec9& dx, int j, double sign, const Vec3& Hb, double z, double R) noexcept {
+void scalar_update(Mat9& P, Vec9& dx, int j, double sign, const Vec3& Hb, double z, double R) noexcept {
   Vec9 h = Vec9::Zero(), k = Vec9::Zero();
   h.head<N>() = sign * P.col(j).head<N>() + P.block<N, 3>(0, 3) * Hb;
   const double s = sign * h(j) + Hb.dot(h.segment<3>(3)) + R;
@@ -203,8 +188,8 @@ void AhrsFilter::acc_measurement_n(const Vec3& u, double R) noexcept {
   // off and the tilt 1.2 deg; with it, 6e-5 rad/s and 0.17 deg.
   Vec9 dx = Vec9::Zero();
   const Mat3 D = state_.lag_A - state_.lag_lp;
-  tilt_bias_update<N>(state_.P, dx, 1, 1.0, D.row(1).transpose(), u.x(), R);
-  tilt_bias_update<N>(state_.P, dx, 0, -1.0, -D.row(0).transpose(), u.y(), R);
+  scalar_update<N>(state_.P, dx, 1, 1.0, D.row(1).transpose(), u.x(), R);
+  scalar_update<N>(state_.P, dx, 0, -1.0, -D.row(0).transpose(), u.y(), R);
   correct(dx);
 }
 
@@ -228,7 +213,7 @@ void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
   const double R = coeff_.q_theta_white / dt + 3e-8;
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
-  for (int i = 0; i < 3; ++i) direct_update<N>(state_.P, dx, 3 + i, 1.0, z(i), R);
+  for (int i = 0; i < 3; ++i) scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), R);
   correct(dx);
 }
 

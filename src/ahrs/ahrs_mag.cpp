@@ -113,7 +113,10 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       tan_dip_hi_ = hi >= kPi / 2 ? inf : std::tan(hi);
     }
     // |dip - dip_ref| > tol  <=>  V / H outside [tan(dip_ref - tol), tan(dip_ref + tol)]  (H >= 0).
-    const bool bad_dip = m_n.z() < Hh * tan_dip_lo_ || m_n.z() > Hh * tan_dip_hi_;
+    const auto dip_off = [&](const Vec3& v_n, double h) {
+      return v_n.z() < h * tan_dip_lo_ || v_n.z() > h * tan_dip_hi_;
+    };
+    const bool bad_dip = dip_off(m_n, Hh);
     if (bad_norm) flags |= kAhrsMagNorm;
     if (bad_dip) flags |= kAhrsMagDip;
     // A learned d_m that the field no longer supports: the corrected field is off the references while the
@@ -126,8 +129,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       if (bad_norm || bad_dip) {
         const Vec3 r_n = C_n_b * m_b;
         const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
-        raw_fits = std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && r_n.z() >= rh * tan_dip_lo_ &&
-                   r_n.z() <= rh * tan_dip_hi_;
+        raw_fits = std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && !dip_off(r_n, rh);
       }
       state_.iron_doubt_s = raw_fits ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
       if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {

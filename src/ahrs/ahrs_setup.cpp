@@ -137,6 +137,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   const double det = settings_.calibration.W.determinant();
   if (!(std::abs(det) > 1e-9)) throw InputError("AHRS calibration: soft-iron matrix W is singular");
 
+  acc_second_order_ = p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0;
   mag_matrix_ = settings_.axes.C_b_s * settings_.calibration.W.inverse();
   mag_offset_ = settings_.calibration.hard_iron_s;
   declination_ = settings_.declination_rad;
