@@ -34,12 +34,14 @@ struct ParamField {
   const char* name;
   double AhrsParams::*member;
 };
-constexpr std::array<ParamField, 34> kParams = {{
+constexpr std::array<ParamField, 37> kParams = {{
     {"gyro_noise_rad_s_sqrt_hz", &AhrsParams::gyro_noise_rad_s_sqrt_hz},
     {"gyro_bias_rw_rad_s2_sqrt_hz", &AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
     {"gyro_bias_sigma0_rad_s", &AhrsParams::gyro_bias_sigma0_rad_s},
     {"gyro_scale_sigma", &AhrsParams::gyro_scale_sigma},
     {"gyro_scale_tau_s", &AhrsParams::gyro_scale_tau_s},
+    {"gyro_heading_scale_sigma", &AhrsParams::gyro_heading_scale_sigma},
+    {"smooth_gyro_heading_scale_sigma", &AhrsParams::smooth_gyro_heading_scale_sigma},
     {"acc_tau_s", &AhrsParams::acc_tau_s},
     {"acc_sigma_rad", &AhrsParams::acc_sigma_rad},
     {"acc_lin_gain", &AhrsParams::acc_lin_gain},
@@ -64,6 +66,7 @@ constexpr std::array<ParamField, 34> kParams = {{
     {"rest_acc_m_s2", &AhrsParams::rest_acc_m_s2},
     {"rest_time_s", &AhrsParams::rest_time_s},
     {"rest_filter_tau_s", &AhrsParams::rest_filter_tau_s},
+    {"rest_confirm_s", &AhrsParams::rest_confirm_s},
     {"init_tilt_sigma_rad", &AhrsParams::init_tilt_sigma_rad},
     {"init_heading_sigma_rad", &AhrsParams::init_heading_sigma_rad},
     {"init_time_s", &AhrsParams::init_time_s},

@@ -235,6 +235,19 @@ def test_parameters():
         maghead.ahrs(gyr, acc, mag, t_s=t, acc_tau_s=-1.0)
 
 
+def test_every_library_parameter_is_a_keyword():
+    # The keywords are the fields of AhrsParams (include/maghead/ahrs.hpp), each by its C++ name.
+    import re
+    header = os.path.join(os.path.dirname(__file__), "..", "..", "include", "maghead", "ahrs.hpp")
+    with open(header) as f:
+        text = f.read()
+    body = text[text.index("struct AhrsParams {"):]
+    body = body[:body.index("\n};")]
+    fields = set(re.findall(r"^\s+(?:double|int) ([a-z0-9_]+) = ", body, flags=re.M))
+    assert "smooth_gyro_heading_scale_sigma" in fields and "acc_lowpass_order" in fields
+    assert fields == set(maghead.AHRS_PARAMS)
+
+
 def test_bad_input():
     gyr, acc, mag, t, yaw = turn(2.0)
     E = maghead.InputError

@@ -13,7 +13,8 @@
 // Modes: (none) the tables; --check: exit 1 when a figure leaves its regression bound (below), 77 without the
 // data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md); --vqf: the VQF peer beside
 // VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement; --trace K [STEP FROM],
-// --trace-backward, --trace-vqf: trial K's errors over time (filter, backward pass, VQF peer); --diag: flag shares;
+// --trace-smooth, --trace-backward, --trace-vqf: trial K's errors over time (filter, smoother, backward pass, VQF
+// peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --diag: flag shares;
 // --set name=value: a parameter changed (exploration only).
 #include <fmt/format.h>
 
@@ -221,6 +222,7 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"gyro_scale", &maghead::AhrsParams::gyro_scale_sigma},
       {"gyro_scale_tau", &maghead::AhrsParams::gyro_scale_tau_s},
       {"gyro_heading_scale", &maghead::AhrsParams::gyro_heading_scale_sigma},
+      {"smooth_heading_scale", &maghead::AhrsParams::smooth_gyro_heading_scale_sigma},
       {"acc_tau", &maghead::AhrsParams::acc_tau_s},
       {"acc_sigma", &maghead::AhrsParams::acc_sigma_rad},
       {"acc_lin_gain", &maghead::AhrsParams::acc_lin_gain},
@@ -270,6 +272,57 @@ static std::vector<maghead::AhrsOutput> run_vqf(const Trial& t, const maghead::M
 // the peer is faithful. VQF's 9D quaternion is sensor to ENU with magnetic north, BROAD's reference frame.
 // With check (--vqf-check, a CTest): exit 1 when a trial's figure differs from VQF 2.1.1's by more than 0.02 deg
 // (the figures are rounded to 0.01 deg: 0.005 deg, plus rounding-order differences of two implementations).
+// --gyro-scale: the gyro's rate-proportional error, measured against the optical reference. Over windows of T s
+// entirely in movement (reference valid at both ends), the gyro (bias: its mean over the first half's rest samples)
+// is integrated and compared with the reference's rotation over the window; the error rotation in NED, split into
+// its vertical (heading) and horizontal (tilt) parts. Its variance over the sum of tau_sf |w|^2 dt (tau_sf 1 s) is
+// k_sf^2 of the filter's random-walk model (docs/ahrs.md: gyro_heading_scale_sigma, gyro_scale_sigma).
+static int print_gyro_scale(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
+  for (const double T : {2.0, 5.0, 10.0}) {
+    double sum_h = 0.0, sum_t = 0.0, sum_w = 0.0;
+    std::size_t windows = 0;
+    for (const Trial& t : trials) {
+      const std::size_t n = t.samples.size();
+      Vec3 bias = Vec3::Zero();
+      std::size_t rest = 0;
+      for (std::size_t i = 0; i < n / 2; ++i)
+        if (!t.movement[i]) {
+          bias += C_b_s * t.samples[i].gyr_s;
+          ++rest;
+        }
+      if (rest) bias /= double(rest);
+      const double dt = t.samples.size() > 1 ? t.samples[1].dt_s : 0.0035;
+      const auto len = std::size_t(T / dt);
+      for (std::size_t s0 = 0; s0 + len < n; s0 += len) {
+        const std::size_t s1 = s0 + len;
+        if (std::isnan(t.ref[s0].w()) || std::isnan(t.ref[s1].w())) continue;
+        bool moving = true;
+        for (std::size_t i = s0; i <= s1 && moving; ++i) moving = t.movement[i] != 0;
+        if (!moving) continue;
+        Quat q = Quat::Identity();
+        double w2 = 0.0;
+        for (std::size_t i = s0 + 1; i <= s1; ++i) {
+          const Vec3 w = C_b_s * t.samples[i].gyr_s - bias;
+          const double h = t.samples[i].dt_s;
+          w2 += w.squaredNorm() * h;
+          const Vec3 v = w * h;
+          q = (q * Quat(Eigen::AngleAxisd(v.norm(), v.norm() > 0 ? Vec3(v.normalized()) : Vec3::UnitX()))).normalized();
+        }
+        const Quat e_n = t.ref[s0] * (t.ref[s0].conjugate() * t.ref[s1]) * q.conjugate() * t.ref[s0].conjugate();
+        const Eigen::AngleAxisd aa(e_n);
+        const Vec3 v = aa.angle() * aa.axis();
+        sum_h += v.z() * v.z();
+        sum_t += 0.5 * (v.x() * v.x() + v.y() * v.y());
+        sum_w += w2;  // tau_sf = 1 s
+        ++windows;
+      }
+    }
+    fmt::print("windows of {:4.1f} s: {:3d} windows, k_sf heading {:.4f}, tilt (per axis) {:.4f}\n", T, windows,
+               std::sqrt(sum_h / sum_w), std::sqrt(sum_t / sum_w));
+  }
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -327,33 +380,37 @@ int main(int argc, char** argv) {
     }
   const bool diag = mode == "--diag";
   if (mode == "--vqf" || mode == "--vqf-check") return print_vqf_peer(trials, axes.C_b_s, mode == "--vqf-check");
+  if (mode == "--gyro-scale") return print_gyro_scale(trials, axes.C_b_s);
 
   if (mode == "--loo") {
-    // Leave-one-out over a grid of three physical parameters: for each trial, the grid point with the lowest mean
+    // Leave-one-out over a grid of four physical parameters: for each trial, the grid point with the lowest mean
     // real-time heading RMSE over the other ten, scored on the held-out trial.
     const double acc_tau[] = {1.5, 3.0, 6.0};
     const double mag_sigma[] = {0.025, 0.05, 0.1};
     const double mag_corr[] = {0.3, 1.0, 3.0};
+    const double heading_scale[] = {0.0015, 0.0025, 0.0035};
     struct Point {
-      double a, s, c;
+      double a, s, c, k;
       std::array<double, kTrialCount> h;
     };
     std::vector<Point> grid;
     for (double a : acc_tau)
       for (double s : mag_sigma)
-        for (double c : mag_corr) {
-          Point p{a, s, c, {}};
-          auto st = settings;
-          st.params.acc_tau_s = a;
-          st.params.mag_heading_sigma_rad = s;
-          st.params.mag_corr_time_s = c;
-          for (std::size_t i = 0; i < kTrialCount; ++i)
-            p.h[i] = score(trials[i], run_ahrs(trials[i], st, false), false).heading_rmse_deg;
-          fmt::print("acc_tau {:.1f} s, mag_sigma {:.3f} rad, mag_corr {:.1f} s:", a, s, c);
-          for (double h : p.h) fmt::print(" {:.2f}", h);
-          fmt::print("\n");
-          grid.push_back(p);
-        }
+        for (double c : mag_corr)
+          for (double ks : heading_scale) {
+            Point p{a, s, c, ks, {}};
+            auto st = settings;
+            st.params.gyro_heading_scale_sigma = ks;
+            st.params.acc_tau_s = a;
+            st.params.mag_heading_sigma_rad = s;
+            st.params.mag_corr_time_s = c;
+            for (std::size_t i = 0; i < kTrialCount; ++i)
+              p.h[i] = score(trials[i], run_ahrs(trials[i], st, false), false).heading_rmse_deg;
+            fmt::print("acc_tau {:.1f} s, mag_sigma {:.3f} rad, mag_corr {:.1f} s, heading_scale {:.4f}:", a, s, c, ks);
+            for (double h : p.h) fmt::print(" {:.2f}", h);
+            fmt::print("\n");
+            grid.push_back(p);
+          }
     double loo_u = 0, loo_d = 0;
     for (std::size_t k = 0; k < kTrialCount; ++k) {
       const Point* best = nullptr;
@@ -368,8 +425,9 @@ int main(int argc, char** argv) {
         }
       }
       fmt::print(
-          "held out {}: best on the others acc_tau {:.1f} s, mag_sigma {:.3f}, mag_corr {:.1f} s -> {:.2f} deg\n",
-          trials[k].name, best->a, best->s, best->c, best->h[k]);
+          "held out {}: best on the others acc_tau {:.1f} s, mag_sigma {:.3f}, mag_corr {:.1f} s, heading_scale "
+          "{:.4f} -> {:.2f} deg\n",
+          trials[k].name, best->a, best->s, best->c, best->k, best->h[k]);
       (k < kUndisturbed ? loo_u : loo_d) += best->h[k];
     }
     fmt::print("leave-one-out heading RMSE mean: undisturbed {:.2f} deg, disturbed {:.2f} deg\n",
@@ -377,10 +435,11 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  if (mode == "--trace" || mode == "--trace-backward" || mode == "--trace-vqf") {
-    // --trace K [STEP FROM]: every 0.5 s of trial K (0-10): the filter, the backward pass or the VQF peer
+  if (mode == "--trace" || mode == "--trace-smooth" || mode == "--trace-backward" || mode == "--trace-vqf") {
+    // --trace K [STEP FROM]: every 0.5 s of trial K (0-10): the filter, the smoother, the backward pass or VQF
     const std::size_t k = std::stoul(argv[2]);
     const auto out = mode == "--trace"            ? run_ahrs(trials[k], settings, false)
+                     : mode == "--trace-smooth"   ? run_ahrs(trials[k], settings, true)
                      : mode == "--trace-backward" ? run_backward(trials[k], settings)
                                                   : run_vqf(trials[k], axes.C_b_s);
     const std::size_t step = argc > 3 ? std::stoul(argv[3]) : 143, from = argc > 4 ? std::stoul(argv[4]) : 0;
@@ -466,6 +525,11 @@ int main(int argc, char** argv) {
   bound(mean(f.rt, false, &Score::heading_rmse_deg) < 6.0, "real-time disturbed heading RMSE >= 6 deg");
   bound(mean(f.rt, true, &Score::incl_rmse_deg) < 1.5, "real-time undisturbed inclination RMSE >= 1.5 deg");
   bound(mean(f.sm, true, &Score::heading_rmse_deg) < 3.0, "smoothed undisturbed heading RMSE >= 3 deg");
+  bound(mean(f.sm, false, &Score::heading_rmse_deg) < 4.0, "smoothed disturbed heading RMSE >= 4 deg");
+  for (const bool u : {true, false})  // the smoother has every reading the filter had, and the later ones
+    bound(mean(f.sm, u, &Score::heading_rmse_deg) < mean(f.rt, u, &Score::heading_rmse_deg),
+          u ? "smoothed undisturbed heading not below the real-time one"
+            : "smoothed disturbed heading not below the real-time one");
   for (std::size_t i = 0; i < kTrialCount; ++i)
     bound(f.rt[i].heading_rmse_deg < 0.5 * f.compass[i].heading_rmse_deg,
           trials[i].name + ": AHRS heading not better than half the compass's");
