@@ -107,6 +107,8 @@ struct AhrsParams {
   double mag_iron_open_after_s = 1.0;   ///< a disturbance lasting this long opens d_m (shorter: only rejected), s
   double mag_bias_gain = 1.0;  ///< fraction of the Kalman gain of the heading update kept for the vertical bias
   double mag_lag_s = 0.02;     ///< timing mismatch magnetometer/gyro, s: adds rate * lag to the azimuth sigma
+  double mag_delay_s = 0.0;    ///< the magnetometer's latency behind the gyro, s: a reading is compared with the
+                               ///< attitude this long before it arrived (at most kAhrsAttitudeRing samples back)
   double mag_iron_observable_rel = 0.03;  ///< d_m counts as learned when its largest 1-sigma is below this, fraction
   double mag_reference_time_s = 2.0;      ///< learn F_ref and dip_ref over the first seconds (when not given), s
   // --- rest detection ---
@@ -149,6 +151,8 @@ struct AhrsSettings {
   AhrsReference reference;
 };
 
+/// Capacity of the attitude history for mag_delay_s (samples).
+inline constexpr int kAhrsAttitudeRing = 32;
 /// Capacity of the rest-confirmation ring (epochs); rest_confirm_s / update_interval_s is capped by it.
 inline constexpr int kAhrsRestRing = 64;
 
@@ -190,8 +194,12 @@ struct AhrsState {
   int rest_ring_head = 0, rest_ring_count = 0;
   Vec3 mag_pending = Vec3::Zero();        ///< the newest magnetometer sample (body axes, calibrated) not yet fused
   Quat mag_pending_q = Quat::Identity();  ///< the attitude when it arrived (it is fused against that attitude)
-  double mag_elapsed_s = 0.0;             ///< time since the last magnetometer sample that was fused
-  std::uint32_t mag_flags = 0;            ///< flags of the last magnetometer decision (held until the next sample)
+  /// The last attitudes after each sample's strapdown and the sample intervals (mag_delay_s > 0), newest at att_head.
+  std::array<Quat, kAhrsAttitudeRing> att_ring{};
+  std::array<double, kAhrsAttitudeRing> att_dt{};
+  int att_head = 0, att_count = 0;
+  double mag_elapsed_s = 0.0;   ///< time since the last magnetometer sample that was fused
+  std::uint32_t mag_flags = 0;  ///< flags of the last magnetometer decision (held until the next sample)
   double pending_norm = 0.0, pending_dip = 0.0;  ///< set_references() values waiting for the learned other one
   bool has_pending_norm = false, has_pending_dip = false;
   bool ref_known = false;
@@ -282,6 +290,7 @@ class AhrsFilter {
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void confirm_rest() noexcept;
   void mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept;
+  Quat delayed_attitude(double delay_s) const noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;
 
   // Low-pass coefficients (Alphas), recomputed only when dt changes (fixed-rate logs: never).

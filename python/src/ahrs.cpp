@@ -34,7 +34,7 @@ struct ParamField {
   const char* name;
   double AhrsParams::*member;
 };
-constexpr std::array<ParamField, 37> kParams = {{
+constexpr std::array<ParamField, 38> kParams = {{
     {"gyro_noise_rad_s_sqrt_hz", &AhrsParams::gyro_noise_rad_s_sqrt_hz},
     {"gyro_bias_rw_rad_s2_sqrt_hz", &AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
     {"gyro_bias_sigma0_rad_s", &AhrsParams::gyro_bias_sigma0_rad_s},
@@ -60,6 +60,7 @@ constexpr std::array<ParamField, 37> kParams = {{
     {"mag_iron_open_after_s", &AhrsParams::mag_iron_open_after_s},
     {"mag_bias_gain", &AhrsParams::mag_bias_gain},
     {"mag_lag_s", &AhrsParams::mag_lag_s},
+    {"mag_delay_s", &AhrsParams::mag_delay_s},
     {"mag_iron_observable_rel", &AhrsParams::mag_iron_observable_rel},
     {"mag_reference_time_s", &AhrsParams::mag_reference_time_s},
     {"rest_gyro_rad_s", &AhrsParams::rest_gyro_rad_s},

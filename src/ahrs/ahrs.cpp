@@ -234,6 +234,19 @@ void AhrsFilter::confirm_rest() noexcept {
   }
 }
 
+Quat AhrsFilter::delayed_attitude(double delay_s) const noexcept {
+  // The newest attitude at least delay_s - dt / 2 old (the nearest sample), or the oldest one kept.
+  int j = state_.att_head;
+  double age = 0.0;
+  for (int k = 1; k < state_.att_count; ++k) {
+    const double dt = state_.att_dt[j];
+    if (age + 0.5 * dt >= delay_s) break;
+    age += dt;
+    j = (j + kAhrsAttitudeRing - 1) % kAhrsAttitudeRing;
+  }
+  return state_.att_count > 0 ? state_.att_ring[j] : state_.q_n_b;
+}
+
 AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
   const AhrsParams& p = settings_.params;
   sample_flags_ = 0;
@@ -270,6 +283,12 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     for (int i = 0; i < 3; ++i) state_.P(i, i) += extra * extra;
   }
   strapdown(w_b, dt);
+  if (p.mag_delay_s > 0.0) {
+    state_.att_head = (state_.att_head + 1) % kAhrsAttitudeRing;
+    state_.att_ring[state_.att_head] = state_.q_n_b;
+    state_.att_dt[state_.att_head] = dt;
+    state_.att_count = std::min(state_.att_count + 1, kAhrsAttitudeRing);
+  }
   acc_prefilter(f_b, dt);
   // Rest detection on the low-passed deviations.
   {
@@ -290,7 +309,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
   state_.mag_elapsed_s += dt;
   if (mag_new) {
     state_.mag_pending = m_b;
-    state_.mag_pending_q = state_.q_n_b;
+    state_.mag_pending_q = p.mag_delay_s > 0.0 ? delayed_attitude(p.mag_delay_s) : state_.q_n_b;
     state_.has_mag_pending = true;
   }
   // Measurement updates once per epoch (update_interval_s): the low-passed gravity and the correlated

@@ -93,6 +93,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
   require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
   require_nonnegative(p.smooth_gyro_heading_scale_sigma, "smooth_gyro_heading_scale_sigma");
+  require_nonnegative(p.mag_delay_s, "mag_delay_s");
   require_nonnegative(p.acc_tau_s, "acc_tau_s");
   if (p.acc_lowpass_order != 1 && p.acc_lowpass_order != 2)
     throw InputError("AHRS parameter acc_lowpass_order: must be 1 or 2");

@@ -58,7 +58,12 @@ void smooth_ahrs(const AhrsSettings& given, std::span<const AhrsSample> in, std:
       cov[i] = {pack(P.topLeftCorner<3, 3>()), pack(P.block<3, 3>(3, 3))};
     }
   }
-  AhrsFilter b(settings);
+  // The backward filter cannot look back for the attitude a late reading belongs to (that attitude comes later in
+  // its time): it is handed each reading at the sample it was measured at, mag_delay_s before its arrival.
+  AhrsSettings back = settings;
+  back.params.mag_delay_s = 0.0;
+  AhrsFilter b(back);
+  std::size_t late = 0;  // the sample whose reading was measured at the current one: i + late
   // Backwards, sample i uses the last change at or before i: `active` counts the changes with index <= i.
   std::size_t active = 0;
   while (active < changes.size() && changes[active].index <= n - 1) ++active;
@@ -81,9 +86,21 @@ void smooth_ahrs(const AhrsSettings& given, std::span<const AhrsSample> in, std:
     } else {
       s.gyr_s = -in[i].gyr_s;
     }
+    if (settings.params.mag_delay_s > 0.0) {
+      // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample)
+      late = 0;
+      double age = 0.0;
+      while (i + late + 1 < n && age + 0.5 * in[i + late + 1].dt_s <= settings.params.mag_delay_s) {
+        age += in[i + late + 1].dt_s;
+        ++late;
+      }
+    }
+    const std::size_t im = i + late;  // the reading measured at sample i
+    s.mag_s = in[im].mag_s;
+    s.has_mag = in[im].has_mag;
     // A held magnetometer value (a slower magnetometer repeated in a faster stream) was measured when it first
     // appeared: going backwards it is fused there, not at the last repeat (a timing error of the whole hold).
-    if (s.has_mag && i > 0 && in[i - 1].has_mag && in[i - 1].mag_s == in[i].mag_s) s.has_mag = false;
+    if (s.has_mag && im > 0 && in[im - 1].has_mag && in[im - 1].mag_s == in[im].mag_s) s.has_mag = false;
     const AhrsOutput ob = b.update(s);
     const auto& Pb = b.get_state().P;
     const Mat3 Pf_tt = unpack(cov[i].P_tt), Pf_bb = unpack(cov[i].P_bb);

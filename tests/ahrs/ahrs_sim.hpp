@@ -25,6 +25,7 @@ struct SimConfig {
   std::function<Vec3(double)> lin_acc_n;                     // linear acceleration a_n(t), m/s^2 (none if empty)
   std::function<Vec3(double)> anomaly_n;                     // environmental m_A^n(t), uT
   std::function<Vec3(double)> iron_b;                        // body-fixed hard-iron change b_m(t), uT
+  double mag_delay_s = 0.0;  // the magnetometer's latency: the reading at t is the field at t - mag_delay_s
   std::uint64_t seed = 1;
 };
 
@@ -65,7 +66,9 @@ inline SimData simulate(const SimConfig& c, const std::function<Quat(double)>& a
     s.acc_s = C_b_n * (a_n - Vec3(0, 0, g)) + noise3(c.acc_noise);
     const Vec3 m_A = c.anomaly_n ? c.anomaly_n(t) : Vec3::Zero();
     const Vec3 b_m = c.iron_b ? c.iron_b(t) : Vec3::Zero();
-    s.mag_s = magnetometer_measurement(C_b_n, d.m_E_n, m_A, b_m, Mat3::Zero()) + noise3(c.mag_noise);
+    const Mat3 C_b_n_mag =
+        c.mag_delay_s > 0.0 ? Mat3(attitude(t - c.mag_delay_s).normalized().toRotationMatrix().transpose()) : C_b_n;
+    s.mag_s = magnetometer_measurement(C_b_n_mag, d.m_E_n, m_A, b_m, Mat3::Zero()) + noise3(c.mag_noise);
     d.samples.push_back(s);
     d.truth.push_back(q);
     q_prev = q;

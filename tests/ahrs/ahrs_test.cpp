@@ -427,6 +427,38 @@ TEST(Ahrs, SmootherIsAtLeastAsGoodAsTheFilterAndMoreCertain) {
   EXPECT_LT(heading_error_deg(sm.front().q_n_b, d.truth.front()), 1.0);
 }
 
+// A magnetometer 50 ms late (5 samples) in a 1.5 rad/s turn: its azimuth lags by w tau = 4.3 deg. With mag_delay_s
+// set, each reading is compared with the attitude it was measured at: the heading is as good as without latency
+// (the 0.5 deg of the other heading tests); without, it is biased toward the late azimuth. The smoother (its
+// backward pass is handed each reading where it was measured) likewise.
+TEST(Ahrs, MagnetometerLatencyIsCompensated) {
+  SimConfig c;
+  c.duration_s = 40.0;
+  c.mag_delay_s = 0.05;
+  const auto turn = [](double t) {
+    return quat_from_euler(0.2 * std::sin(0.5 * t), 0.15 * std::cos(0.4 * t), 1.5 * t);
+  };
+  const auto d = simulate(c, turn);
+  const std::size_t n = d.samples.size(), from = std::size_t(10.0 * c.rate_hz);
+  AhrsSettings late, known;
+  late.params.mag_lag_s = known.params.mag_lag_s = 0.0;  // no timing allowance in the variance either way
+  known.params.mag_delay_s = c.mag_delay_s;
+  const auto rms = [&](const std::vector<AhrsOutput>& o) {
+    double e2 = 0.0;
+    for (std::size_t i = from; i < n; ++i) e2 += std::pow(heading_error_deg(o[i].q_n_b, d.truth[i]), 2);
+    return std::sqrt(e2 / double(n - from));
+  };
+  constexpr double kHeadingTol_deg = 0.5;
+  const double rt_known = rms(run(known, d.samples)), rt_late = rms(run(late, d.samples));
+  EXPECT_LT(rt_known, kHeadingTol_deg);
+  EXPECT_GT(rt_late, 2.0 * rt_known);
+  std::vector<AhrsOutput> sk(n), sl(n);
+  smooth_ahrs(known, d.samples, sk);
+  smooth_ahrs(late, d.samples, sl);
+  EXPECT_LT(rms(sk), kHeadingTol_deg);
+  EXPECT_GT(rms(sl), 2.0 * rms(sk));
+}
+
 // The smoother's passes take the heading axis's scale noise from smooth_gyro_heading_scale_sigma: the real-time
 // value does not enter (bit-identical outputs), the smoother's own one does; a bad value of either is rejected.
 TEST(Ahrs, SmootherRunsWithItsOwnHeadingScaleNoise) {

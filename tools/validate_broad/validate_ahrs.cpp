@@ -14,7 +14,8 @@
 // data; --loo: leave-one-out over a small grid of physical parameters (docs/ahrs.md); --vqf: the VQF peer beside
 // VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement; --trace K [STEP FROM],
 // --trace-smooth, --trace-backward, --trace-vqf: trial K's errors over time (filter, smoother, backward pass, VQF
-// peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --diag: flag shares;
+// peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --mag-delay: the
+// magnetometer's latency (print_mag_delay); --diag: flag shares;
 // --set name=value: a parameter changed (exploration only).
 #include <fmt/format.h>
 
@@ -239,6 +240,8 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"iron_obs", &maghead::AhrsParams::mag_iron_observable_rel},
       {"iron_after", &maghead::AhrsParams::mag_iron_open_after_s},
       {"mag_lag", &maghead::AhrsParams::mag_lag_s},
+      {"mag_delay", &maghead::AhrsParams::mag_delay_s},
+      {"mag_delay", &maghead::AhrsParams::mag_delay_s},
       {"iron_rot", &maghead::AhrsParams::mag_iron_rotation_rad},
       {"mag_bias_gain", &maghead::AhrsParams::mag_bias_gain},
       {"rest_confirm", &maghead::AhrsParams::rest_confirm_s},
@@ -323,6 +326,46 @@ static int print_gyro_scale(const std::vector<Trial>& trials, const maghead::Mat
   return 0;
 }
 
+// --mag-delay: the magnetometer's latency behind the gyro. In a field fixed in NED the body-axes reading turns as
+// dm/dt = -w x m; over the movement samples of the undisturbed trials, the rate of the reading (a centred difference
+// over 2 x 8 samples: the stream holds values) is compared with -w(t - s dt) x m for shifts s of the gyro, and the
+// mean squared mismatch printed per shift: its minimum is the delay (docs/ahrs.md: mag_delay_s).
+static int print_mag_delay(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
+  constexpr int kHalf = 8, kMaxShift = 8;
+  std::array<double, 2 * kMaxShift + 1> total{};
+  for (std::size_t k = 0; k < kUndisturbed; ++k) {
+    const auto& in = trials[k].samples;
+    const std::size_t n = in.size();
+    std::array<double, 2 * kMaxShift + 1> sum{};
+    std::size_t count = 0;
+    for (std::size_t i = kHalf + kMaxShift; i + kHalf + kMaxShift < n; ++i) {
+      if (!trials[k].movement[i] || !in[i].has_mag || !in[i - kHalf].has_mag || !in[i + kHalf].has_mag) continue;
+      double span = 0.0;
+      for (std::size_t j = i - kHalf + 1; j <= i + kHalf; ++j) span += in[j].dt_s;
+      const Vec3 m = C_b_s * in[i].mag_s;
+      const Vec3 dm = C_b_s * (in[i + kHalf].mag_s - in[i - kHalf].mag_s) / span;
+      for (int s = -kMaxShift; s <= kMaxShift; ++s) {
+        const Vec3 w = C_b_s * in[std::size_t(std::ptrdiff_t(i) - s)].gyr_s;
+        sum[std::size_t(s + kMaxShift)] += (dm + w.cross(m)).squaredNorm();
+      }
+      ++count;
+    }
+    int best = 0;
+    for (int s = -kMaxShift; s <= kMaxShift; ++s) {
+      const std::size_t j = std::size_t(s + kMaxShift);
+      total[j] += sum[j] / double(count);
+      if (sum[j] < sum[std::size_t(best + kMaxShift)]) best = s;
+    }
+    fmt::print("{}: the gyro {} samples ({:.1f} ms) earlier fits best\n", trials[k].name, best,
+               1e3 * best * in[1].dt_s);
+  }
+  fmt::print("mean squared mismatch (uT/s)^2 by gyro shift (samples), undisturbed trials:");
+  for (int s = -kMaxShift; s <= kMaxShift; ++s)
+    fmt::print(" {}:{:.0f}", s, total[std::size_t(s + kMaxShift)] / double(kUndisturbed));
+  fmt::print("\n");
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -381,6 +424,7 @@ int main(int argc, char** argv) {
   const bool diag = mode == "--diag";
   if (mode == "--vqf" || mode == "--vqf-check") return print_vqf_peer(trials, axes.C_b_s, mode == "--vqf-check");
   if (mode == "--gyro-scale") return print_gyro_scale(trials, axes.C_b_s);
+  if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of four physical parameters: for each trial, the grid point with the lowest mean
