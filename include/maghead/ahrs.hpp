@@ -32,6 +32,7 @@
 #include <limits>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "maghead/axes.hpp"
@@ -126,6 +127,17 @@ struct AhrsParams {
   double update_interval_s = 0.02;       ///< measurement epoch: accelerometer, rest and magnetometer updates at most
                                          ///< this often (every sample with 0); the strapdown runs every sample
 };
+
+/// A tunable parameter by its C++ name (docs/ahrs.md, Parameters; the CLI's --param, Python's keywords).
+struct AhrsParamField {
+  const char* name;
+  double AhrsParams::*member;
+};
+/// Every double field of AhrsParams (acc_lowpass_order, the one integer, is set by set_ahrs_param only).
+std::span<const AhrsParamField> ahrs_param_fields() noexcept;
+/// Sets the parameter `name`: a double field, or acc_lowpass_order (1 or 2). Throws InputError naming it when the
+/// name is unknown or the order is not 1 or 2; every value's range is checked by AhrsFilter's constructor.
+void set_ahrs_param(AhrsParams& params, std::string_view name, double value);
 
 /// Constants derived once from the params (and the reference field when known).
 struct AhrsCoefficients {

@@ -151,6 +151,65 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   reset();
 }
 
+namespace {
+constexpr AhrsParamField kParamFields[] = {
+    {"gyro_noise_rad_s_sqrt_hz", &AhrsParams::gyro_noise_rad_s_sqrt_hz},
+    {"gyro_bias_rw_rad_s2_sqrt_hz", &AhrsParams::gyro_bias_rw_rad_s2_sqrt_hz},
+    {"gyro_bias_sigma0_rad_s", &AhrsParams::gyro_bias_sigma0_rad_s},
+    {"gyro_scale_sigma", &AhrsParams::gyro_scale_sigma},
+    {"gyro_scale_tau_s", &AhrsParams::gyro_scale_tau_s},
+    {"gyro_heading_scale_sigma", &AhrsParams::gyro_heading_scale_sigma},
+    {"smooth_gyro_heading_scale_sigma", &AhrsParams::smooth_gyro_heading_scale_sigma},
+    {"acc_tau_s", &AhrsParams::acc_tau_s},
+    {"acc_sigma_rad", &AhrsParams::acc_sigma_rad},
+    {"acc_lin_gain", &AhrsParams::acc_lin_gain},
+    {"acc_rate_gain_s", &AhrsParams::acc_rate_gain_s},
+    {"acc_reject_rel", &AhrsParams::acc_reject_rel},
+    {"gravity_m_s2", &AhrsParams::gravity_m_s2},
+    {"mag_heading_sigma_rad", &AhrsParams::mag_heading_sigma_rad},
+    {"mag_corr_time_s", &AhrsParams::mag_corr_time_s},
+    {"mag_vector_sigma_rel", &AhrsParams::mag_vector_sigma_rel},
+    {"mag_norm_tol", &AhrsParams::mag_norm_tol},
+    {"mag_dip_tol_rad", &AhrsParams::mag_dip_tol_rad},
+    {"mag_new_field_s", &AhrsParams::mag_new_field_s},
+    {"mag_iron_rw_rel", &AhrsParams::mag_iron_rw_rel},
+    {"mag_iron_open_rel", &AhrsParams::mag_iron_open_rel},
+    {"mag_iron_rotation_rad", &AhrsParams::mag_iron_rotation_rad},
+    {"mag_iron_open_after_s", &AhrsParams::mag_iron_open_after_s},
+    {"mag_bias_gain", &AhrsParams::mag_bias_gain},
+    {"mag_lag_s", &AhrsParams::mag_lag_s},
+    {"mag_delay_s", &AhrsParams::mag_delay_s},
+    {"mag_iron_observable_rel", &AhrsParams::mag_iron_observable_rel},
+    {"mag_reference_time_s", &AhrsParams::mag_reference_time_s},
+    {"rest_gyro_rad_s", &AhrsParams::rest_gyro_rad_s},
+    {"rest_acc_m_s2", &AhrsParams::rest_acc_m_s2},
+    {"rest_time_s", &AhrsParams::rest_time_s},
+    {"rest_filter_tau_s", &AhrsParams::rest_filter_tau_s},
+    {"rest_confirm_s", &AhrsParams::rest_confirm_s},
+    {"init_tilt_sigma_rad", &AhrsParams::init_tilt_sigma_rad},
+    {"init_heading_sigma_rad", &AhrsParams::init_heading_sigma_rad},
+    {"init_time_s", &AhrsParams::init_time_s},
+    {"max_dt_s", &AhrsParams::max_dt_s},
+    {"update_interval_s", &AhrsParams::update_interval_s},
+};
+}  // namespace
+
+std::span<const AhrsParamField> ahrs_param_fields() noexcept { return kParamFields; }
+
+void set_ahrs_param(AhrsParams& params, std::string_view name, double value) {
+  if (name == "acc_lowpass_order") {
+    if (value != 1.0 && value != 2.0) throw InputError("AHRS parameter acc_lowpass_order: must be 1 or 2");
+    params.acc_lowpass_order = int(value);
+    return;
+  }
+  for (const AhrsParamField& f : kParamFields)
+    if (name == f.name) {
+      params.*(f.member) = value;
+      return;
+    }
+  throw InputError("unknown AHRS parameter '" + std::string(name) + "' (docs/ahrs.md, Parameters)");
+}
+
 void AhrsFilter::reset() noexcept {
   state_ = AhrsState{};
   C_valid_ = false;

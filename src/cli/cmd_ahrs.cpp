@@ -25,6 +25,7 @@
 #include "maghead/ahrs.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
+#include "maghead/csv.hpp"
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
 #include "maghead/reference_policy.hpp"
@@ -39,6 +40,7 @@ namespace {
 struct AhrsOptions {
   std::string input, output, calibration, columns, model{geomag::kDefaultModel}, date;
   std::string sensor_axes = "x,y,z", gyro_unit = "rad/s";
+  std::vector<std::string> params;  // --param NAME=VALUE
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0, rate_hz = 0.0;
   double field_norm = 0.0, dip_deg = 0.0;
   bool smooth = false, json_summary = false, extrapolate = false;
@@ -121,6 +123,19 @@ class AhrsRun {
 
 AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCalibration& calibration) {
   AhrsSettings s;
+  for (const std::string& kv : o_.params) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) throw InputError("--param '" + kv + "': use NAME=VALUE");
+    const std::string name = kv.substr(0, eq);
+    double v = 0.0;
+    const NumberStatus st = parse_number(std::string_view(kv).substr(eq + 1), v);
+    if (st != NumberStatus::ok) throw InputError("--param " + name + ": " + describe(st));
+    try {
+      set_ahrs_param(s.params, name, v);
+    } catch (const InputError& e) {
+      throw InputError(std::string("--param: ") + e.what());
+    }
+  }
   s.axes = parse_sensor_axes(o_.sensor_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
@@ -337,6 +352,8 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   o->rate_opt = c->add_option("--rate-hz", o->rate_hz, "Sample rate when there is no t_s column, Hz");
   c->add_flag("--smooth", o->smooth, "Offline: forward filter and backward pass over the whole recording");
   c->add_flag("--json-summary", o->json_summary, "Print a JSON summary instead of the rows (unless --output)");
+  c->add_option("--param", o->params,
+                "NAME=VALUE, repeatable: an AHRS parameter by its name in docs/ahrs.md (e.g. mag_delay_s=0.0105)");
   c->add_option("--max-messages", o->max_messages, "Bad rows reported individually (default 20)");
   c->add_option("--threads", o->threads, "1: read and compute in turn; 2 (default): reading on its own thread");
   c->callback([o, &ctx] { ctx.exit_code = AhrsRun(*o, ctx).run(); });

@@ -106,6 +106,32 @@ TEST(CliAhrs, SmoothWritesEveryRowWithTheSameColumns) {
   EXPECT_EQ(r.out.find("nan"), std::string::npos);
 }
 
+// --param NAME=VALUE sets a filter parameter by its library name; a bad one is exit 2 naming it, before any row.
+TEST(CliAhrs, ParamSetsAFilterParameterByName) {
+  const auto d = turning(5.0);
+  TempFile in(make_csv(d), "log.csv");
+  const auto base = run_cli({"ahrs", "--input", in.path()});
+  const auto less =
+      run_cli({"ahrs", "--input", in.path(), "--param", "mag_heading_sigma_rad=0.5", "--param", "acc_lowpass_order=1"});
+  ASSERT_EQ(base.code, 0) << base.err;
+  ASSERT_EQ(less.code, 0) << less.err;
+  constexpr std::size_t kHeadingSigma = 7;  // t_s, note, roll, pitch, magnetic, true heading, declination, sigma
+  EXPECT_GT(std::stod(split(lines(less.out).back())[kHeadingSigma]),
+            std::stod(split(lines(base.out).back())[kHeadingSigma]));  // the magnetometer trusted less
+  const std::pair<const char*, const char*> bad[] = {{"nosuch=1", "unknown AHRS parameter 'nosuch'"},
+                                                     {"mag_delay_s", "NAME=VALUE"},
+                                                     {"mag_delay_s=abc", "--param mag_delay_s"},
+                                                     {"mag_delay_s=nan", "--param mag_delay_s"},
+                                                     {"mag_delay_s=-1", "mag_delay_s"},
+                                                     {"acc_lowpass_order=3", "acc_lowpass_order"}};
+  for (const auto& [arg, message] : bad) {
+    const auto r = run_cli({"ahrs", "--input", in.path(), "--param", arg});
+    EXPECT_EQ(r.code, 2) << arg;
+    EXPECT_NE(r.err.find(message), std::string::npos) << arg << ": " << r.err;
+    EXPECT_EQ(r.out, "") << arg;
+  }
+}
+
 TEST(CliAhrs, MissingColumnIsAnError) {
   TempFile in("t_s,gx,gy,ax,ay,az\n0,0,0,0,0,9.8\n", "log.csv");
   const auto r = run_cli({"ahrs", "--input", in.path()});
