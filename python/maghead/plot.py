@@ -245,6 +245,15 @@ def _heading_columns(result, what, required):
     return result
 
 
+def _break_wraps(h):
+    """A heading series (deg) with NaN where it wraps through 0/360, so that no line is drawn across the plot."""
+    h = np.array(h, float)
+    jump = np.zeros(len(h), bool)
+    jump[1:] = np.abs(np.diff(h)) > 180.0
+    h[jump] = np.nan
+    return h
+
+
 def _wrap180(x):
     return (np.asarray(x) + 180.0) % 360.0 - 180.0
 
@@ -318,7 +327,7 @@ def heading(result, *, t_s=None, reference_heading_deg=None, field_norm_ref=None
     ax.set_ylabel("dip (deg, + down)")
     ax.set_xlabel(time_label)
     ax.grid(alpha=0.3)
-    note = f"decimated for display: every {step}th of {n} samples shown" if step > 1 else f"{n} samples"
+    note = f"decimated for display: 1 in {step} of {n} samples shown" if step > 1 else f"{n} samples"
     fig.suptitle(f"{title} ({note})", fontsize=11)
     return fig
 
@@ -327,25 +336,48 @@ def ahrs(result, *, t_s=None, reference=None, title="AHRS") -> Figure:
     """Roll, pitch and heading with their 2-sigma bands (inclination_sigma_deg for roll and pitch,
     heading_sigma_deg for heading), the rejection flags and the gyro bias, from the CSV (or dict) of the AHRS CLI
     columns (roll_deg, pitch_deg, true_heading_deg, heading_sigma_deg, inclination_sigma_deg, gyro_bias_*_rad_s,
-    flags). reference: optional dict of roll_deg / pitch_deg / true_heading_deg arrays drawn in black."""
+    flags). reference: optional dict of roll_deg / pitch_deg / true_heading_deg arrays drawn in black; with a
+    reference heading, a panel of the heading error against its 1- and 2-sigma bands (how far the sigma is to be
+    trusted: the error should stay inside the 2-sigma band about 95 % of the time), with the RMSE and the share
+    within 2 sigma (NaN reference samples left out)."""
     c = _heading_columns(result, "ahrs", ("roll_deg", "pitch_deg", "true_heading_deg", "flags"))
     n = len(c["true_heading_deg"])
     t = np.asarray(t_s if t_s is not None else c.get("t_s", np.arange(n)), float)
     step = _decimate(n)
     sl = slice(None, None, step)
     td = t[sl]
-    fig = _figure((12, 11))
-    axs = fig.subplots(5, 1, sharex=True, height_ratios=[1, 1, 1.3, 0.8, 1])
+    error_panel = reference is not None and "true_heading_deg" in reference
+    fig = _figure((12, 13 if error_panel else 11))
+    ratios = [1, 1, 1.3] + ([1.1] if error_panel else []) + [0.8, 1]
+    axs = list(fig.subplots(len(ratios), 1, sharex=True, height_ratios=ratios))
+    if error_panel:
+        ax = axs.pop(3)
+        err = _wrap180(np.asarray(c["true_heading_deg"], float) - np.asarray(reference["true_heading_deg"], float))
+        ok = np.isfinite(err)
+        sig = np.asarray(c["heading_sigma_deg"], float) if "heading_sigma_deg" in c else np.full(n, np.nan)
+        for k, alpha in ((2, 0.15), (1, 0.25)):
+            ax.fill_between(td, -k * sig[sl], k * sig[sl], color="tab:orange", alpha=alpha, linewidth=0,
+                            label=f"{k} sigma")
+        ax.plot(td, err[sl], "-", lw=0.7, color="black", label="error")
+        if ok.any():
+            rmse = float(np.sqrt(np.mean(err[ok] ** 2)))
+            within = float(np.mean(np.abs(err[ok]) <= 2 * sig[ok])) if np.isfinite(sig[ok]).all() else np.nan
+            ax.set_title(f"heading error: RMSE {rmse:.2f} deg, {100 * within:.0f} % within 2 sigma", fontsize=9)
+        ax.set_ylabel("heading error (deg)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
     for ax, key, sig, label in ((axs[0], "roll_deg", "inclination_sigma_deg", "roll (deg)"),
                                 (axs[1], "pitch_deg", "inclination_sigma_deg", "pitch (deg)"),
                                 (axs[2], "true_heading_deg", "heading_sigma_deg", "true heading (deg)")):
         y = np.asarray(c[key], float)[sl]
-        ax.plot(td, y, "-", lw=0.8, color="tab:blue", label=key)
+        ax.plot(td, _break_wraps(y) if key == "true_heading_deg" else y, "-", lw=0.8, color="tab:blue", label=key)
         if sig in c:
             s2 = 2 * np.asarray(c[sig], float)[sl]
             ax.fill_between(td, y - s2, y + s2, color="tab:blue", alpha=0.2, linewidth=0, label="2 sigma")
         if reference is not None and key in reference:
-            ax.plot(td, np.asarray(reference[key], float)[sl], "-", lw=0.6, color="black", label="reference")
+            r = np.asarray(reference[key], float)[sl]
+            ax.plot(td, _break_wraps(r) if key == "true_heading_deg" else r, "-", lw=0.6, color="black",
+                    label="reference")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
@@ -376,7 +408,7 @@ def ahrs(result, *, t_s=None, reference=None, title="AHRS") -> Figure:
     ax.grid(alpha=0.3)
     if ax.lines:
         ax.legend(loc="upper right", fontsize=8)
-    note = f"decimated for display: every {step}th of {n} samples shown" if step > 1 else f"{n} samples"
+    note = f"decimated for display: 1 in {step} of {n} samples shown" if step > 1 else f"{n} samples"
     fig.suptitle(f"{title} ({note})", fontsize=11)
     return fig
 

@@ -125,6 +125,12 @@ def test_ahrs_columns(tmp_path):
             f.write(",".join(f"{cols[k][i]:.6f}" for k in cols) + f",{flags[i]}\n")
     fig = mp.ahrs(tmp_path / "a.csv")
     render(fig, tmp_path, "ahrs", ["roll (deg)", "(deg/s, body)", "mag_rejected"])
+    # Against a reference 1 deg off the estimate (sigma 1.5): an error panel, RMSE 1 deg, all within 2 sigma.
+    ref = {"true_heading_deg": (cols["true_heading_deg"] - 1.0) % 360}
+    ref["true_heading_deg"][:10] = np.nan  # lost reference samples are left out
+    fig = mp.ahrs(tmp_path / "a.csv", reference=ref)
+    assert len(fig.axes) == 6
+    render(fig, tmp_path, "ahrs_error", ["heading error (deg)", "RMSE 1.00 deg, 100 % within 2 sigma"])
 
 
 def test_field_map(tmp_path):

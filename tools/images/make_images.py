@@ -4,6 +4,8 @@
   calibration_fusion.png     the x-io Fusion log (../shared/data/fusion_sensor_data.csv): its ellipsoid fit is
                              refused, the sphere the data support is drawn
   heading_broad_magnet.png   BROAD trial 30 (a magnet near the course) with its flags and the optical reference
+  ahrs_broad_magnet.png      BROAD trial 36 (a magnet attached to the board from ~40 s to ~100 s) through the
+                             AHRS in real time, its heading error against the optical reference and its sigma
   declination_map.png        WMM2025 declination, 2026.0, with Berlin marked
   budget_example_6_1.png     the error budget of Groves Example 6.1 with its Monte Carlo
   deviation_example_6_1.png  Example 6.1's yaw sweep and the fitted deviation curve
@@ -74,6 +76,33 @@ def broad():
          "heading_broad_magnet.png")
 
 
+def broad_ahrs():
+    path = os.path.join(SHARED, "data", "broad", "36_disturbed_attached_magnet_5cm.csv")
+    if not os.path.exists(path):
+        print(f"skipped ahrs_broad_magnet.png: {path} not found")
+        return
+    cols = ("t_s", "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2",
+            "mag_x_uT", "mag_y_uT", "mag_z_uT", "opt_qw", "opt_qx", "opt_qy", "opt_qz")
+    c = mp.read_csv(path, required=cols)
+    def triple(name, unit):
+        return np.column_stack([c[f"{name}_{axis}_{unit}"] for axis in "xyz"])
+
+    a = maghead.ahrs(triple("gyr", "rad_s"), triple("acc", "m_s2"), triple("mag", "uT"), t_s=c["t_s"],
+                     sensor_axes="x,-y,-z")
+    # The reference (sensor to ENU, magnetic north: no declination) as body FRD (sensor x,-y,-z) to NED angles.
+    w, x, y, z = (c[k] for k in ("opt_qw", "opt_qx", "opt_qy", "opt_qz"))
+    R = np.empty((len(w), 3, 3))  # R_enu_s
+    R[:, 0] = np.column_stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)])
+    R[:, 1] = np.column_stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)])
+    R[:, 2] = np.column_stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+    C = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]]) @ R @ np.diag([1.0, -1.0, -1.0])  # C_n_b
+    ref = {"roll_deg": np.degrees(np.arctan2(C[:, 2, 1], C[:, 2, 2])),
+           "pitch_deg": np.degrees(-np.arcsin(np.clip(C[:, 2, 0], -1, 1))),
+           "true_heading_deg": np.degrees(np.arctan2(C[:, 1, 0], C[:, 0, 0])) % 360}
+    save(mp.ahrs(a, t_s=c["t_s"], reference=ref, title="BROAD trial 36 (magnet attached ~40-100 s), real time"),
+         "ahrs_broad_magnet.png")
+
+
 def examples():
     save(mp.field_map("D", date=2026.0, point=(52.51, 13.32)), "declination_map.png")
     s = os.path.join(ROOT, "examples", "scenarios", "budget_example_6_1.json")
@@ -86,4 +115,5 @@ if __name__ == "__main__":
     os.makedirs(OUT, exist_ok=True)
     fusion()
     broad()
+    broad_ahrs()
     examples()
