@@ -2,6 +2,7 @@
 // a covariance-weighted combination of the two attitude and bias estimates at each sample.
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include "ahrs_internal.hpp"
@@ -87,11 +88,14 @@ void smooth_ahrs(const AhrsSettings& given, std::span<const AhrsSample> in, std:
       s.gyr_s = -in[i].gyr_s;
     }
     if (settings.params.mag_delay_s > 0.0) {
-      // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample)
+      // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample),
+      // over valid intervals and within the forward filter's attitude history (kAhrsAttitudeRing)
       late = 0;
       double age = 0.0;
-      while (i + late + 1 < n && age + 0.5 * in[i + late + 1].dt_s <= settings.params.mag_delay_s) {
-        age += in[i + late + 1].dt_s;
+      while (i + late + 1 < n && late + 1 < std::size_t(kAhrsAttitudeRing)) {
+        const double dt = in[i + late + 1].dt_s;
+        if (!(dt > 0.0) || !std::isfinite(dt) || age + 0.5 * dt > settings.params.mag_delay_s) break;
+        age += dt;
         ++late;
       }
     }
