@@ -16,7 +16,7 @@
 // --trace-smooth, --trace-backward, --trace-vqf: trial K's errors over time (filter, smoother, backward pass, VQF
 // peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --mag-delay: the
 // magnetometer's latency (print_mag_delay); --diag: flag shares;
-// --set name=value: a parameter changed (exploration only).
+// --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -31,6 +31,7 @@
 #include "maghead/ahrs.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
+#include "maghead/error.hpp"
 #include "maghead/orientation_error.hpp"
 #include "maghead/pipeline.hpp"
 #include "vqf_peer.hpp"
@@ -254,7 +255,12 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       p.*e.m = v;
       return true;
     }
-  return false;
+  try {  // a library name (docs/ahrs.md, Parameters), as the CLI's --param
+    maghead::set_ahrs_param(p, k, v);
+    return true;
+  } catch (const maghead::InputError&) {
+    return false;
+  }
 }
 
 // The VQF peer on a trial: its 9D quaternion (sensor to ENU, magnetic north) as q_n_b.
