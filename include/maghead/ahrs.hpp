@@ -76,12 +76,9 @@ struct AhrsParams {
   double gyro_bias_sigma0_rad_s = 0.01;         ///< initial bias 1-sigma (0.57 deg/s, MEMS turn-on bias)
   double gyro_scale_sigma = 0.005;              ///< k_sf: relative scale-factor/misalignment error (0.5 %)
   double gyro_scale_tau_s = 1.0;                ///< tau_sf: correlation time of that error's effect, s
-  double gyro_heading_scale_sigma = 0.0035;     ///< k_sf for the heading (vertical) axis (docs/ahrs.md)
-  double smooth_gyro_heading_scale_sigma = 0.0015;  ///< the same in the smoother's two passes (smooth_ahrs): the
-                                                    ///< gyro's own error (BROAD: gyro against the optical
-                                                    ///< reference over 2-10 s of motion, 0.0013-0.0015); the
-                                                    ///< real-time value keeps a margin for disturbances the
-                                                    ///< causal filter cannot yet see (docs/ahrs.md)
+  double gyro_heading_scale_sigma = 0.0015;     ///< k_sf for the heading (vertical) axis: the gyro's own error
+                                                ///< (BROAD: gyro against the optical reference over 2-10 s of
+                                                ///< motion, 0.0013-0.0015; docs/ahrs.md)
   // --- accelerometer ---
   double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
   int acc_lowpass_order = 2;      ///< 2: second-order Butterworth (as VQF's), cutoff f_c = sqrt(2) / (2 pi acc_tau_s)
@@ -330,7 +327,7 @@ class AhrsFilter {
 
 /// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording
 /// (gyro negated), and the two estimates combined sample by sample by their covariances (a two-filter smoother on
-/// the attitude and bias). Both passes run with gyro_heading_scale_sigma = smooth_gyro_heading_scale_sigma. out must
+/// the attitude and bias). out must
 /// have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats per sample. Flags: the forward
 /// filter's.
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);

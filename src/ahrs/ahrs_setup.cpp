@@ -92,7 +92,6 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.gyro_scale_sigma, "gyro_scale_sigma");
   require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
   require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
-  require_nonnegative(p.smooth_gyro_heading_scale_sigma, "smooth_gyro_heading_scale_sigma");
   require_nonnegative(p.mag_delay_s, "mag_delay_s");
   require_nonnegative(p.acc_tau_s, "acc_tau_s");
   if (p.acc_lowpass_order != 1 && p.acc_lowpass_order != 2)
@@ -159,7 +158,6 @@ constexpr AhrsParamField kParamFields[] = {
     {"gyro_scale_sigma", &AhrsParams::gyro_scale_sigma},
     {"gyro_scale_tau_s", &AhrsParams::gyro_scale_tau_s},
     {"gyro_heading_scale_sigma", &AhrsParams::gyro_heading_scale_sigma},
-    {"smooth_gyro_heading_scale_sigma", &AhrsParams::smooth_gyro_heading_scale_sigma},
     {"acc_tau_s", &AhrsParams::acc_tau_s},
     {"acc_sigma_rad", &AhrsParams::acc_sigma_rad},
     {"acc_lin_gain", &AhrsParams::acc_lin_gain},

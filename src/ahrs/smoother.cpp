@@ -32,14 +32,8 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
   smooth_ahrs(settings, in, out, {});
 }
 
-void smooth_ahrs(const AhrsSettings& given, std::span<const AhrsSample> in, std::span<AhrsOutput> out,
+void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out,
                  std::span<const AhrsReferenceChange> changes) {
-  // The heading's rate-proportional noise of the passes: the gyro's own scale error. The real-time filter's larger
-  // value lets readings after an undetected disturbance pull its heading back sooner; here each pass is combined
-  // with the other, which has seen those readings.
-  const AhrsFilter validated(given);  // throws InputError naming a bad parameter, the real-time one included
-  AhrsSettings settings = given;
-  settings.params.gyro_heading_scale_sigma = given.params.smooth_gyro_heading_scale_sigma;
   for (std::size_t k = 1; k < changes.size(); ++k)
     if (changes[k].index < changes[k - 1].index) throw InputError("smooth_ahrs: reference changes not sorted by index");
   const std::size_t n = std::min(in.size(), out.size());

@@ -459,35 +459,6 @@ TEST(Ahrs, MagnetometerLatencyIsCompensated) {
   EXPECT_GT(rms(sl), 2.0 * rms(sk));
 }
 
-// The smoother's passes take the heading axis's scale noise from smooth_gyro_heading_scale_sigma: the real-time
-// value does not enter (bit-identical outputs), the smoother's own one does; a bad value of either is rejected.
-TEST(Ahrs, SmootherRunsWithItsOwnHeadingScaleNoise) {
-  SimConfig c;
-  c.duration_s = 20.0;
-  const auto d = simulate(c, coning);
-  const std::size_t n = d.samples.size();
-  AhrsSettings a, b, other;
-  b.params.gyro_heading_scale_sigma = 3.0 * a.params.gyro_heading_scale_sigma;
-  other.params.smooth_gyro_heading_scale_sigma = a.params.gyro_heading_scale_sigma;
-  std::vector<AhrsOutput> sa(n), sb(n), so(n);
-  smooth_ahrs(a, d.samples, sa);
-  smooth_ahrs(b, d.samples, sb);
-  smooth_ahrs(other, d.samples, so);
-  bool differs = false;
-  for (std::size_t i = 0; i < n; ++i) {
-    ASSERT_EQ(sa[i].q_n_b.coeffs(), sb[i].q_n_b.coeffs()) << i;
-    ASSERT_EQ(sa[i].heading_sigma_rad, sb[i].heading_sigma_rad) << i;
-    differs = differs || sa[i].heading_sigma_rad != so[i].heading_sigma_rad;
-  }
-  EXPECT_TRUE(differs);
-  AhrsSettings bad;
-  bad.params.smooth_gyro_heading_scale_sigma = -1.0;
-  EXPECT_THROW(smooth_ahrs(bad, d.samples, sa), InputError);
-  bad = AhrsSettings{};
-  bad.params.gyro_heading_scale_sigma = -1.0;
-  EXPECT_THROW(smooth_ahrs(bad, d.samples, sa), InputError);
-}
-
 // References changing along the recording (a route): both passes use the declination valid at each sample. The
 // data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
 // must be the simulated one turned by 5 deg, and before it the simulated one.

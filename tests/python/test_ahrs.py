@@ -244,7 +244,7 @@ def test_every_library_parameter_is_a_keyword():
     body = text[text.index("struct AhrsParams {"):]
     body = body[:body.index("\n};")]
     fields = set(re.findall(r"^\s+(?:double|int) ([a-z0-9_]+) = ", body, flags=re.M))
-    assert "smooth_gyro_heading_scale_sigma" in fields and "acc_lowpass_order" in fields
+    assert "mag_delay_s" in fields and "acc_lowpass_order" in fields
     assert fields == set(maghead.AHRS_PARAMS)
 
 

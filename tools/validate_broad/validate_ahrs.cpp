@@ -224,7 +224,6 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"gyro_scale", &maghead::AhrsParams::gyro_scale_sigma},
       {"gyro_scale_tau", &maghead::AhrsParams::gyro_scale_tau_s},
       {"gyro_heading_scale", &maghead::AhrsParams::gyro_heading_scale_sigma},
-      {"smooth_heading_scale", &maghead::AhrsParams::smooth_gyro_heading_scale_sigma},
       {"acc_tau", &maghead::AhrsParams::acc_tau_s},
       {"acc_sigma", &maghead::AhrsParams::acc_sigma_rad},
       {"acc_lin_gain", &maghead::AhrsParams::acc_lin_gain},
