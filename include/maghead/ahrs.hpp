@@ -327,9 +327,8 @@ class AhrsFilter {
 
 /// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording
 /// (gyro negated), and the two estimates combined sample by sample by their covariances (a two-filter smoother on
-/// the attitude and bias). out must
-/// have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats per sample. Flags: the forward
-/// filter's.
+/// the attitude and bias). out must have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats
+/// per sample. Flags: the forward filter's.
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);
 
 /// References that change along a recording (per-row positions on a route): from sample `index` on, the

@@ -58,7 +58,6 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
   AhrsSettings back = settings;
   back.params.mag_delay_s = 0.0;
   AhrsFilter b(back);
-  std::size_t late = 0;  // the sample whose reading was measured at the current one: i + late
   // Backwards, sample i uses the last change at or before i: `active` counts the changes with index <= i.
   std::size_t active = 0;
   while (active < changes.size() && changes[active].index <= n - 1) ++active;
@@ -81,10 +80,11 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     } else {
       s.gyr_s = -in[i].gyr_s;
     }
+    // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample), over
+    // valid intervals and within the forward filter's attitude history (kAhrsAttitudeRing); i + late is the sample
+    // whose reading was measured at sample i.
+    std::size_t late = 0;
     if (settings.params.mag_delay_s > 0.0) {
-      // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample),
-      // over valid intervals and within the forward filter's attitude history (kAhrsAttitudeRing)
-      late = 0;
       double age = 0.0;
       while (i + late + 1 < n && late + 1 < std::size_t(kAhrsAttitudeRing)) {
         const double dt = in[i + late + 1].dt_s;
