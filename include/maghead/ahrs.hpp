@@ -47,7 +47,7 @@ enum AhrsFlag : std::uint32_t {
   kAhrsInit = 1u << 0,          ///< `init`: still converging after the start (or a reset)
   kAhrsRest = 1u << 1,          ///< `rest`: rest detected, bias measured
   kAhrsLinAcc = 1u << 2,        ///< `lin_acc`: linear acceleration, accelerometer trusted less
-  kAhrsAccRejected = 1u << 3,   ///< `acc_rejected`: |f| implausible for a gravity reading (free fall, impact)
+  kAhrsAccRejected = 1u << 3,   ///< `acc_rejected`: the low-passed |f| is not 1 g (free fall, sustained acceleration)
   kAhrsMagRejected = 1u << 4,   ///< `mag_rejected`: magnetometer not fused for heading (disturbed)
   kAhrsMagNorm = 1u << 5,       ///< `mag_norm`: |m| off the reference by more than mag_norm_tol
   kAhrsMagDip = 1u << 6,        ///< `mag_dip`: dip off the reference by more than mag_dip_tol_rad
@@ -90,7 +90,8 @@ struct AhrsParams {
                                   ///< linear acceleration at f ~ 1 Hz that survives the low-pass, (f_c / f)^2 for
                                   ///< the second order (1 / (2 pi f acc_tau_s) = 0.05 for the first)
   double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
-  double acc_reject_rel = 0.5;    ///< | |f| - g | > acc_reject_rel * g: no gravity information (free fall, impact)
+  double acc_reject_rel = 0.1;    ///< | |lowpass(f)| - g | > acc_reject_rel * g: the window holds no clean gravity
+                                  ///< (free fall, sustained vertical acceleration, spinning): no update
   double gravity_m_s2 = 9.80665;  ///< g, m/s^2 (the accelerometer input unit)
   // --- magnetometer ---
   double mag_heading_sigma_rad = 0.05;  ///< azimuth error of one magnetometer reading (noise + residual iron), rad
@@ -216,7 +217,6 @@ struct AhrsState {
   bool iron_cov = false;   ///< P has nonzero d_m rows (d_m opened at least once since the initialisation)
   bool has_prev_mag = false;
   bool initialized = false;
-  bool acc_usable = false;  ///< an accelerometer sample usable for gravity since the last epoch
   bool has_mag_pending = false;
 };
 

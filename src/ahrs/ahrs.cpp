@@ -127,8 +127,7 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   if (lin > 0.05 * g) sample_flags_ |= kAhrsLinAcc;
   const Alphas& al = alphas(dt);
   state_.lin_acc_lp += al.acc * (lin - state_.lin_acc_lp);
-  // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do); a sample
-  // far from 1 g (free fall, impact) only skips the update.
+  // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do).
   if (acc_second_order_ && !state_.acc_lp_primed) {
     // Primed at the first sample to the steady state of the initial value (lag_*: zero, their steady state).
     state_.acc_lp_s1_n = (1.0 - al.acc_b0) * state_.acc_lp_n;
@@ -136,27 +135,27 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
     state_.acc_lp_primed = true;
   }
   lowpass_step(acc_second_order_, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
-  if (std::abs(f_b.norm() - g) > p.acc_reject_rel * g) {
-    sample_flags_ |= kAhrsAccRejected;
-  } else {
-    state_.acc_usable = true;
-  }
+  // What is measured is the low-passed vector, so that is what is tested: one sample far from 1 g (a tap, a step
+  // of fast translation) is averaged with the others like any acceleration; a low-passed magnitude away from g
+  // (free fall, a sustained vertical acceleration, spinning) means the window holds no clean gravity.
+  if (std::abs(state_.acc_lp_n.norm() - g) > p.acc_reject_rel * g) sample_flags_ |= kAhrsAccRejected;
 }
 
 void AhrsFilter::acc_measurement(double dt) noexcept {
   // dt: the time since the previous accelerometer measurement update (the epoch).
   const AhrsParams& p = settings_.params;
   const double g = p.gravity_m_s2;
-  if (!state_.acc_usable) return;
-  state_.acc_usable = false;
   const double n = state_.acc_lp_n.norm();
-  if (!(n > 0.1 * g)) return;
+  if (!(std::abs(n - g) <= p.acc_reject_rel * g)) return;
   const Vec3 u = state_.acc_lp_n / n;  // estimate-frame direction of the specific force, ideally (0, 0, -1)
-  // Variance of one sample: the direction sigma, inflated by the linear acceleration and rate, times the number
-  // of samples over which the low-passed errors are correlated (2 tau / dt), so that each tau brings about one
-  // independent measurement.
+  // Variance of one epoch: each error's variance times the number of epochs over which it is correlated, so that
+  // each correlation time brings about one independent measurement. The accelerometer's own error (bias,
+  // misalignment) passes the low-pass whole and is correlated over its window, 2 tau. What survives of a linear
+  // acceleration or a centripetal one is an oscillation at the motion's frequency f (~1 Hz, the figure
+  // acc_lin_gain is derived for): it changes sign every half period and is correlated over about 1 / (2 pi f).
   const double sl = p.acc_lin_gain * state_.lin_acc_lp / g, sr = p.acc_rate_gain_s * state_.rate_lp;
-  const double R = (coeff_.acc_sigma2 + sl * sl + sr * sr) * std::max(1.0, 2.0 * p.acc_tau_s / dt);
+  const double R = coeff_.acc_sigma2 * std::max(1.0, 2.0 * p.acc_tau_s / dt) +
+                   (sl * sl + sr * sr) * std::max(1.0, detail::kMotionResidualCorrS / dt);
   if (state_.iron_cov)
     acc_measurement_n<9>(u, R);
   else

@@ -11,6 +11,10 @@ namespace maghead::detail {
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 
+// Correlation time of what a low-pass leaves of a back-and-forth acceleration at f ~ 1 Hz (the frequency
+// acc_lin_gain is derived for): an oscillation of period 1 / f is correlated over about 1 / (2 pi f), s.
+inline constexpr double kMotionResidualCorrS = 0.16;
+
 // Quaternion of the rotation vector v (rad).
 // Per-sample increments are small (|v| < 0.05 rad up to 14 rad/s at 285 Hz): there the series of cos(a/2) and
 // sin(a/2)/a to a^4 is exact to a^6/46080 < 4e-13, and costs no library call.

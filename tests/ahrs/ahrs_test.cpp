@@ -55,6 +55,13 @@ double tilt_error_deg(const Quat& est, const Quat& truth) {
   return rad_to_deg(attitude_error_n(est, truth).head<2>().norm());
 }
 
+// The largest tilt error from sample `from` on, deg.
+double max_tilt_error_deg(const std::vector<AhrsOutput>& out, const std::vector<Quat>& truth, std::size_t from) {
+  double m = 0;
+  for (std::size_t i = from; i < out.size(); ++i) m = std::max(m, tilt_error_deg(out[i].q_n_b, truth[i]));
+  return m;
+}
+
 TEST(Ahrs, StaticLevelConvergesAndLearnsBiasAtRest) {
   SimConfig c;
   c.duration_s = 20.0;
@@ -195,15 +202,69 @@ TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {
   };
   const auto d = simulate(c, coning);
   const auto out = run(AhrsSettings{}, d.samples);
-  double max_tilt = 0;
-  for (std::size_t i = 1000; i < out.size(); ++i)
-    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
+  const double max_tilt = max_tilt_error_deg(out, d.truth, 1000);
   // The low-pass in the gyro-held frame averages the +/- 3 m/s^2 swing (zero mean per burst) to well below
   // 0.1 g: bound 1.5 deg, a tenth of the compass's error.
   EXPECT_LT(max_tilt, 1.5);
   std::size_t flagged = 0;
   for (const auto& o : out) flagged += (o.flags & kAhrsLinAcc) != 0;
   EXPECT_GT(flagged, 100u);
+}
+
+TEST(Ahrs, SustainedAccelerationIsRejectedOnTheLowPassedMagnitude) {
+  // A vehicle at rest for 10 s, then 0.6 g forward for 8 s (north, level) and at rest again: no back-and-forth
+  // that the low-pass could average, so the window's "gravity" tilts towards atan(0.6) = 31 deg. Its magnitude,
+  // sqrt(1 + 0.6^2) = 1.17 g, gives it away once the low-pass has taken in 0.46 g (acc_reject_rel 0.1).
+  SimConfig c;
+  c.duration_s = 30.0;
+  static constexpr double kAcc_m_s2 = 0.6 * 9.80665;
+  c.lin_acc_n = [](double t) { return t > 10.0 && t < 18.0 ? Vec3(kAcc_m_s2, 0, 0) : Vec3(Vec3::Zero()); };
+  const auto d = simulate(c, [](double) { return quat_from_euler(0.0, 0.0, 0.5); });
+  AhrsSettings off;
+  off.params.acc_reject_rel = 10.0;  // never
+  const auto out = run(AhrsSettings{}, d.samples), out_off = run(off, d.samples);
+  double tilt = 0, tilt_off = 0, tilt_onset = -1, tilt_rejected = 0;
+  std::size_t flagged = 0;
+  bool first_stretch = true;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double e = tilt_error_deg(out[i].q_n_b, d.truth[i]);
+    tilt = std::max(tilt, e);
+    tilt_off = std::max(tilt_off, tilt_error_deg(out_off[i].q_n_b, d.truth[i]));
+    if (out[i].flags & kAhrsAccRejected) {
+      ++flagged;
+      EXPECT_GT(0.01 * double(i), 10.0);  // only once the acceleration has begun
+      if (first_stretch) {
+        if (tilt_onset < 0) tilt_onset = e;
+        tilt_rejected = std::max(tilt_rejected, e);
+      }
+    } else if (tilt_onset >= 0) {
+      first_stretch = false;
+    }
+  }
+  EXPECT_GT(flagged, 100u);  // more than a second of the 8 (100 Hz)
+  // While rejected the estimate holds what the gyro keeps: 1e-4 rad/s/sqrt(Hz) over < 8 s is 3e-4 rad (0.02 deg);
+  // bound 0.05 deg. Over the whole run the test can only help.
+  EXPECT_LT(tilt_rejected - tilt_onset, 0.05);
+  EXPECT_LT(tilt, tilt_off);
+}
+
+TEST(Ahrs, FreeFallIsNotTakenForGravityAndATapIsAveraged) {
+  // Coning with 0.6 s of free fall (specific force zero) at t = 30 s and a 20 ms tap of 3 g at t = 40 s. Every
+  // sample enters the low-pass: the free fall only shortens the window's gravity (its direction is unchanged)
+  // and the tap is averaged like any acceleration; neither tilts the estimate beyond the coning bound of
+  // LinearAccelerationBurstsDoNotTiltTheEstimate (1.5 deg), and one tap is not rejected.
+  SimConfig c;
+  c.duration_s = 50.0;
+  c.lin_acc_n = [](double t) {
+    if (t > 30.0 && t < 30.6) return Vec3(0, 0, 9.80665);
+    if (t > 40.0 && t < 40.02) return Vec3(0, 3.0 * 9.80665, 0);
+    return Vec3(Vec3::Zero());
+  };
+  const auto d = simulate(c, coning);
+  const auto out = run(AhrsSettings{}, d.samples);
+  const double max_tilt = max_tilt_error_deg(out, d.truth, 1000);
+  EXPECT_LT(max_tilt, 1.5);
+  for (std::size_t i = 3900; i < out.size(); ++i) EXPECT_FALSE(out[i].flags & kAhrsAccRejected) << i;
 }
 
 TEST(Ahrs, EnvironmentalDisturbanceIsFlaggedRejectedAndLeavesRollPitch) {

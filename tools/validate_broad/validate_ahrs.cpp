@@ -271,6 +271,8 @@ static std::vector<maghead::AhrsOutput> run_vqf(const Trial& t, const maghead::M
     vqf.update(s.gyr_s.data(), s.acc_s.data(), s.has_mag ? s.mag_s.data() : nullptr);
     const auto q = vqf.quat9d();
     out[i].q_n_b = maghead::nav_from_body_from_enu_sensor(Quat(q[0], q[1], q[2], q[3]), C_b_s);
+    const auto& b = vqf.bias_rad_s();
+    out[i].gyro_bias_b = C_b_s * Vec3(b[0], b[1], b[2]);
   }
   return out;
 }
