@@ -344,4 +344,12 @@ struct AhrsReferenceChange {
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out,
                  std::span<const AhrsReferenceChange> changes);
 
+/// Sample i of the time-reversed recording, as smooth_ahrs's backward pass takes it (the backward filter runs with
+/// mag_delay_s 0): the inverse of the forward step from i to i + 1 (gyro of sample i + 1 negated, its dt; at the
+/// last sample its own gyro, negated), the accelerometer of sample i, and the magnetometer reading measured at
+/// sample i: the one that arrived mag_delay_s later (the nearest sample, within kAhrsAttitudeRing samples and
+/// over valid intervals). A held reading (equal to the one before it) was measured when it first appeared: it is
+/// dropped (has_mag false) at its repeats. i < in.size().
+AhrsSample reversed_ahrs_sample(std::span<const AhrsSample> in, std::size_t i, double mag_delay_s) noexcept;
+
 }  // namespace maghead

@@ -28,6 +28,37 @@ Mat3 unpack(const std::array<float, 6>& a) {
 }
 }  // namespace
 
+AhrsSample reversed_ahrs_sample(std::span<const AhrsSample> in, std::size_t i, double mag_delay_s) noexcept {
+  const std::size_t n = in.size();
+  AhrsSample s = in[i];
+  if (i + 1 < n) {
+    s.gyr_s = -in[i + 1].gyr_s;
+    s.dt_s = in[i + 1].dt_s;
+  } else {
+    s.gyr_s = -in[i].gyr_s;
+  }
+  // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample), over
+  // valid intervals and within the forward filter's attitude history; i + late is the sample whose reading was
+  // measured at sample i.
+  std::size_t late = 0;
+  if (mag_delay_s > 0.0) {
+    double age = 0.0;
+    while (i + late + 1 < n && late + 1 < std::size_t(kAhrsAttitudeRing)) {
+      const double dt = in[i + late + 1].dt_s;
+      if (!(dt > 0.0) || !std::isfinite(dt) || age + 0.5 * dt > mag_delay_s) break;
+      age += dt;
+      ++late;
+    }
+  }
+  const std::size_t im = i + late;
+  s.mag_s = in[im].mag_s;
+  s.has_mag = in[im].has_mag;
+  // Going backwards a held value is fused where it first appeared, not at its last repeat (a timing error of the
+  // whole hold).
+  if (s.has_mag && im > 0 && in[im - 1].has_mag && in[im - 1].mag_s == in[im].mag_s) s.has_mag = false;
+  return s;
+}
+
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out) {
   smooth_ahrs(settings, in, out, {});
 }
@@ -72,33 +103,7 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
       applied = changes.size();
       apply(b, {0, settings.declination_rad, settings.reference.field_norm, settings.reference.dip_rad});
     }
-    // Backwards from sample i + 1 to i: the inverse of the forward step, which used sample i + 1's rate and dt.
-    AhrsSample s = in[i];
-    if (i + 1 < n) {
-      s.gyr_s = -in[i + 1].gyr_s;
-      s.dt_s = in[i + 1].dt_s;
-    } else {
-      s.gyr_s = -in[i].gyr_s;
-    }
-    // late: the most samples after i whose intervals sum to at most mag_delay_s + dt / 2 (the nearest sample), over
-    // valid intervals and within the forward filter's attitude history (kAhrsAttitudeRing); i + late is the sample
-    // whose reading was measured at sample i.
-    std::size_t late = 0;
-    if (settings.params.mag_delay_s > 0.0) {
-      double age = 0.0;
-      while (i + late + 1 < n && late + 1 < std::size_t(kAhrsAttitudeRing)) {
-        const double dt = in[i + late + 1].dt_s;
-        if (!(dt > 0.0) || !std::isfinite(dt) || age + 0.5 * dt > settings.params.mag_delay_s) break;
-        age += dt;
-        ++late;
-      }
-    }
-    const std::size_t im = i + late;  // the reading measured at sample i
-    s.mag_s = in[im].mag_s;
-    s.has_mag = in[im].has_mag;
-    // A held magnetometer value (a slower magnetometer repeated in a faster stream) was measured when it first
-    // appeared: going backwards it is fused there, not at the last repeat (a timing error of the whole hold).
-    if (s.has_mag && im > 0 && in[im - 1].has_mag && in[im - 1].mag_s == in[im].mag_s) s.has_mag = false;
+    const AhrsSample s = reversed_ahrs_sample(in.first(n), i, settings.params.mag_delay_s);
     const AhrsOutput ob = b.update(s);
     const auto& Pb = b.get_state().P;
     const Mat3 Pf_tt = unpack(cov[i].P_tt), Pf_bb = unpack(cov[i].P_bb);

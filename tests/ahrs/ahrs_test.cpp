@@ -523,6 +523,39 @@ TEST(Ahrs, MagnetometerLatencyIsCompensated) {
 // References changing along the recording (a route): both passes use the declination valid at each sample. The
 // data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
 // must be the simulated one turned by 5 deg, and before it the simulated one.
+TEST(Ahrs, ReversedSampleIsTheInverseStepWithTheReadingMeasuredThere) {
+  // Five samples at 100 Hz; the magnetometer repeats its reading once (sample 3 = sample 2: held).
+  std::vector<AhrsSample> in(5);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    in[i].gyr_s = Vec3(0.1 * double(i + 1), 0, 0);
+    in[i].acc_s = Vec3(0, 0, -9.8 - double(i));
+    in[i].mag_s = Vec3(double(i), 0, 0);
+    in[i].has_mag = true;
+    in[i].dt_s = 0.01 * double(i + 1);  // distinct, to see which interval is taken
+  }
+  in[3].mag_s = in[2].mag_s;
+  // Backwards from sample 1 to 0: the forward step 0 -> 1 undone (sample 1's rate negated, its dt); sample 0's
+  // accelerometer and reading.
+  const AhrsSample s0 = reversed_ahrs_sample(in, 0, 0.0);
+  EXPECT_EQ(s0.gyr_s, -in[1].gyr_s);
+  EXPECT_EQ(s0.dt_s, in[1].dt_s);
+  EXPECT_EQ(s0.acc_s, in[0].acc_s);
+  EXPECT_EQ(s0.mag_s, in[0].mag_s);
+  EXPECT_TRUE(s0.has_mag);
+  // The last sample: its own rate, negated.
+  EXPECT_EQ(reversed_ahrs_sample(in, 4, 0.0).gyr_s, -in[4].gyr_s);
+  // A held reading is fused where it first appeared (sample 2), not at its repeat.
+  EXPECT_TRUE(reversed_ahrs_sample(in, 2, 0.0).has_mag);
+  EXPECT_FALSE(reversed_ahrs_sample(in, 3, 0.0).has_mag);
+  // A 0.02 s latency: the reading measured at sample 0 arrived at the sample 0.02 s later (interval 0 -> 1 is
+  // 0.02 s), the nearest one: 0.02 + 0.03 / 2 > 0.02 stops there.
+  EXPECT_EQ(reversed_ahrs_sample(in, 0, 0.02).mag_s, in[1].mag_s);
+  // 0.04 s: 0.02 + 0.03 = 0.05 s to sample 2 is nearer than 0.02 s to sample 1.
+  EXPECT_EQ(reversed_ahrs_sample(in, 0, 0.04).mag_s, in[2].mag_s);
+  // Past the end: the last reading.
+  EXPECT_EQ(reversed_ahrs_sample(in, 3, 1.0).mag_s, in[4].mag_s);
+}
+
 TEST(Ahrs, SmootherTakesReferenceChangesInBothPasses) {
   SimConfig c;
   c.duration_s = 60.0;

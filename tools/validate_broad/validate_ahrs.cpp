@@ -139,20 +139,16 @@ Score score(const Trial& t, const std::vector<maghead::AhrsOutput>& out, bool si
   return r;
 }
 
-// The filter on the time-reversed trial alone (what the smoother combines): gyro negated, each step the inverse of
-// the forward one.
+// The filter on the time-reversed trial alone (what the smoother combines), fed as smooth_ahrs feeds it.
 std::vector<maghead::AhrsOutput> run_backward(const Trial& t, const maghead::AhrsSettings& settings) {
-  const auto& in = t.samples;
-  const std::size_t n = in.size();
+  const std::size_t n = t.samples.size();
   std::vector<maghead::AhrsOutput> out(n);
-  maghead::AhrsFilter b(settings);
+  maghead::AhrsSettings back = settings;
+  back.params.mag_delay_s = 0.0;
+  maghead::AhrsFilter b(back);
   for (std::size_t j = 0; j < n; ++j) {
     const std::size_t i = n - 1 - j;
-    maghead::AhrsSample s = in[i];
-    s.gyr_s = -in[std::min(i + 1, n - 1)].gyr_s;
-    s.dt_s = i + 1 < n ? in[i + 1].dt_s : 0.0;
-    if (s.has_mag && i > 0 && in[i - 1].has_mag && in[i - 1].mag_s == in[i].mag_s) s.has_mag = false;  // as smooth_ahrs
-    out[i] = b.update(s);
+    out[i] = b.update(maghead::reversed_ahrs_sample(t.samples, i, settings.params.mag_delay_s));
   }
   return out;
 }
