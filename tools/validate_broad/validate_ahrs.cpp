@@ -25,7 +25,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "maghead/ahrs.hpp"
@@ -101,7 +104,19 @@ Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s)
 struct Score {
   double heading_rmse_deg = 0, incl_rmse_deg = 0;
   double within1 = 0, within2 = 0, median_sigma_deg = 0, err_low_tenth_deg = 0, err_high_tenth_deg = 0;
+  std::vector<std::pair<double, double>> sigma_error;  ///< (sigma, |heading error|), deg, sorted by sigma
 };
+
+// Mean |heading error| of the tenth of the (sigma, error) pairs with the smallest and with the largest sigma.
+std::pair<double, double> tenth_errors(const std::vector<std::pair<double, double>>& sorted) {
+  const std::size_t tenth = std::max<std::size_t>(1, sorted.size() / 10);
+  double lo = 0, hi = 0;
+  for (std::size_t i = 0; i < tenth && i < sorted.size(); ++i) {
+    lo += sorted[i].second;
+    hi += sorted[sorted.size() - 1 - i].second;
+  }
+  return {lo / double(tenth), hi / double(tenth)};
+}
 
 Score score(const Trial& t, const std::vector<maghead::AhrsOutput>& out, bool sigma) {
   double sh = 0, si = 0;
@@ -127,14 +142,8 @@ Score score(const Trial& t, const std::vector<maghead::AhrsOutput>& out, bool si
   if (sigma) {
     std::sort(sig_err.begin(), sig_err.end());
     r.median_sigma_deg = sig_err[sig_err.size() / 2].first;
-    const std::size_t tenth = std::max<std::size_t>(1, sig_err.size() / 10);
-    double lo = 0, hi = 0;
-    for (std::size_t i = 0; i < tenth; ++i) {
-      lo += sig_err[i].second;
-      hi += sig_err[sig_err.size() - 1 - i].second;
-    }
-    r.err_low_tenth_deg = lo / double(tenth);
-    r.err_high_tenth_deg = hi / double(tenth);
+    std::tie(r.err_low_tenth_deg, r.err_high_tenth_deg) = tenth_errors(sig_err);
+    r.sigma_error = std::move(sig_err);
   }
   return r;
 }
@@ -369,6 +378,63 @@ static int print_mag_delay(const std::vector<Trial>& trials, const maghead::Mat3
   return 0;
 }
 
+// --mag-corr: the magnetometer's azimuth error and how fast it decorrelates in motion. With the reference attitude
+// (so that no estimator error enters), the error is azimuth(C_n_b m_b) minus its trial mean (the reference's north
+// is magnetic north as this IMU sees it at rest, up to an alignment constant). The filter's heading update models
+// it as sigma^2 correlated over tau (mag_heading_sigma_rad, mag_corr_time_s): the mean of a window of W seconds has
+// variance sigma^2 2 tau / W. Printed per trial: the error's standard deviation and, for W = 0.5, 1, 2 and 5 s
+// wholly in movement, var(window means) W / 2, the sigma^2 tau the data show (the defaults: 0.05^2 x 1 s =
+// 2.5e-3 rad^2 s).
+static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
+  constexpr std::array<double, 4> kWindows_s = {0.5, 1.0, 2.0, 5.0};
+  fmt::print("| trial | sd (deg) | sigma^2 tau (rad^2 s), W = 0.5 s | 1 s | 2 s | 5 s |\n|---|---|---|---|---|---|\n");
+  for (const Trial& t : trials) {
+    const std::size_t n = t.samples.size();
+    std::vector<double> az(n, std::numeric_limits<double>::quiet_NaN());
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!t.movement[i] || std::isnan(t.ref[i].w()) || !t.samples[i].has_mag) continue;
+      const Vec3 m_n = t.ref[i].toRotationMatrix() * (C_b_s * t.samples[i].mag_s);
+      az[i] = std::atan2(m_n.y(), m_n.x());
+      sum += az[i];
+      ++count;
+    }
+    if (count == 0) continue;
+    const double mean_az = sum / double(count);
+    double var = 0.0;
+    for (double& a : az)
+      if (!std::isnan(a)) {
+        a = std::remainder(a - mean_az, 2 * maghead::kPi);
+        var += a * a;
+      }
+    fmt::print("| {} | {:.1f} |", t.name.substr(0, 2), maghead::rad_to_deg(std::sqrt(var / double(count))));
+    const double rate_hz = 1.0 / t.samples[1].dt_s;
+    for (const double W : kWindows_s) {
+      const std::size_t len = std::size_t(W * rate_hz);
+      double s1 = 0.0, s2 = 0.0;
+      std::size_t windows = 0;
+      for (std::size_t a = 0; a + len <= n; a += len) {
+        double m = 0.0;
+        bool ok = true;
+        for (std::size_t i = a; i < a + len && ok; ++i) {
+          ok = !std::isnan(az[i]);
+          m += az[i];
+        }
+        if (!ok) continue;
+        m /= double(len);
+        s1 += m;
+        s2 += m * m;
+        ++windows;
+      }
+      const double v = windows > 1 ? (s2 - s1 * s1 / double(windows)) / double(windows - 1) : 0.0;
+      fmt::print(" {:.1e} |", v * W / 2);
+    }
+    fmt::print("\n");
+  }
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -428,6 +494,7 @@ int main(int argc, char** argv) {
   if (mode == "--vqf" || mode == "--vqf-check") return print_vqf_peer(trials, axes.C_b_s, mode == "--vqf-check");
   if (mode == "--gyro-scale") return print_gyro_scale(trials, axes.C_b_s);
   if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
+  if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of four physical parameters: for each trial, the grid point with the lowest mean
@@ -549,13 +616,22 @@ int main(int argc, char** argv) {
         c.heading_rmse_deg, c.incl_rmse_deg, 100 * r.within1, 100 * r.within2, r.median_sigma_deg, r.err_low_tenth_deg,
         r.err_high_tenth_deg);
   }
-  for (bool u : {true, false})
-    fmt::print("| {} mean | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | | |\n",
-               u ? "undisturbed" : "disturbed", mean(f.rt, u, &Score::heading_rmse_deg),
-               mean(f.rt, u, &Score::incl_rmse_deg), mean(f.sm, u, &Score::heading_rmse_deg),
-               mean(f.sm, u, &Score::incl_rmse_deg), mean(f.compass, u, &Score::heading_rmse_deg),
-               mean(f.compass, u, &Score::incl_rmse_deg), 100 * mean(f.rt, u, &Score::within1),
-               100 * mean(f.rt, u, &Score::within2), mean(f.rt, u, &Score::median_sigma_deg));
+  // The group rows' last two columns: the tenths of the group's movement samples pooled over its trials.
+  for (bool u : {true, false}) {
+    std::vector<std::pair<double, double>> pooled;
+    for (std::size_t i = 0; i < kTrialCount; ++i)
+      if ((i < kUndisturbed) == u) pooled.insert(pooled.end(), f.rt[i].sigma_error.begin(), f.rt[i].sigma_error.end());
+    std::sort(pooled.begin(), pooled.end());
+    const auto [lo, hi] = tenth_errors(pooled);
+    fmt::print(
+        "| {} mean | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | "
+        "{:.2f} |\n",
+        u ? "undisturbed" : "disturbed", mean(f.rt, u, &Score::heading_rmse_deg), mean(f.rt, u, &Score::incl_rmse_deg),
+        mean(f.sm, u, &Score::heading_rmse_deg), mean(f.sm, u, &Score::incl_rmse_deg),
+        mean(f.compass, u, &Score::heading_rmse_deg), mean(f.compass, u, &Score::incl_rmse_deg),
+        100 * mean(f.rt, u, &Score::within1), 100 * mean(f.rt, u, &Score::within2),
+        mean(f.rt, u, &Score::median_sigma_deg), lo, hi);
+  }
   if (!check) return 0;
   // Regression bounds (loose; from physics, not from this program's output): the AHRS must stay several times
   // better than the compass, whose error is the linear acceleration through the dip (~2.6x tilt into heading);
