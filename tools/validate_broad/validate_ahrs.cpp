@@ -385,36 +385,44 @@ static int print_mag_delay(const std::vector<Trial>& trials, const maghead::Mat3
 // variance sigma^2 2 tau / W. Printed per trial: the error's standard deviation and, for W = 0.5, 1, 2 and 5 s
 // wholly in movement, var(window means) W / 2, the sigma^2 tau the data show (the defaults: 0.05^2 x 1 s =
 // 2.5e-3 rad^2 s).
+// The magnetometer's azimuth error with the reference attitude over the movement samples (rad; NaN elsewhere),
+// minus its mean over them when demean, and the sample count. BROAD's reference north is magnetic north as this IMU
+// sees it at rest, so without demean it is the error a perfect attitude would leave in the heading.
+static std::pair<std::vector<double>, std::size_t> mag_azimuth_error(const Trial& t, const maghead::Mat3& C_b_s,
+                                                                     bool demean) {
+  const std::size_t n = t.samples.size();
+  std::vector<double> az(n, std::numeric_limits<double>::quiet_NaN());
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!t.movement[i] || std::isnan(t.ref[i].w()) || !t.samples[i].has_mag) continue;
+    const Vec3 m_n = t.ref[i].toRotationMatrix() * (C_b_s * t.samples[i].mag_s);
+    az[i] = std::atan2(m_n.y(), m_n.x());
+    sum += az[i];
+    ++count;
+  }
+  const double mean_az = count && demean ? sum / double(count) : 0.0;
+  for (double& a : az)
+    if (!std::isnan(a)) a = std::remainder(a - mean_az, 2 * maghead::kPi);
+  return {az, count};
+}
+
 static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
   constexpr std::array<double, 4> kWindows_s = {0.5, 1.0, 2.0, 5.0};
   fmt::print("| trial | sd (deg) | sigma^2 tau (rad^2 s), W = 0.5 s | 1 s | 2 s | 5 s |\n|---|---|---|---|---|---|\n");
   for (const Trial& t : trials) {
-    const std::size_t n = t.samples.size();
-    std::vector<double> az(n, std::numeric_limits<double>::quiet_NaN());
-    double sum = 0.0;
-    std::size_t count = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!t.movement[i] || std::isnan(t.ref[i].w()) || !t.samples[i].has_mag) continue;
-      const Vec3 m_n = t.ref[i].toRotationMatrix() * (C_b_s * t.samples[i].mag_s);
-      az[i] = std::atan2(m_n.y(), m_n.x());
-      sum += az[i];
-      ++count;
-    }
+    const auto [az, count] = mag_azimuth_error(t, C_b_s, true);
     if (count == 0) continue;
-    const double mean_az = sum / double(count);
     double var = 0.0;
-    for (double& a : az)
-      if (!std::isnan(a)) {
-        a = std::remainder(a - mean_az, 2 * maghead::kPi);
-        var += a * a;
-      }
+    for (const double a : az)
+      if (!std::isnan(a)) var += a * a;
     fmt::print("| {} | {:.1f} |", t.name.substr(0, 2), maghead::rad_to_deg(std::sqrt(var / double(count))));
     const double rate_hz = 1.0 / t.samples[1].dt_s;
     for (const double W : kWindows_s) {
       const std::size_t len = std::size_t(W * rate_hz);
       double s1 = 0.0, s2 = 0.0;
       std::size_t windows = 0;
-      for (std::size_t a = 0; a + len <= n; a += len) {
+      for (std::size_t a = 0; a + len <= az.size(); a += len) {
         double m = 0.0;
         bool ok = true;
         for (std::size_t i = a; i < a + len && ok; ++i) {
@@ -433,6 +441,25 @@ static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3&
     fmt::print("\n");
   }
   return 0;
+}
+
+// --mag-error K [W]: trial K's magnetometer azimuth error against the reference's north, averaged over each W
+// seconds (default 5) of movement, deg: where the magnetometer itself is off, whatever the estimator does.
+static int print_mag_error(const Trial& t, const maghead::Mat3& C_b_s, double W) {
+  const auto [az, count] = mag_azimuth_error(t, C_b_s, false);
+  const std::size_t len = std::max<std::size_t>(1, std::size_t(W / t.samples[1].dt_s));
+  for (std::size_t a = 0; a + len <= az.size(); a += len) {
+    double m = 0.0;
+    std::size_t k = 0;
+    for (std::size_t i = a; i < a + len; ++i)
+      if (!std::isnan(az[i])) {
+        m += az[i];
+        ++k;
+      }
+    if (k > len / 2)
+      fmt::print("{:7.1f} {:+6.2f}\n", double(a) * t.samples[1].dt_s, maghead::rad_to_deg(m / double(k)));
+  }
+  return count ? 0 : 1;
 }
 
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
@@ -495,6 +522,8 @@ int main(int argc, char** argv) {
   if (mode == "--gyro-scale") return print_gyro_scale(trials, axes.C_b_s);
   if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
   if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
+  if (mode == "--mag-error")
+    return print_mag_error(trials.at(std::stoul(argv[2])), axes.C_b_s, argc > 3 ? std::stod(argv[3]) : 5.0);
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of four physical parameters: for each trial, the grid point with the lowest mean
