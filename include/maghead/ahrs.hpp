@@ -124,6 +124,9 @@ struct AhrsParams {
   double max_dt_s = 0.1;                 ///< dt above this is a gap
   double update_interval_s = 0.02;       ///< measurement epoch: accelerometer, rest and magnetometer updates at most
                                          ///< this often (every sample with 0); the strapdown runs every sample
+  // --- smoother (smooth_ahrs) ---
+  double smooth_consistency_s = 1.0;  ///< the passes' disagreement, normalised by its covariance, is averaged over
+                                      ///< +- this (s); where above 1 it scales the smoothed sigma (0: never)
 };
 
 /// A tunable parameter by its C++ name (docs/ahrs.md, Parameters; the CLI's --param, Python's keywords).
@@ -327,8 +330,10 @@ class AhrsFilter {
 
 /// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording
 /// (gyro negated), and the two estimates combined sample by sample by their covariances (a two-filter smoother on
-/// the attitude and bias). out must have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats
-/// per sample. Flags: the forward filter's.
+/// the attitude and bias). Where the two disagree by more than their covariances allow (smooth_consistency_s), the
+/// smoothed heading and inclination sigmas are scaled up accordingly. out must have in.size() elements. Memory:
+/// the forward pass keeps 4 doubles and 12 floats per sample, the consistency 2 doubles. Flags: the forward
+/// filter's.
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);
 
 /// References that change along a recording (per-row positions on a route): from sample `index` on, the

@@ -121,6 +121,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.rest_time_s, "rest_time_s");
   require_positive(p.rest_filter_tau_s, "rest_filter_tau_s");
   require_nonnegative(p.rest_confirm_s, "rest_confirm_s");
+  require_nonnegative(p.smooth_consistency_s, "smooth_consistency_s");
   require_positive(p.init_tilt_sigma_rad, "init_tilt_sigma_rad");
   require_positive(p.init_heading_sigma_rad, "init_heading_sigma_rad");
   require_nonnegative(p.init_time_s, "init_time_s");
@@ -184,6 +185,7 @@ constexpr AhrsParamField kParamFields[] = {
     {"rest_time_s", &AhrsParams::rest_time_s},
     {"rest_filter_tau_s", &AhrsParams::rest_filter_tau_s},
     {"rest_confirm_s", &AhrsParams::rest_confirm_s},
+    {"smooth_consistency_s", &AhrsParams::smooth_consistency_s},
     {"init_tilt_sigma_rad", &AhrsParams::init_tilt_sigma_rad},
     {"init_heading_sigma_rad", &AhrsParams::init_heading_sigma_rad},
     {"init_time_s", &AhrsParams::init_time_s},

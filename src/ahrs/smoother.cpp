@@ -26,6 +26,35 @@ Mat3 unpack(const std::array<float, 6>& a) {
   m << a[0], a[1], a[2], a[1], a[3], a[4], a[2], a[4], a[5];
   return m;
 }
+
+// The combination P_s = P_f - K P_f holds if both passes are right. Where their disagreement delta exceeds its
+// covariance P_f + P_b, one of them is over-confident (which one, the data cannot say), and so is P_s: sigma is
+// scaled by the root of delta's normalised square averaged over +- window_s, where that mean is above 1 (a common
+// factor on P_f and P_b leaves K, and so the estimate, unchanged). nis_*[i + 1]: sample i's value; turned into
+// prefix sums here.
+void inflate_by_disagreement(double window_s, std::span<const AhrsSample> in, std::vector<double>& nis_h,
+                             std::vector<double>& nis_t, std::span<AhrsOutput> out) {
+  const std::size_t n = out.size();
+  if (!(window_s > 0.0) || n == 0) return;
+  double span = 0.0;
+  std::size_t steps = 0;
+  for (std::size_t i = 1; i < n; ++i)
+    if (in[i].dt_s > 0.0 && std::isfinite(in[i].dt_s)) {
+      span += in[i].dt_s;
+      ++steps;
+    }
+  const std::size_t half = steps > 0 ? std::size_t(std::lround(window_s * double(steps) / span)) : 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    nis_h[i + 1] += nis_h[i];
+    nis_t[i + 1] += nis_t[i];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t a = i > half ? i - half : 0, b = std::min(n, i + half + 1);
+    const double inv = 1.0 / double(b - a);
+    out[i].heading_sigma_rad *= std::sqrt(std::max(1.0, (nis_h[b] - nis_h[a]) * inv));
+    out[i].inclination_sigma_rad *= std::sqrt(std::max(1.0, (nis_t[b] - nis_t[a]) * inv));
+  }
+}
 }  // namespace
 
 AhrsSample reversed_ahrs_sample(std::span<const AhrsSample> in, std::size_t i, double mag_delay_s) noexcept {
@@ -88,6 +117,9 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
   // its time): it is handed each reading at the sample it was measured at, mag_delay_s before its arrival.
   AhrsSettings back = settings;
   back.params.mag_delay_s = 0.0;
+  // The passes' disagreement, normalised by its covariance per degree of freedom (heading, tilt), at [i + 1]; summed
+  // into prefix sums once the backward pass is done.
+  std::vector<double> nis_h(n + 1, 0.0), nis_t(n + 1, 0.0);
   AhrsFilter b(back);
   // Backwards, sample i uses the last change at or before i: `active` counts the changes with index <= i.
   std::size_t active = 0;
@@ -119,11 +151,15 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     const Quat qs =
         (Eigen::AngleAxisd(ds.norm(), ds.norm() > 0 ? Vec3(ds.normalized()) : Vec3::UnitZ()) * qf).normalized();
     const Mat3 Ps = Pf_tt - K * Pf_tt;
+    const Mat3 Pd = Pf_tt + Pb_tt;  // the covariance of delta, were both passes right
+    nis_h[i + 1] = delta.z() * delta.z() / Pd(2, 2);
+    nis_t[i + 1] = 0.5 * delta.head<2>().dot(Pd.topLeftCorner<2, 2>().inverse() * delta.head<2>());
     // Bias: the reversed gyro reads -w - b_g, so the backward filter estimates -b_g.
     const Mat3 Kb = Pf_bb * (Pf_bb + Pb_bb).inverse();
     const Vec3 bs = out[i].gyro_bias_b + Kb * (-ob.gyro_bias_b - out[i].gyro_bias_b);
     out[i] = detail::ahrs_output(qs, Mat3(0.5 * (Ps + Ps.transpose())), bs, out[i].declination_rad, out[i].flags);
   }
+  inflate_by_disagreement(settings.params.smooth_consistency_s, in.first(n), nis_h, nis_t, out.first(n));
 }
 
 }  // namespace maghead

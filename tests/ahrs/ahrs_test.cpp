@@ -523,6 +523,46 @@ TEST(Ahrs, MagnetometerLatencyIsCompensated) {
 // References changing along the recording (a route): both passes use the declination valid at each sample. The
 // data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
 // must be the simulated one turned by 5 deg, and before it the simulated one.
+TEST(Ahrs, SmoothedSigmaGrowsWhereThePassesDisagree) {
+  // The field's horizontal part turned by 4 deg for the first 40 s of 80 (an anomaly of 1.5 uT across H = 21.7 uT:
+  // |m| and the dip stay within their tolerances, so nothing can flag it). Forward, the heading follows it for
+  // 40 s; backward, it is right there until the magnetometer pulls it over. Neither pass knows, and where they
+  // disagree, so does the smoothed sigma without the consistency scaling.
+  SimConfig c;
+  c.duration_s = 80.0;
+  const double H = c.F_uT * std::cos(c.dip_rad), turn = deg_to_rad(4.0);
+  const Vec3 m_A(H * (std::cos(turn) - 1.0), H * std::sin(turn), 0.0);
+  c.anomaly_n = [m_A](double t) { return t < 40.0 ? m_A : Vec3(Vec3::Zero()); };
+  const auto d = simulate(c, coning);
+  AhrsSettings off;
+  off.params.smooth_consistency_s = 0.0;
+  std::vector<AhrsOutput> sm(d.samples.size()), sm_off(d.samples.size());
+  smooth_ahrs(AhrsSettings{}, d.samples, sm);
+  smooth_ahrs(off, d.samples, sm_off);
+  std::size_t n = 0, in2 = 0, in2_off = 0;
+  for (std::size_t i = 500; i < sm.size(); ++i) {
+    EXPECT_EQ(sm[i].q_n_b.coeffs(), sm_off[i].q_n_b.coeffs());  // the estimate is untouched
+    EXPECT_GE(sm[i].heading_sigma_rad, sm_off[i].heading_sigma_rad);
+    const double e = deg_to_rad(heading_error_deg(sm[i].q_n_b, d.truth[i]));
+    ++n;
+    in2 += e <= 2 * sm[i].heading_sigma_rad;
+    in2_off += e <= 2 * sm_off[i].heading_sigma_rad;
+  }
+  // Around 40 s, where the passes part, more of the errors fall within 2 sigma (the rest is what both agree on:
+  // an offset nothing in the data reveals).
+  EXPECT_GT(in2, in2_off + n / 50);
+  // Where the passes agree the scaling leaves sigma (nearly) alone: the same recording without the anomaly.
+  c.anomaly_n = nullptr;
+  const auto d0 = simulate(c, coning);
+  std::vector<AhrsOutput> s0(d0.samples.size()), s0_off(d0.samples.size());
+  smooth_ahrs(AhrsSettings{}, d0.samples, s0);
+  smooth_ahrs(off, d0.samples, s0_off);
+  double ratio = 0;
+  for (std::size_t i = 0; i < s0.size(); ++i) ratio += s0[i].heading_sigma_rad / s0_off[i].heading_sigma_rad;
+  // Consistent passes: a normalised disagreement above 1 only by chance, over a few windows; bound 5 % on the mean.
+  EXPECT_LT(ratio / double(s0.size()), 1.05);
+}
+
 TEST(Ahrs, ReversedSampleIsTheInverseStepWithTheReadingMeasuredThere) {
   // Five samples at 100 Hz; the magnetometer repeats its reading once (sample 3 = sample 2: held).
   std::vector<AhrsSample> in(5);

@@ -207,6 +207,16 @@ double mean(const std::array<Score, kTrialCount>& s, bool undisturbed, double Sc
   return a / double(n);
 }
 
+// tenth_errors over a group's movement samples pooled over its trials.
+std::pair<double, double> pooled_tenth_errors(const std::array<Score, kTrialCount>& s, bool undisturbed) {
+  std::vector<std::pair<double, double>> pooled;
+  for (std::size_t i = 0; i < kTrialCount; ++i)
+    if ((i < kUndisturbed) == undisturbed)
+      pooled.insert(pooled.end(), s[i].sigma_error.begin(), s[i].sigma_error.end());
+  std::sort(pooled.begin(), pooled.end());
+  return tenth_errors(pooled);
+}
+
 }  // namespace
 
 // `--set name=value`: a parameter for exploring (the reported figures use the defaults).
@@ -647,11 +657,7 @@ int main(int argc, char** argv) {
   }
   // The group rows' last two columns: the tenths of the group's movement samples pooled over its trials.
   for (bool u : {true, false}) {
-    std::vector<std::pair<double, double>> pooled;
-    for (std::size_t i = 0; i < kTrialCount; ++i)
-      if ((i < kUndisturbed) == u) pooled.insert(pooled.end(), f.rt[i].sigma_error.begin(), f.rt[i].sigma_error.end());
-    std::sort(pooled.begin(), pooled.end());
-    const auto [lo, hi] = tenth_errors(pooled);
+    const auto [lo, hi] = pooled_tenth_errors(f.rt, u);
     fmt::print(
         "| {} mean | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | "
         "{:.2f} |\n",
@@ -660,6 +666,15 @@ int main(int argc, char** argv) {
         mean(f.compass, u, &Score::heading_rmse_deg), mean(f.compass, u, &Score::incl_rmse_deg),
         100 * mean(f.rt, u, &Score::within1), 100 * mean(f.rt, u, &Score::within2),
         mean(f.rt, u, &Score::median_sigma_deg), lo, hi);
+  }
+  fmt::print(
+      "\n| smoothed sigma | within 1 sigma | within 2 sigma | median sigma | mean err, 10 % smallest sigma | 10 % "
+      "largest |\n|---|---|---|---|---|---|\n");
+  for (bool u : {true, false}) {
+    const auto [lo, hi] = pooled_tenth_errors(f.sm, u);
+    fmt::print("| {} mean | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | {:.2f} |\n", u ? "undisturbed" : "disturbed",
+               100 * mean(f.sm, u, &Score::within1), 100 * mean(f.sm, u, &Score::within2),
+               mean(f.sm, u, &Score::median_sigma_deg), lo, hi);
   }
   if (!check) return 0;
   // Regression bounds (loose; from physics, not from this program's output): the AHRS must stay several times
