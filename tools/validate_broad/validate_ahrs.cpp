@@ -26,6 +26,7 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -508,7 +509,7 @@ static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3&
   return check && !ok ? 1 : 0;
 }
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   const bool check = mode == "--check" || mode == "--vqf-check";
   const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad/";
@@ -533,7 +534,8 @@ int main(int argc, char** argv) {
   if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
   if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
   if (mode == "--mag-error")
-    return print_mag_error(trials.at(std::stoul(argv[2])), axes.C_b_s, argc > 3 ? std::stod(argv[3]) : 5.0);
+    return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
+                           argc > 3 ? std::stod(argv[3]) : 5.0);
 
   if (mode == "--loo") {
     // Leave-one-out over a grid of four physical parameters: for each trial, the grid point with the lowest mean
@@ -590,7 +592,8 @@ int main(int argc, char** argv) {
 
   if (mode == "--trace" || mode == "--trace-smooth" || mode == "--trace-backward" || mode == "--trace-vqf") {
     // --trace K [STEP FROM]: every 0.5 s of trial K (0-10): the filter, the smoother, the backward pass or VQF
-    const std::size_t k = std::stoul(argv[2]);
+    const std::size_t k = std::stoul(argc > 2 ? argv[2] : "");
+    if (k >= trials.size()) throw std::out_of_range("trial index " + std::to_string(k));
     const auto out = mode == "--trace"            ? run_ahrs(trials[k], settings, false)
                      : mode == "--trace-smooth"   ? run_ahrs(trials[k], settings, true)
                      : mode == "--trace-backward" ? run_backward(trials[k], settings)
@@ -702,4 +705,19 @@ int main(int argc, char** argv) {
           trials[i].name + ": AHRS heading not better than half the compass's");
   bound(mean(f.rt, true, &Score::within2) > 0.7, "fewer than 70 % of the heading errors within 2 sigma");
   return ok ? 0 : 1;
+}
+
+int main(int argc, char** argv) {
+  // A developer's tool, but its arguments are input like any other: a malformed number or index is a message.
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    const bool nan = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
+    std::cerr << "validate_ahrs: bad argument (" << (nan ? "not a number" : e.what())
+              << "); modes: (none: the figures), --check, --loo, --vqf, --backward, --diag, --gyro-scale, --mag-delay, "
+                 "--mag-corr, "
+                 "--mag-error K [W], --trace|--trace-smooth|--trace-backward|--trace-vqf K [STEP [FROM]], each with "
+                 "--set name=value after them\n";
+    return 2;
+  }
 }
