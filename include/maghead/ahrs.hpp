@@ -60,8 +60,10 @@ enum AhrsFlag : std::uint32_t {
   kAhrsTime = 1u << 13,         ///< `time`: dt <= 0 or not finite: the sample was not used
   kAhrsBadRow = 1u << 14,       ///< `bad_row`: set by callers that could not read a row; never by the filter
   kAhrsIronDropped = 1u << 15,  ///< `iron_dropped`: the learned d_m no longer fitted the field and was dropped
+  kAhrsPassesDisagree = 1u << 16,  ///< `passes_disagree` (smooth_ahrs only): the forward and backward passes differ
+                                   ///< by more than twice what their covariances allow (the sigma is scaled up)
 };
-inline constexpr int kAhrsFlagCount = 16;
+inline constexpr int kAhrsFlagCount = 17;
 /// Name of flag bit `index`; "" outside [0, kAhrsFlagCount).
 const char* ahrs_flag_name(int index) noexcept;
 /// Writes the names of the set flags joined by '|' into out (at least kMaxAhrsFlagsText chars); returns the length.
@@ -331,9 +333,9 @@ class AhrsFilter {
 /// Offline smoothing of a whole recording: the filter forward, the same filter on the time-reversed recording
 /// (gyro negated), and the two estimates combined sample by sample by their covariances (a two-filter smoother on
 /// the attitude and bias). Where the two disagree by more than their covariances allow (smooth_consistency_s), the
-/// smoothed heading and inclination sigmas are scaled up accordingly. out must have in.size() elements. Memory:
-/// the forward pass keeps 4 doubles and 12 floats per sample, the consistency 2 doubles. Flags: the forward
-/// filter's.
+/// smoothed heading and inclination sigmas are scaled up accordingly (flag passes_disagree beyond twice).
+/// out must have in.size() elements. Memory: the forward pass keeps 4 doubles and 12 floats per sample, the
+/// consistency 2 doubles. Flags: the forward filter's, and passes_disagree.
 void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, std::span<AhrsOutput> out);
 
 /// References that change along a recording (per-row positions on a route): from sample `index` on, the

@@ -18,8 +18,9 @@ namespace maghead {
 namespace {
 
 constexpr const char* kFlagNames[kAhrsFlagCount] = {
-    "init",     "rest",   "lin_acc",   "acc_rejected",      "mag_rejected", "mag_norm", "mag_dip", "mag_new_field",
-    "mag_held", "no_mag", "hard_iron", "iron_unobservable", "gap",          "time",     "bad_row", "iron_dropped"};
+    "init",    "rest",          "lin_acc",  "acc_rejected", "mag_rejected",   "mag_norm",
+    "mag_dip", "mag_new_field", "mag_held", "no_mag",       "hard_iron",      "iron_unobservable",
+    "gap",     "time",          "bad_row",  "iron_dropped", "passes_disagree"};
 
 void require_finite(double v, const char* name) {
   if (!std::isfinite(v)) throw InputError(std::string("AHRS parameter ") + name + ": not a finite number");

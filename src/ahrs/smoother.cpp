@@ -30,8 +30,8 @@ Mat3 unpack(const std::array<float, 6>& a) {
 // The combination P_s = P_f - K P_f holds if both passes are right. Where their disagreement delta exceeds its
 // covariance P_f + P_b, one of them is over-confident (which one, the data cannot say), and so is P_s: sigma is
 // scaled by the root of delta's normalised square averaged over +- window_s, where that mean is above 1 (a common
-// factor on P_f and P_b leaves K, and so the estimate, unchanged). nis_*[i + 1]: sample i's value; turned into
-// prefix sums here.
+// factor on P_f and P_b leaves K, and so the estimate, unchanged); beyond 4 the sample is flagged. nis_*[i + 1]:
+// sample i's value; turned into prefix sums here.
 void inflate_by_disagreement(double window_s, std::span<const AhrsSample> in, std::vector<double>& nis_h,
                              std::vector<double>& nis_t, std::span<AhrsOutput> out) {
   const std::size_t n = out.size();
@@ -50,9 +50,11 @@ void inflate_by_disagreement(double window_s, std::span<const AhrsSample> in, st
   }
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t a = i > half ? i - half : 0, b = std::min(n, i + half + 1);
-    const double inv = 1.0 / double(b - a);
-    out[i].heading_sigma_rad *= std::sqrt(std::max(1.0, (nis_h[b] - nis_h[a]) * inv));
-    out[i].inclination_sigma_rad *= std::sqrt(std::max(1.0, (nis_t[b] - nis_t[a]) * inv));
+    const double inv = 1.0 / double(b - a), nu_h = (nis_h[b] - nis_h[a]) * inv, nu_t = (nis_t[b] - nis_t[a]) * inv;
+    // Flagged beyond twice the disagreement's own sigma (nu 4): mere chance stays below that.
+    if (nu_h > 4.0 || nu_t > 4.0) out[i].flags |= kAhrsPassesDisagree;
+    out[i].heading_sigma_rad *= std::sqrt(std::max(1.0, nu_h));
+    out[i].inclination_sigma_rad *= std::sqrt(std::max(1.0, nu_t));
   }
 }
 }  // namespace

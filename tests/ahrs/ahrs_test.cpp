@@ -539,10 +539,18 @@ TEST(Ahrs, SmoothedSigmaGrowsWhereThePassesDisagree) {
   std::vector<AhrsOutput> sm(d.samples.size()), sm_off(d.samples.size());
   smooth_ahrs(AhrsSettings{}, d.samples, sm);
   smooth_ahrs(off, d.samples, sm_off);
-  std::size_t n = 0, in2 = 0, in2_off = 0;
+  std::size_t n = 0, in2 = 0, in2_off = 0, flagged_near = 0, flagged_far = 0;
   for (std::size_t i = 500; i < sm.size(); ++i) {
     EXPECT_EQ(sm[i].q_n_b.coeffs(), sm_off[i].q_n_b.coeffs());  // the estimate is untouched
     EXPECT_GE(sm[i].heading_sigma_rad, sm_off[i].heading_sigma_rad);
+    EXPECT_FALSE(sm_off[i].flags & kAhrsPassesDisagree);
+    const bool flagged = (sm[i].flags & kAhrsPassesDisagree) != 0;
+    // Flagged where the passes part (around 40 s), and where flagged (nu > 4), sigma was scaled.
+    (std::abs(double(i) / c.rate_hz - 40.0) < 10.0 ? flagged_near : flagged_far) += flagged;
+    if (flagged) {
+      EXPECT_GT(sm[i].heading_sigma_rad + sm[i].inclination_sigma_rad,
+                sm_off[i].heading_sigma_rad + sm_off[i].inclination_sigma_rad);
+    }
     const double e = deg_to_rad(heading_error_deg(sm[i].q_n_b, d.truth[i]));
     ++n;
     in2 += e <= 2 * sm[i].heading_sigma_rad;
@@ -551,6 +559,8 @@ TEST(Ahrs, SmoothedSigmaGrowsWhereThePassesDisagree) {
   // Around 40 s, where the passes part, more of the errors fall within 2 sigma (the rest is what both agree on:
   // an offset nothing in the data reveals).
   EXPECT_GT(in2, in2_off + n / 50);
+  EXPECT_GT(flagged_near, 100u);  // at least 1 s of the 20 around the change
+  EXPECT_LT(flagged_far, flagged_near);
   // Where the passes agree the scaling leaves sigma (nearly) alone: the same recording without the anomaly.
   c.anomaly_n = nullptr;
   const auto d0 = simulate(c, coning);
@@ -558,7 +568,12 @@ TEST(Ahrs, SmoothedSigmaGrowsWhereThePassesDisagree) {
   smooth_ahrs(AhrsSettings{}, d0.samples, s0);
   smooth_ahrs(off, d0.samples, s0_off);
   double ratio = 0;
-  for (std::size_t i = 0; i < s0.size(); ++i) ratio += s0[i].heading_sigma_rad / s0_off[i].heading_sigma_rad;
+  std::size_t flagged0 = 0;
+  for (std::size_t i = 0; i < s0.size(); ++i) {
+    ratio += s0[i].heading_sigma_rad / s0_off[i].heading_sigma_rad;
+    flagged0 += (s0[i].flags & kAhrsPassesDisagree) != 0;
+  }
+  EXPECT_LT(flagged0, s0.size() / 20);
   // Consistent passes: a normalised disagreement above 1 only by chance, over a few windows; bound 5 % on the mean.
   EXPECT_LT(ratio / double(s0.size()), 1.05);
 }
