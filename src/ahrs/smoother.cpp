@@ -148,12 +148,12 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     if (d.w() < 0) d.coeffs() = -d.coeffs();
     const Eigen::AngleAxisd aa(d);
     const Vec3 delta = aa.angle() * aa.axis();
-    const Mat3 K = Pf_tt * (Pf_tt + Pb_tt).inverse();
+    const Mat3 Pd = Pf_tt + Pb_tt;  // the covariance of delta, were both passes right
+    const Mat3 K = Pf_tt * Pd.inverse();
     const Vec3 ds = K * delta;
     const Quat qs =
         (Eigen::AngleAxisd(ds.norm(), ds.norm() > 0 ? Vec3(ds.normalized()) : Vec3::UnitZ()) * qf).normalized();
     const Mat3 Ps = Pf_tt - K * Pf_tt;
-    const Mat3 Pd = Pf_tt + Pb_tt;  // the covariance of delta, were both passes right
     nis_h[i + 1] = delta.z() * delta.z() / Pd(2, 2);
     nis_t[i + 1] = 0.5 * delta.head<2>().dot(Pd.topLeftCorner<2, 2>().inverse() * delta.head<2>());
     // Bias: the reversed gyro reads -w - b_g, so the backward filter estimates -b_g.

@@ -520,9 +520,6 @@ TEST(Ahrs, MagnetometerLatencyIsCompensated) {
   EXPECT_GT(rms(sl), 2.0 * rms(sk));
 }
 
-// References changing along the recording (a route): both passes use the declination valid at each sample. The
-// data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
-// must be the simulated one turned by 5 deg, and before it the simulated one.
 TEST(Ahrs, SmoothedSigmaGrowsWhereThePassesDisagree) {
   // The field's horizontal part turned by 4 deg for the first 40 s of 80 (an anomaly of 1.5 uT across H = 21.7 uT:
   // |m| and the dip stay within their tolerances, so nothing can flag it). Forward, the heading follows it for
@@ -611,6 +608,9 @@ TEST(Ahrs, ReversedSampleIsTheInverseStepWithTheReadingMeasuredThere) {
   EXPECT_EQ(reversed_ahrs_sample(in, 3, 1.0).mag_s, in[4].mag_s);
 }
 
+// References changing along the recording (a route): both passes use the declination valid at each sample. The
+// data are simulated with declination 0; from the middle on the smoother is told 5 deg, so its true heading there
+// must be the simulated one turned by 5 deg, and before it the simulated one.
 TEST(Ahrs, SmootherTakesReferenceChangesInBothPasses) {
   SimConfig c;
   c.duration_s = 60.0;

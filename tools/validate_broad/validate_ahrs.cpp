@@ -389,13 +389,6 @@ static int print_mag_delay(const std::vector<Trial>& trials, const maghead::Mat3
   return 0;
 }
 
-// --mag-corr: the magnetometer's azimuth error and how fast it decorrelates in motion. With the reference attitude
-// (so that no estimator error enters), the error is azimuth(C_n_b m_b) minus its trial mean (the reference's north
-// is magnetic north as this IMU sees it at rest, up to an alignment constant). The filter's heading update models
-// it as sigma^2 correlated over tau (mag_heading_sigma_rad, mag_corr_time_s): the mean of a window of W seconds has
-// variance sigma^2 2 tau / W. Printed per trial: the error's standard deviation and, for W = 0.5, 1, 2 and 5 s
-// wholly in movement, var(window means) W / 2, the sigma^2 tau the data show (the defaults: 0.05^2 x 1 s =
-// 2.5e-3 rad^2 s).
 // The magnetometer's azimuth error with the reference attitude over the movement samples (rad; NaN elsewhere),
 // minus its mean over them when demean, and the sample count. BROAD's reference north is magnetic north as this IMU
 // sees it at rest, so without demean it is the error a perfect attitude would leave in the heading.
@@ -418,6 +411,31 @@ static std::pair<std::vector<double>, std::size_t> mag_azimuth_error(const Trial
   return {az, count};
 }
 
+// Means of az over consecutive windows of len samples that hold more than min_valid valid (non-NaN) samples:
+// (first sample of the window, mean over its valid samples).
+static std::vector<std::pair<std::size_t, double>> window_means(const std::vector<double>& az, std::size_t len,
+                                                                std::size_t min_valid) {
+  std::vector<std::pair<std::size_t, double>> means;
+  for (std::size_t a = 0; len > 0 && a + len <= az.size(); a += len) {
+    double m = 0.0;
+    std::size_t k = 0;
+    for (std::size_t i = a; i < a + len; ++i)
+      if (!std::isnan(az[i])) {
+        m += az[i];
+        ++k;
+      }
+    if (k > min_valid) means.emplace_back(a, m / double(k));
+  }
+  return means;
+}
+
+// --mag-corr: the magnetometer's azimuth error and how fast it decorrelates in motion. With the reference attitude
+// (so that no estimator error enters), the error is azimuth(C_n_b m_b) minus its trial mean (the reference's north
+// is magnetic north as this IMU sees it at rest, up to an alignment constant). The filter's heading update models
+// it as sigma^2 correlated over tau (mag_heading_sigma_rad, mag_corr_time_s): the mean of a window of W seconds has
+// variance sigma^2 2 tau / W. Printed per trial: the error's standard deviation and, for W = 0.5, 1, 2 and 5 s
+// wholly in movement, var(window means) W / 2, the sigma^2 tau the data show (the defaults: 0.05^2 x 1 s =
+// 2.5e-3 rad^2 s).
 static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s) {
   constexpr std::array<double, 4> kWindows_s = {0.5, 1.0, 2.0, 5.0};
   fmt::print("| trial | sd (deg) | sigma^2 tau (rad^2 s), W = 0.5 s | 1 s | 2 s | 5 s |\n|---|---|---|---|---|---|\n");
@@ -432,21 +450,13 @@ static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3&
     for (const double W : kWindows_s) {
       const std::size_t len = std::size_t(W * rate_hz);
       double s1 = 0.0, s2 = 0.0;
-      std::size_t windows = 0;
-      for (std::size_t a = 0; a + len <= az.size(); a += len) {
-        double m = 0.0;
-        bool ok = true;
-        for (std::size_t i = a; i < a + len && ok; ++i) {
-          ok = !std::isnan(az[i]);
-          m += az[i];
-        }
-        if (!ok) continue;
-        m /= double(len);
+      const auto means = window_means(az, len, len - 1);  // windows wholly in movement
+      for (const auto& [a, m] : means) {
         s1 += m;
         s2 += m * m;
-        ++windows;
       }
-      const double v = windows > 1 ? (s2 - s1 * s1 / double(windows)) / double(windows - 1) : 0.0;
+      const double w = double(means.size());
+      const double v = means.size() > 1 ? (s2 - s1 * s1 / w) / (w - 1.0) : 0.0;
       fmt::print(" {:.1e} |", v * W / 2);
     }
     fmt::print("\n");
@@ -459,17 +469,8 @@ static int print_mag_corr(const std::vector<Trial>& trials, const maghead::Mat3&
 static int print_mag_error(const Trial& t, const maghead::Mat3& C_b_s, double W) {
   const auto [az, count] = mag_azimuth_error(t, C_b_s, false);
   const std::size_t len = std::max<std::size_t>(1, std::size_t(W / t.samples[1].dt_s));
-  for (std::size_t a = 0; a + len <= az.size(); a += len) {
-    double m = 0.0;
-    std::size_t k = 0;
-    for (std::size_t i = a; i < a + len; ++i)
-      if (!std::isnan(az[i])) {
-        m += az[i];
-        ++k;
-      }
-    if (k > len / 2)
-      fmt::print("{:7.1f} {:+6.2f}\n", double(a) * t.samples[1].dt_s, maghead::rad_to_deg(m / double(k)));
-  }
+  for (const auto& [a, m] : window_means(az, len, len / 2))  // windows at least half in movement
+    fmt::print("{:7.1f} {:+6.2f}\n", double(a) * t.samples[1].dt_s, maghead::rad_to_deg(m));
   return count ? 0 : 1;
 }
 
