@@ -15,7 +15,8 @@
 // VQF 2.1.1's figures (print_vqf_peer), --vqf-check the same with exit 1 on a disagreement; --trace K [STEP FROM],
 // --trace-smooth, --trace-backward, --trace-vqf: trial K's errors over time (filter, smoother, backward pass, VQF
 // peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --mag-delay: the
-// magnetometer's latency (print_mag_delay); --diag: flag shares;
+// magnetometer's latency (print_mag_delay); --diag: flag shares; --magnet-scale: an attached magnet's offset
+// scaled 0.5-8x (print_magnet_scale);
 // --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
@@ -474,6 +475,88 @@ static int print_mag_error(const Trial& t, const maghead::Mat3& C_b_s, double W)
   return count ? 0 : 1;
 }
 
+// --magnet-scale: how the estimators degrade with the strength of an attached magnet. BROAD holds attached
+// magnets at 1 to 5 cm (trials 32-36); 33 (2 cm) and 36 (5 cm) are here. In each, the magnet's offset in sensor axes
+// is measured with the reference attitude: d = m_s - C_s_n m_ref_n, m_ref_n the field at the first rest (2 s in to
+// 5 s before the first movement), d averaged over 0.5 s; where |d| > 3 uT (three times the undisturbed residual, whose
+// median is 1 uT) the magnet is on, and its body-fixed offset is the componentwise median of d there. The trial is
+// then re-played with (k - 1) times that offset added where the magnet is on (the on/off mask averaged over 0.5 s:
+// attaching takes about that long), so that the offset is k times the measured one: a physical body-fixed magnet of
+// another strength (k = 1: the recording itself). Printed: the offset's size, the AHRS's real-time and smoothed
+// heading, its sigma's 1 / 2-sigma shares, and the VQF peer on the same samples.
+static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k) {
+  const std::size_t n = t.samples.size();
+  const double dt = t.samples[1].dt_s;
+  const std::size_t first_move = std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
+  const std::size_t rest_end = first_move > std::size_t(5.0 / dt) ? first_move - std::size_t(5.0 / dt) : 0;
+  Vec3 m_ref_n = Vec3::Zero();
+  std::size_t count = 0;
+  for (std::size_t i = std::size_t(2.0 / dt); i < rest_end; ++i)
+    if (!std::isnan(t.ref[i].w()) && t.samples[i].has_mag) {
+      m_ref_n += t.ref[i].toRotationMatrix() * (C_b_s * t.samples[i].mag_s);
+      ++count;
+    }
+  if (count == 0) throw std::runtime_error(t.name + ": no rest samples with a reference before the movement");
+  m_ref_n /= double(count);
+  // d per sample (held where the reference or the magnetometer is missing), then centred 0.5-s means via prefix sums.
+  std::vector<Vec3> prefix(n + 1, Vec3::Zero());
+  Vec3 d = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isnan(t.ref[i].w()) && t.samples[i].has_mag)
+      d = t.samples[i].mag_s - C_b_s.transpose() * (t.ref[i].toRotationMatrix().transpose() * m_ref_n);
+    prefix[i + 1] = prefix[i] + d;
+  }
+  const std::size_t half = std::size_t(0.25 / dt);
+  const auto centred = [&](const auto& pre, std::size_t i) {
+    const std::size_t a = i > half ? i - half : 0, b = std::min(n, i + half + 1);
+    return (pre[b] - pre[a]) / double(b - a);
+  };
+  std::vector<double> on_prefix(n + 1, 0.0);
+  std::array<std::vector<double>, 3> on_d;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 lp = centred(prefix, i);
+    const bool on = lp.norm() > 3.0;
+    on_prefix[i + 1] = on_prefix[i] + (on ? 1.0 : 0.0);
+    if (on)
+      for (int c = 0; c < 3; ++c) on_d[std::size_t(c)].push_back(lp(c));
+  }
+  if (on_d[0].empty()) throw std::runtime_error(t.name + ": no magnet found (|d| never above 3 uT)");
+  Vec3 d_med;
+  for (int c = 0; c < 3; ++c) {
+    auto& v = on_d[std::size_t(c)];
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    d_med(c) = v[v.size() / 2];
+  }
+  Trial s = t;
+  for (std::size_t i = 0; i < n; ++i)
+    if (s.samples[i].has_mag) s.samples[i].mag_s += (k - 1.0) * centred(on_prefix, i) * d_med;
+  s.name = fmt::format("{:.1f} uT", k * d_med.norm());
+  return s;
+}
+
+static int print_magnet_scale(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
+  fmt::print(
+      "| trial | k | offset | AHRS heading | AHRS incl. | within 1 sigma | within 2 sigma | smoothed heading | VQF "
+      "heading | VQF incl. |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::size_t trial : {std::size_t(9), std::size_t(10)})
+    for (const double k : {0.5, 1.0, 2.0, 4.0, 8.0}) {
+      Trial s;
+      try {
+        s = scaled_magnet(trials[trial], settings.axes.C_b_s, k);
+      } catch (const std::runtime_error& e) {  // a recording without the expected magnet: the data, not the call
+        std::cerr << "validate_ahrs: " << e.what() << '\n';
+        return 1;
+      }
+      const Score rt = score(s, run_ahrs(s, settings, false), false);
+      const Score sm = score(s, run_ahrs(s, settings, true), false);
+      const Score vq = score(s, run_vqf(s, settings.axes.C_b_s), false);
+      fmt::print("| {} | {:.1f} | {} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | {:.2f} |\n",
+                 trials[trial].name.substr(0, 2), k, s.name, rt.heading_rmse_deg, rt.incl_rmse_deg, 100 * rt.within1,
+                 100 * rt.within2, sm.heading_rmse_deg, vq.heading_rmse_deg, vq.incl_rmse_deg);
+    }
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -534,6 +617,7 @@ static int run(int argc, char** argv) {
   if (mode == "--gyro-scale") return print_gyro_scale(trials, axes.C_b_s);
   if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
   if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
+  if (mode == "--magnet-scale") return print_magnet_scale(trials, settings);
   if (mode == "--mag-error")
     return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
                            argc > 3 ? std::stod(argv[3]) : 5.0);
@@ -716,7 +800,7 @@ int main(int argc, char** argv) {
     const bool nan = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
     std::cerr << "validate_ahrs: bad argument (" << (nan ? "not a number" : e.what())
               << "); modes: (none: the figures), --check, --loo, --vqf, --backward, --diag, --gyro-scale, --mag-delay, "
-                 "--mag-corr, "
+                 "--mag-corr, --magnet-scale, "
                  "--mag-error K [W], --trace|--trace-smooth|--trace-backward|--trace-vqf K [STEP [FROM]], each with "
                  "--set name=value after them\n";
     return 2;
