@@ -218,6 +218,17 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
   }
   if (state_.ref_known && state_.iron_open) {
     iron_update(m_c, C_n_b.transpose(), dt);
+    // Normalised innovations well above their expected 3 (the 1-s mean above 3 x that): the offset is not the one d_m
+    // has converged to with its covariance, it is still changing (a magnet being attached: its offset moves by tens
+    // of uT within seconds, far more than d_m's random walk). d_m's variance is put back to at least the prior it was
+    // opened with, so that d_m re-learns the offset as it is now instead of creeping toward it for tens of seconds
+    // with the heading unfused meanwhile. The d rows only: the vector update never moves the attitude.
+    if (state_.iron_nis_lp > kIronNisMax) {
+      const double F = state_.field_ref;
+      const double o2 = (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
+      for (int i = 6; i < 9; ++i) state_.P(i, i) = std::max(state_.P(i, i), o2);
+      state_.iron_nis_lp = 3.0;
+    }
     // Learned (frozen from now on) when its uncertainty is down to the observable level plus what the attitude
     // uncertainty leaves (F times the attitude sigma), and the hypothesis fits.
     const double F = state_.field_ref;

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
 
@@ -18,12 +19,19 @@ using test::quat_from_euler;
 using test::SimConfig;
 using test::simulate;
 
-std::vector<AhrsOutput> run(const AhrsSettings& s, const std::vector<AhrsSample>& in) {
+std::vector<AhrsOutput> run(AhrsFilter& f, const std::vector<AhrsSample>& in) {
   std::vector<AhrsOutput> out(in.size());
-  AhrsFilter f(s);
   f.update(in, out);
   return out;
 }
+std::vector<AhrsOutput> run(const AhrsSettings& s, const std::vector<AhrsSample>& in) {
+  AhrsFilter f(s);
+  return run(f, in);
+}
+
+// A learned hard-iron change d_m, uT: the magnetometer noise averaged over the rotation plus the attitude
+// uncertainty times F.
+constexpr double kIronTol_uT = 0.5;
 
 // Settings whose noise model matches the simulation exactly (white noise, no low-pass, no correlation inflation):
 // the filter is then near-optimal and its covariance can be tested for consistency.
@@ -334,13 +342,9 @@ TEST(Ahrs, BodyFixedHardIronChangeIsLearnedThroughRotation) {
   const Vec3 b_m(1.0, -0.5, -8.0);  // an attached magnet: (1, -0.5, -8) uT in body axes from 30 s on
   c.iron_b = [&](double t) { return t > 30.0 ? b_m : Vec3::Zero(); };
   const auto d = simulate(c, coning);
-  const auto out = run(AhrsSettings{}, d.samples);
   AhrsFilter f(AhrsSettings{});
-  for (const auto& s : d.samples) f.update(s);
-  // Learned to the magnetometer noise averaged over the rotation plus the attitude uncertainty times F:
-  // 0.5 uT bound (6 % of the offset).
-  constexpr double kIronTol_uT = 0.5;
-  EXPECT_LT((f.get_state().iron_b - b_m).norm(), kIronTol_uT);
+  const auto out = run(f, d.samples);
+  EXPECT_LT((f.get_state().iron_b - b_m).norm(), kIronTol_uT);  // 6 % of the offset
   std::size_t flagged = 0;
   double max_heading = 0;
   for (std::size_t i = 0; i < out.size(); ++i) {
@@ -350,6 +354,38 @@ TEST(Ahrs, BodyFixedHardIronChangeIsLearnedThroughRotation) {
   }
   EXPECT_GT(flagged, 2000u);
   // Followed blindly, 8 uT of vertical offset through a tilt of 20 deg moves heading by atan(8 sin 20 / 22) ~ 7 deg.
+  EXPECT_LT(max_heading, 2.5);
+}
+
+// A strong magnet put on over 6 s (40 uT, the offsets of BROAD's 1-3 cm magnets): d_m opens at the first seconds of
+// it and converges to the offset as it is then, with a covariance that the rest of the approach leaves far behind.
+// The vector update's consistency test notices (normalised innovations far above 3) and d_m is put back to its
+// prior, so that it learns the offset as it ends up instead of creeping toward it with the heading unfused.
+TEST(Ahrs, HardIronIsRelearnedWhileTheMagnetIsStillBeingAttached) {
+  SimConfig c;
+  c.duration_s = 90.0;
+  c.bias_b = Vec3(0.002, -0.003, 0.001);
+  const Vec3 b_m(5.0, -2.0, -40.0);
+  constexpr double kOn_s = 30.0, kRamp_s = 6.0;
+  c.iron_b = [&](double t) {
+    const double x = std::clamp((t - kOn_s) / kRamp_s, 0.0, 1.0);
+    return Vec3(b_m * (x * x * (3.0 - 2.0 * x)));  // smoothstep: the magnet brought in by hand
+  };
+  const auto d = simulate(c, coning);
+  AhrsFilter f(AhrsSettings{});
+  const auto out = run(f, d.samples);
+  EXPECT_LT((f.get_state().iron_b - b_m).norm(), kIronTol_uT);
+  // Learned and the heading fused again within 10 s of the end of the approach (measured: 1.8 s; without the
+  // re-opening 18.6 s, with the gyro-only heading 3.6 deg off by then); the heading stays within its bound.
+  double learned_at = -1.0, max_heading = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double t = double(i) / c.rate_hz;
+    const bool learned = (out[i].flags & kAhrsHardIron) && !(out[i].flags & (kAhrsIronUnobs | kAhrsMagRejected));
+    if (t > kOn_s + kRamp_s && learned_at < 0 && learned) learned_at = t;
+    if (t > 5) max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
+  }
+  EXPECT_GT(learned_at, 0.0);
+  EXPECT_LT(learned_at, kOn_s + kRamp_s + 10.0);
   EXPECT_LT(max_heading, 2.5);
 }
 
