@@ -37,8 +37,13 @@ void AhrsFilter::correct(const Vec9& dx) noexcept {
   const Quat dq = quat_exp(dth);
   state_.q_n_b = detail::renormalized(dq * state_.q_n_b);
   C_valid_ = false;
-  // The low-pass and its states turn with the estimate (one rotation matrix for the three vectors).
-  const Mat3 R = dq.toRotationMatrix();
+  // The low-pass and its states turn with the estimate (one rotation matrix for the three vectors), and by what the
+  // bias correction changes in their history: the window was integrated with the old bias, and had the estimate
+  // used the new one, each past attitude would differ from now's by (A(t) - A(s)) db (A the integral of C_n_b,
+  // acc_measurement_n); low-passed, (lag_A - lowpass(lag_A)) db. Left in, the measurement would show the corrected
+  // bias's drift again at every epoch: with a nearly exact accelerometer (gain near 1) the loop was unstable.
+  const Vec3 phi = (state_.lag_A - state_.lag_lp) * dx.segment<3>(3);
+  const Mat3 R = (quat_exp(phi) * dq).toRotationMatrix();
   state_.acc_lp_n = R * state_.acc_lp_n;
   if (acc_second_order_) {
     state_.acc_lp_s1_n = R * state_.acc_lp_s1_n;

@@ -154,6 +154,30 @@ TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
   EXPECT_LT(max_heading, 2.0);
 }
 
+// A navigation-grade accelerometer (acc_sigma_rad 1e-5, 10 urad): the low-passed gravity is then trusted almost
+// outright, every epoch. Each bias correction must also be taken out of the low-pass's history (the window was
+// integrated with the old bias): counted again at every epoch, it made the loop unstable (BROAD: heading errors of
+// 50-100 deg at acc_sigma_rad <= 2e-5). Bounds: those of the coning test above.
+TEST(Ahrs, NearlyExactAccelerometerTrustStaysStable) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.008, -0.005, 0.006);
+  c.acc_noise = 0.003;  // 0.3 mg per sample
+  const auto d = simulate(c, coning);
+  for (const double acc_sigma_rad : {1e-5, 1e-6}) {
+    AhrsSettings s;
+    s.params.acc_sigma_rad = acc_sigma_rad;
+    s.params.acc_lin_gain = 0.0;
+    const auto out = run(s, d.samples);
+    EXPECT_LT(max_tilt_error_deg(out, d.truth, 3000), 1.0) << acc_sigma_rad;
+    double max_heading = 0;
+    for (std::size_t i = 3000; i < out.size(); ++i)
+      max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
+    EXPECT_LT(max_heading, 2.0) << acc_sigma_rad;
+    EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), 2e-3) << acc_sigma_rad;
+  }
+}
+
 // While d_m has never been opened its rows and columns of P are zero and the filter updates the 6 x 6 block only
 // (ahrs_internal.hpp). Identity: the full 9-state arithmetic on the same zero blocks (forced through set_state's
 // iron_cov) gives the same numbers, to rounding (1e-12, a few ulp of a 1 rad quantity after 12 000 steps).
