@@ -88,9 +88,10 @@ struct AhrsParams {
                                   ///< by (f_c / f)^2; 1: first-order low-pass (f_c / f, 0.05 at 1 Hz)
   double acc_sigma_rad = 0.002;   ///< direction error of the low-passed gravity in quiet conditions, rad (the
                                   ///< accelerometer's residual bias and misalignment, ~2 mg; its noise averages out)
-  double acc_lin_gain = 0.0056;   ///< adds acc_lin_gain * lowpass(|f_n - g_n|) / g to that sigma: the part of a
-                                  ///< linear acceleration at f ~ 1 Hz that survives the low-pass, (f_c / f)^2 for
-                                  ///< the second order (1 / (2 pi f acc_tau_s) = 0.05 for the first)
+  double acc_lin_gain = 1.0;      ///< scales the linear-acceleration part of that sigma, acc_lin_gain |H(1 Hz)|
+                                  ///< lowpass(|f_n - g_n|) / g: |H(1 Hz)| is what the low-pass passes of a ~1 Hz
+                                  ///< back-and-forth acceleration, derived from acc_tau_s and acc_lowpass_order
+                                  ///< (0.0056 at the defaults, 0.053 first order, 1 without low-pass); 0: none
   double acc_rate_gain_s = 0.0;   ///< adds acc_rate_gain_s * |w| (rad) (centripetal acceleration, lever arm)
   double acc_reject_rel = 0.1;    ///< | |lowpass(f)| - g | > acc_reject_rel * g: the window holds no clean gravity
                                   ///< (free fall, sustained vertical acceleration, spinning): no update
@@ -149,6 +150,7 @@ struct AhrsCoefficients {
   double q_heading_rate = 0.0;  ///< the same for the heading axis
   double q_bias = 0.0;          ///< N_b^2, rad^2/s^3
   double acc_sigma2 = 0.0;      ///< acc_sigma_rad^2
+  double acc_lin_frac = 0.0;    ///< acc_lin_gain times the low-pass's gain at detail::kMotionHz
 };
 
 /// Where the magnetic references come from.

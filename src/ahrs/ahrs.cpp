@@ -156,9 +156,10 @@ void AhrsFilter::acc_measurement(double dt) noexcept {
   // Variance of one epoch: each error's variance times the number of epochs over which it is correlated, so that
   // each correlation time brings about one independent measurement. The accelerometer's own error (bias,
   // misalignment) passes the low-pass whole and is correlated over its window, 2 tau. What survives of a linear
-  // acceleration or a centripetal one is an oscillation at the motion's frequency f (~1 Hz, the figure
-  // acc_lin_gain is derived for): it changes sign every half period and is correlated over about 1 / (2 pi f).
-  const double sl = p.acc_lin_gain * state_.lin_acc_lp / g, sr = p.acc_rate_gain_s * state_.rate_lp;
+  // acceleration or a centripetal one is an oscillation at the motion's frequency f (detail::kMotionHz, where the
+  // low-pass's gain is taken, AhrsCoefficients::acc_lin_frac): it changes sign every half period and is correlated
+  // over about 1 / (2 pi f).
+  const double sl = coeff_.acc_lin_frac * state_.lin_acc_lp / g, sr = p.acc_rate_gain_s * state_.rate_lp;
   const double R = coeff_.acc_sigma2 * std::max(1.0, 2.0 * p.acc_tau_s / dt) +
                    (sl * sl + sr * sr) * std::max(1.0, detail::kMotionResidualCorrS / dt);
   if (state_.iron_cov)

@@ -11,9 +11,12 @@ namespace maghead::detail {
 using Mat9 = Eigen::Matrix<double, 9, 9>;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 
-// Correlation time of what a low-pass leaves of a back-and-forth acceleration at f ~ 1 Hz (the frequency
-// acc_lin_gain is derived for): an oscillation of period 1 / f is correlated over about 1 / (2 pi f), s.
-inline constexpr double kMotionResidualCorrS = 0.16;
+// The frequency of the back-and-forth linear accelerations the accelerometer model is made for (a hand-held or
+// body-worn sensor, BROAD's motions), Hz: the low-pass passes |H(f)| of them (the variance's acc_lin_gain term).
+inline constexpr double kMotionHz = 1.0;
+// Correlation time of what a low-pass leaves of such an acceleration: an oscillation of period 1 / f is correlated
+// over about 1 / (2 pi f), s (0.16 s).
+inline constexpr double kMotionResidualCorrS = 1.0 / (2.0 * 3.14159265358979323846 * kMotionHz);
 
 // Quaternion of the rotation vector v (rad).
 // Per-sample increments are small (|v| < 0.05 rad up to 14 rad/s at 285 Hz): there the series of cos(a/2) and

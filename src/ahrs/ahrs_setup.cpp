@@ -149,6 +149,17 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   coeff_.q_heading_rate = p.gyro_heading_scale_sigma * p.gyro_heading_scale_sigma * p.gyro_scale_tau_s;
   coeff_.q_bias = p.gyro_bias_rw_rad_s2_sqrt_hz * p.gyro_bias_rw_rad_s2_sqrt_hz;
   coeff_.acc_sigma2 = p.acc_sigma_rad * p.acc_sigma_rad;
+  // The Butterworth low-pass's gain at the motion frequency, 1 / sqrt(1 + (f / f_c)^(2 n)): f_c = sqrt(2) /
+  // (2 pi tau) for the second order, 1 / (2 pi tau) for the first; no low-pass (tau 0) passes everything. So
+  // that a changed acc_tau_s keeps the model consistent (with the old fixed 0.0056 and tau 0, BROAD's motion was
+  // taken as gravity: 34 deg of heading error).
+  double lin_frac = 1.0;
+  if (p.acc_tau_s > 0.0) {
+    const int n = p.acc_lowpass_order;
+    const double f_c = (n == 2 ? std::sqrt(2.0) : 1.0) / (2.0 * kPi * p.acc_tau_s);
+    lin_frac = 1.0 / std::sqrt(1.0 + std::pow(detail::kMotionHz / f_c, 2.0 * n));
+  }
+  coeff_.acc_lin_frac = p.acc_lin_gain * lin_frac;
   reset();
 }
 

@@ -241,6 +241,12 @@ TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {
   std::size_t flagged = 0;
   for (const auto& o : out) flagged += (o.flags & kAhrsLinAcc) != 0;
   EXPECT_GT(flagged, 100u);
+  // Without the low-pass (acc_tau_s 0) each sample is its own gravity measurement, and the linear-acceleration
+  // variance passes whole (the low-pass's gain, 1): the bursts are down-weighted by their own size, and the same
+  // bound holds (measured 0.1 deg; with the variance the low-pass would leave, 16 deg, the compass's tilt).
+  AhrsSettings raw;
+  raw.params.acc_tau_s = 0.0;
+  EXPECT_LT(max_tilt_error_deg(run(raw, d.samples), d.truth, 1000), 1.5);
 }
 
 TEST(Ahrs, SustainedAccelerationIsRejectedOnTheLowPassedMagnitude) {
