@@ -475,19 +475,21 @@ static int print_mag_error(const Trial& t, const maghead::Mat3& C_b_s, double W)
   return count ? 0 : 1;
 }
 
-// --magnet-scale: how the estimators degrade with the strength of a magnetic disturbance, on the trials whose
-// disturbance is a magnet. The disturbance is measured with the reference attitude: d = m - m_ref (m_ref the field
-// at the first rest, 2 s in to 5 s before the first movement), averaged over 0.5 s; where |d| > 3 uT (three times
-// the undisturbed residual, whose median is 1 uT) the magnet acts. The trial is then re-played with (k - 1) times
-// the disturbance added there (the on/off mask averaged over 0.5 s: attaching takes about that long), a magnet of
-// k times the strength on the same motion (k = 1: the recording).
-// - Attached magnet (33 at 2 cm, 36 at 5 cm; BROAD has 1 to 5 cm, trials 32-36): d in sensor axes, and its
-//   componentwise median where on is the body-fixed offset that is scaled (a physical magnet of another strength).
-// - Stationary magnet (30; BROAD's 28-31): d in NED, position-dependent, scaled as measured sample by sample (so
-//   that the reference's own error, ~1 uT, is scaled with it where the magnet acts: k up to 3).
-// Printed: the disturbance's size (the offset; for the stationary magnet the 95th percentile of |k d| where on),
-// the AHRS's real-time and smoothed heading, its sigma's 1 / 2-sigma shares, and the VQF peer on the same samples.
-static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k, bool body_fixed) {
+// --magnet-scale: how the estimators degrade with the strength of an attached magnet. BROAD holds attached
+// magnets at 1 to 5 cm (trials 32-36); 33 (2 cm) and 36 (5 cm) are here. In each, the magnet's offset in sensor axes
+// is measured with the reference attitude: d = m_s - C_s_n m_ref_n, m_ref_n the field at the first rest (2 s in to
+// 5 s before the first movement), d averaged over 0.5 s; where |d| > 3 uT (three times the undisturbed residual, whose
+// median is 1 uT) the magnet is on, and its body-fixed offset is the componentwise median of d there. The trial is
+// then re-played with (k - 1) times that offset added where the magnet is on (the on/off mask averaged over 0.5 s:
+// attaching takes about that long), so that the offset is k times the measured one: a physical body-fixed magnet of
+// another strength (k = 1: the recording itself). Printed: the offset's size, the AHRS's real-time and smoothed
+// heading, its sigma's 1 / 2-sigma shares, and the VQF peer on the same samples.
+// Not the stationary magnet (30): its anomaly is position-dependent, so it would be scaled sample by sample as
+// measured, and the measurement carries the reference's own misalignment to the IMU (about 1 uT, orientation-
+// dependent: inconsistent with the gyro). Scaled, that is no physical field: with the anomaly scaled to 0 the
+// filters score worse than with it (3.7 / 2.8 deg against 1.7 / 2.3). A body-fixed offset is one constant vector,
+// the median over the whole attachment, which such errors do not move.
+static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k) {
   const std::size_t n = t.samples.size();
   const double dt = t.samples[1].dt_s;
   const std::size_t first_move = std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
@@ -501,18 +503,12 @@ static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k,
     }
   if (count == 0) throw std::runtime_error(t.name + ": no rest samples with a reference before the movement");
   m_ref_n /= double(count);
-  // d per sample (sensor axes or NED; held where the reference or the magnetometer is missing), the attitude held
-  // likewise (C_s_n, NED to sensor), then centred 0.5-s means via prefix sums.
+  // d per sample (held where the reference or the magnetometer is missing), then centred 0.5-s means via prefix sums.
   std::vector<Vec3> prefix(n + 1, Vec3::Zero());
-  std::vector<maghead::Mat3> C_s_n(n, maghead::Mat3::Identity());
   Vec3 d = Vec3::Zero();
-  maghead::Mat3 C = maghead::Mat3::Identity();
   for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isnan(t.ref[i].w()) && t.samples[i].has_mag) {
-      C = C_b_s.transpose() * t.ref[i].toRotationMatrix().transpose();
-      d = body_fixed ? Vec3(t.samples[i].mag_s - C * m_ref_n) : Vec3(C.transpose() * t.samples[i].mag_s - m_ref_n);
-    }
-    C_s_n[i] = C;
+    if (!std::isnan(t.ref[i].w()) && t.samples[i].has_mag)
+      d = t.samples[i].mag_s - C_b_s.transpose() * (t.ref[i].toRotationMatrix().transpose() * m_ref_n);
     prefix[i + 1] = prefix[i] + d;
   }
   const std::size_t half = std::size_t(0.25 / dt);
@@ -520,15 +516,14 @@ static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k,
     const std::size_t a = i > half ? i - half : 0, b = std::min(n, i + half + 1);
     return (pre[b] - pre[a]) / double(b - a);
   };
-  std::vector<double> on_prefix(n + 1, 0.0), on_norm;
+  std::vector<double> on_prefix(n + 1, 0.0);
   std::array<std::vector<double>, 3> on_d;
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 lp = centred(prefix, i);
     const bool on = lp.norm() > 3.0;
     on_prefix[i + 1] = on_prefix[i] + (on ? 1.0 : 0.0);
-    if (!on) continue;
-    on_norm.push_back(k * lp.norm());
-    for (int c = 0; c < 3; ++c) on_d[std::size_t(c)].push_back(lp(c));
+    if (on)
+      for (int c = 0; c < 3; ++c) on_d[std::size_t(c)].push_back(lp(c));
   }
   if (on_d[0].empty()) throw std::runtime_error(t.name + ": no magnet found (|d| never above 3 uT)");
   Vec3 d_med;
@@ -537,34 +532,29 @@ static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k,
     std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
     d_med(c) = v[v.size() / 2];
   }
+  // A held reading (the magnetometer samples slower than the gyro and repeats its value) stays held: its addition is
+  // the one of the reading it repeats, so that the filter sees new readings only where the sensor made them.
   Trial s = t;
+  Vec3 add = Vec3::Zero();
   for (std::size_t i = 0; i < n; ++i) {
     if (!s.samples[i].has_mag) continue;
-    const Vec3 add = body_fixed ? d_med : Vec3(C_s_n[i] * centred(prefix, i));
-    s.samples[i].mag_s += (k - 1.0) * centred(on_prefix, i) * add;
+    if (i == 0 || !t.samples[i - 1].has_mag || t.samples[i].mag_s != t.samples[i - 1].mag_s)
+      add = (k - 1.0) * centred(on_prefix, i) * d_med;
+    s.samples[i].mag_s += add;
   }
-  const auto p95 = on_norm.begin() + std::ptrdiff_t(on_norm.size() * 95 / 100);
-  std::nth_element(on_norm.begin(), p95, on_norm.end());
-  s.name = fmt::format("{:.1f} uT", body_fixed ? k * d_med.norm() : *p95);
+  s.name = fmt::format("{:.1f} uT", k * d_med.norm());
   return s;
 }
 
 static int print_magnet_scale(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
   fmt::print(
-      "| trial | k | disturbance | AHRS heading | AHRS incl. | within 1 sigma | within 2 sigma | smoothed heading | "
-      "VQF heading | VQF incl. |\n|---|---|---|---|---|---|---|---|---|---|\n");
-  struct Case {
-    std::size_t trial;
-    bool body_fixed;
-    std::vector<double> k;
-  };
-  const Case cases[] = {{9, true, {0.5, 1.0, 2.0, 4.0, 8.0}}, {10, true, {0.5, 1.0, 2.0, 4.0, 8.0}},
-                        {8, false, {0.5, 1.0, 2.0, 3.0}}};
-  for (const Case& c : cases)
-    for (const double k : c.k) {
+      "| trial | k | offset | AHRS heading | AHRS incl. | within 1 sigma | within 2 sigma | smoothed heading | VQF "
+      "heading | VQF incl. |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::size_t trial : {std::size_t(9), std::size_t(10)})
+    for (const double k : {0.5, 1.0, 2.0, 4.0, 8.0}) {
       Trial s;
       try {
-        s = scaled_magnet(trials[c.trial], settings.axes.C_b_s, k, c.body_fixed);
+        s = scaled_magnet(trials[trial], settings.axes.C_b_s, k);
       } catch (const std::runtime_error& e) {  // a recording without the expected magnet: the data, not the call
         std::cerr << "validate_ahrs: " << e.what() << '\n';
         return 1;
@@ -573,8 +563,8 @@ static int print_magnet_scale(const std::vector<Trial>& trials, const maghead::A
       const Score sm = score(s, run_ahrs(s, settings, true), false);
       const Score vq = score(s, run_vqf(s, settings.axes.C_b_s), false);
       fmt::print("| {} | {:.1f} | {} | {:.2f} | {:.2f} | {:.0f} % | {:.0f} % | {:.2f} | {:.2f} | {:.2f} |\n",
-                 trials[c.trial].name.substr(0, 2), k, s.name, rt.heading_rmse_deg, rt.incl_rmse_deg,
-                 100 * rt.within1, 100 * rt.within2, sm.heading_rmse_deg, vq.heading_rmse_deg, vq.incl_rmse_deg);
+                 trials[trial].name.substr(0, 2), k, s.name, rt.heading_rmse_deg, rt.incl_rmse_deg, 100 * rt.within1,
+                 100 * rt.within2, sm.heading_rmse_deg, vq.heading_rmse_deg, vq.incl_rmse_deg);
     }
   return 0;
 }
