@@ -3,6 +3,7 @@
 // output of a state, shared by the filter and the smoother.
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 
 #include "maghead/ahrs.hpp"
 
@@ -16,7 +17,7 @@ using Vec9 = Eigen::Matrix<double, 9, 1>;
 inline constexpr double kMotionHz = 1.0;
 // Correlation time of what a low-pass leaves of such an acceleration: an oscillation of period 1 / f is correlated
 // over about 1 / (2 pi f), s (0.16 s).
-inline constexpr double kMotionResidualCorrS = 1.0 / (2.0 * 3.14159265358979323846 * kMotionHz);
+inline constexpr double kMotionResidualCorrS = 1.0 / (2.0 * std::numbers::pi * kMotionHz);
 
 // Quaternion of the rotation vector v (rad).
 // Per-sample increments are small (|v| < 0.05 rad up to 14 rad/s at 285 Hz): there the series of cos(a/2) and
