@@ -17,6 +17,7 @@
 // peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --mag-delay: the
 // magnetometer's latency (print_mag_delay); --diag: flag shares; --magnet-scale: an attached magnet's offset
 // scaled 0.5-8x (print_magnet_scale);
+// --residual-iron: a hard iron the calibration does not know, 0-4 uT (print_residual_iron);
 // --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
@@ -569,6 +570,32 @@ static int print_magnet_scale(const std::vector<Trial>& trials, const maghead::A
   return 0;
 }
 
+// --residual-iron: what an outdated calibration costs. Every trial is re-played with a constant offset added to its
+// magnetometer readings from the first sample on (sensor axes; a hard iron the calibration does not know, e.g. a
+// phone or a battery mounted after calibrating: trial 27's phone is about 2 uT), along the fixed direction
+// (1, -2, 1.67) / |.| for each size, and the group means of the AHRS (real time, smoothed) and the VQF peer are
+// printed. Nothing in the data flags such an offset: it is part of the references learned at the start, and the
+// field's norm moves by at most its size as the body turns.
+static int print_residual_iron(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
+  const Vec3 dir = Vec3(1.0, -2.0, 1.67).normalized();
+  fmt::print("| offset | AHRS heading, undisturbed / disturbed | smoothed | VQF heading |\n|---|---|---|---|\n");
+  for (const double size_uT : {0.0, 1.0, 2.0, 4.0}) {
+    std::array<std::array<double, 3>, 2> sums{};  // [undisturbed, disturbed][AHRS, smoothed, VQF]
+    for (std::size_t k = 0; k < trials.size(); ++k) {
+      Trial t = trials[k];
+      for (auto& s : t.samples) s.mag_s += size_uT * dir;
+      auto& m = sums[k < kUndisturbed ? 0 : 1];
+      m[0] += score(t, run_ahrs(t, settings, false), false).heading_rmse_deg;
+      m[1] += score(t, run_ahrs(t, settings, true), false).heading_rmse_deg;
+      m[2] += score(t, run_vqf(t, settings.axes.C_b_s), false).heading_rmse_deg;
+    }
+    const double nu = double(kUndisturbed), nd = double(trials.size() - kUndisturbed);
+    fmt::print("| {:.0f} uT | {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} |\n", size_uT, sums[0][0] / nu,
+               sums[1][0] / nd, sums[0][1] / nu, sums[1][1] / nd, sums[0][2] / nu, sums[1][2] / nd);
+  }
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -630,6 +657,7 @@ static int run(int argc, char** argv) {
   if (mode == "--mag-delay") return print_mag_delay(trials, axes.C_b_s);
   if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
   if (mode == "--magnet-scale") return print_magnet_scale(trials, settings);
+  if (mode == "--residual-iron") return print_residual_iron(trials, settings);
   if (mode == "--mag-error")
     return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
                            argc > 3 ? std::stod(argv[3]) : 5.0);
@@ -812,7 +840,7 @@ int main(int argc, char** argv) {
     const bool nan = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
     std::cerr << "validate_ahrs: bad argument (" << (nan ? "not a number" : e.what())
               << "); modes: (none: the figures), --check, --loo, --vqf, --backward, --diag, --gyro-scale, --mag-delay, "
-                 "--mag-corr, --magnet-scale, "
+                 "--mag-corr, --magnet-scale, --residual-iron, "
                  "--mag-error K [W], --trace|--trace-smooth|--trace-backward|--trace-vqf K [STEP [FROM]], each with "
                  "--set name=value after them\n";
     return 2;
