@@ -19,6 +19,13 @@ using detail::Mat9;
 using detail::quat_exp;
 using detail::Vec9;
 
+namespace {
+// d_m's variance per axis when a disturbance opens it (and the floor it is put back to while the offset still moves).
+double iron_open_variance(const AhrsParams& p, double F) noexcept {
+  return (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
+}
+}  // namespace
+
 void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept {
   // y = m_c - C_b_n m_ref_n = delta_d + C_b_n [m_ref x] delta_theta + noise; only the d rows of the gain are kept.
   const AhrsParams& p = settings_.params;
@@ -157,7 +164,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       // (BROAD 07, fast rotation, undisturbed: 26 % of the samples off in dip, 5 % in norm).
       if (bad_norm) state_.bad_time_s += dt;
       if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s) {
-        const double o2 = (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
+        const double o2 = iron_open_variance(p, F);
         for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
         state_.iron_open = true;
         state_.iron_cov = true;
@@ -224,8 +231,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     // opened with, so that d_m re-learns the offset as it is now instead of creeping toward it for tens of seconds
     // with the heading unfused meanwhile. The d rows only: the vector update never moves the attitude.
     if (state_.iron_nis_lp > kIronNisMax) {
-      const double F = state_.field_ref;
-      const double o2 = (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
+      const double o2 = iron_open_variance(p, state_.field_ref);
       for (int i = 6; i < 9; ++i) state_.P(i, i) = std::max(state_.P(i, i), o2);
       state_.iron_nis_lp = 3.0;
     }

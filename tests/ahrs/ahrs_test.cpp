@@ -63,10 +63,15 @@ double tilt_error_deg(const Quat& est, const Quat& truth) {
   return rad_to_deg(attitude_error_n(est, truth).head<2>().norm());
 }
 
-// The largest tilt error from sample `from` on, deg.
+// The largest tilt and heading errors from sample `from` on, deg.
 double max_tilt_error_deg(const std::vector<AhrsOutput>& out, const std::vector<Quat>& truth, std::size_t from) {
   double m = 0;
   for (std::size_t i = from; i < out.size(); ++i) m = std::max(m, tilt_error_deg(out[i].q_n_b, truth[i]));
+  return m;
+}
+double max_heading_error_deg(const std::vector<AhrsOutput>& out, const std::vector<Quat>& truth, std::size_t from) {
+  double m = 0;
+  for (std::size_t i = from; i < out.size(); ++i) m = std::max(m, heading_error_deg(out[i].q_n_b, truth[i]));
   return m;
 }
 
@@ -143,15 +148,10 @@ TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
   // the bias (0.11 deg/s), against the 0.6 deg/s it started from.
   constexpr double kBiasTol_rad_s = 2e-3;
   EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), kBiasTol_rad_s);
-  double max_tilt = 0, max_heading = 0;
-  for (std::size_t i = 3000; i < out.size(); ++i) {
-    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
-    max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
-  }
   // Default (field) tuning on clean data: 1 deg tilt, 2 deg heading (the defaults trust the sensors less than the
   // simulation deserves: BROAD's correlated errors).
-  EXPECT_LT(max_tilt, 1.0);
-  EXPECT_LT(max_heading, 2.0);
+  EXPECT_LT(max_tilt_error_deg(out, d.truth, 3000), 1.0);
+  EXPECT_LT(max_heading_error_deg(out, d.truth, 3000), 2.0);
 }
 
 // A navigation-grade accelerometer (acc_sigma_rad 1e-5, 10 urad): the low-passed gravity is then trusted almost
@@ -170,10 +170,7 @@ TEST(Ahrs, NearlyExactAccelerometerTrustStaysStable) {
     s.params.acc_lin_gain = 0.0;
     const auto out = run(s, d.samples);
     EXPECT_LT(max_tilt_error_deg(out, d.truth, 3000), 1.0) << acc_sigma_rad;
-    double max_heading = 0;
-    for (std::size_t i = 3000; i < out.size(); ++i)
-      max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
-    EXPECT_LT(max_heading, 2.0) << acc_sigma_rad;
+    EXPECT_LT(max_heading_error_deg(out, d.truth, 3000), 2.0) << acc_sigma_rad;
     EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), 2e-3) << acc_sigma_rad;
   }
 }
@@ -217,11 +214,8 @@ TEST(Ahrs, LowPassLagIsInTheAccelerometerModel) {
   // rad/s over the 100 s of motion, the scale-factor noise of the default model (0.5 % of ~0.5 rad/s) dominates.
   constexpr double kBiasTol_rad_s = 5e-4;
   EXPECT_LT((out.back().gyro_bias_b - c.bias_b).norm(), kBiasTol_rad_s);
-  double max_tilt = 0;
-  for (std::size_t i = 6000; i < out.size(); ++i)
-    max_tilt = std::max(max_tilt, tilt_error_deg(out[i].q_n_b, d.truth[i]));
   // Once learned (after 60 s), the tilt stays within what 5e-4 rad/s does over the 3 s window: 0.1 deg, doubled.
-  EXPECT_LT(max_tilt, 0.2);
+  EXPECT_LT(max_tilt_error_deg(out, d.truth, 6000), 0.2);
 }
 
 TEST(Ahrs, LinearAccelerationBurstsDoNotTiltTheEstimate) {

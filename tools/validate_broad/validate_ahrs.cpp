@@ -581,10 +581,10 @@ static int print_residual_iron(const std::vector<Trial>& trials, const maghead::
   fmt::print("| offset | AHRS heading, undisturbed / disturbed | smoothed | VQF heading |\n|---|---|---|---|\n");
   for (const double size_uT : {0.0, 1.0, 2.0, 4.0}) {
     std::array<std::array<double, 3>, 2> sums{};  // [undisturbed, disturbed][AHRS, smoothed, VQF]
-    for (std::size_t k = 0; k < trials.size(); ++k) {
-      Trial t = trials[k];
+    for (std::size_t i = 0; i < trials.size(); ++i) {
+      Trial t = trials[i];
       for (auto& s : t.samples) s.mag_s += size_uT * dir;
-      auto& m = sums[k < kUndisturbed ? 0 : 1];
+      auto& m = sums[i < kUndisturbed ? 0 : 1];
       m[0] += score(t, run_ahrs(t, settings, false), false).heading_rmse_deg;
       m[1] += score(t, run_ahrs(t, settings, true), false).heading_rmse_deg;
       m[2] += score(t, run_vqf(t, settings.axes.C_b_s), false).heading_rmse_deg;
