@@ -179,9 +179,10 @@ struct AhrsState {
   Vec3 bias_b = Vec3::Zero();  ///< gyro bias, rad/s, body
   Vec3 iron_b = Vec3::Zero();  ///< d_m, data unit, body
   Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Zero();
-  Vec3 acc_lp_n = Vec3::Zero();                                 ///< low-passed specific force, NED, m/s^2
-  Vec3 acc_lp_s1_n = Vec3::Zero(), acc_lp_s2_n = Vec3::Zero();  ///< second-order low-pass: its two states, NED
-  bool acc_lp_primed = false;  ///< those states hold the steady state of acc_lp_n (set at the first sample)
+  Vec3 acc_lp_n = Vec3::Zero();  ///< low-passed specific force, NED, m/s^2
+  /// Second-order low-pass: its two states, NED. For the first acc_tau_s after the initialisation acc_lp_n is the
+  /// running mean of the samples (and lag_lp that of lag_A), the states at its steady state.
+  Vec3 acc_lp_s1_n = Vec3::Zero(), acc_lp_s2_n = Vec3::Zero();
   /// The low-pass's lag in the measurement model: lag_A = integral of C_n_b dt, lag_lp its low-pass (the filter
   /// of acc_lp_n, run once per epoch on the epoch's sum of C_n_b dt; states lag_s1 / lag_s2); lag_A - lag_lp maps
   /// the bias error into the low-passed tilt.

@@ -30,6 +30,13 @@ void lowpass_step(bool second, const AhrsFilter::Alphas& al, const V& x, V& y, V
     y += al.acc * (x - y);
   }
 }
+
+// The second-order states at the steady state of output y (a constant input y).
+template <class V>
+void prime_lowpass(const AhrsFilter::Alphas& al, const V& y, V& s1, V& s2) noexcept {
+  s1 = (1.0 - al.acc_b0) * y;
+  s2 = (al.acc_b0 - al.acc_a2) * y;
+}
 }  // namespace
 
 void AhrsFilter::correct(const Vec9& dx) noexcept {
@@ -99,8 +106,14 @@ void AhrsFilter::flush_propagation_n() noexcept {
   // per epoch: A is smooth, and the filter's cutoff (0.075 Hz) is far below the epoch rate (50 Hz). lag_A grows
   // with time (|entries| <= t): its rounding stays below 1e-9 rad of tilt over 10^7 s.
   state_.lag_A += A;
-  lowpass_step(acc_second_order_, epoch_alphas(state_.prop_dt), state_.lag_A, state_.lag_lp, state_.lag_s1,
-               state_.lag_s2);
+  if (state_.time_s <= settings_.params.acc_tau_s) {
+    // The same running mean as acc_prefilter's at the start (per epoch).
+    state_.lag_lp += (state_.prop_dt / state_.time_s) * (state_.lag_A - state_.lag_lp);
+    if (acc_second_order_) prime_lowpass(epoch_alphas(state_.prop_dt), state_.lag_lp, state_.lag_s1, state_.lag_s2);
+  } else {
+    lowpass_step(acc_second_order_, epoch_alphas(state_.prop_dt), state_.lag_A, state_.lag_lp, state_.lag_s1,
+                 state_.lag_s2);
+  }
   const double dt = state_.prop_dt;
   const double q_b = coeff_.q_bias * dt;
   const double Fd = state_.ref_known ? state_.field_ref : 1.0;
@@ -133,13 +146,16 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const Alphas& al = alphas(dt);
   state_.lin_acc_lp += al.acc * (lin - state_.lin_acc_lp);
   // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do).
-  if (acc_second_order_ && !state_.acc_lp_primed) {
-    // Primed at the first sample to the steady state of the initial value (lag_*: zero, their steady state).
-    state_.acc_lp_s1_n = (1.0 - al.acc_b0) * state_.acc_lp_n;
-    state_.acc_lp_s2_n = (al.acc_b0 - al.acc_a2) * state_.acc_lp_n;
-    state_.acc_lp_primed = true;
+  if (state_.time_s <= p.acc_tau_s) {
+    // The first acc_tau_s after the initialisation: the running mean of the samples since then, with the
+    // second-order states held at its steady state. Started from the first sample instead, the low-pass would
+    // carry that one sample's error for about tau, and the filter, which weighs its first measurements most,
+    // would keep it for a minute at rest (BROAD 15: 0.35 deg of tilt 8 s in, where the mean has 0.22).
+    state_.acc_lp_n += std::min(1.0, dt / state_.time_s) * (f_n - state_.acc_lp_n);
+    if (acc_second_order_) prime_lowpass(al, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
+  } else {
+    lowpass_step(acc_second_order_, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
   }
-  lowpass_step(acc_second_order_, al, f_n, state_.acc_lp_n, state_.acc_lp_s1_n, state_.acc_lp_s2_n);
   // What is measured is the low-passed vector, so that is what is tested: one sample far from 1 g (a tap, a step
   // of fast translation) is averaged with the others like any acceleration; a low-passed magnitude away from g
   // (free fall, a sustained vertical acceleration, spinning) means the window holds no clean gravity.

@@ -138,6 +138,25 @@ TEST(Ahrs, InitialisesFromLevellingAndCompassWithinSeconds) {
   EXPECT_LT(heading_error_deg(out.back().q_n_b, q0), 0.7);
 }
 
+// A knock at switch-on: the first accelerometer sample is 0.5 m/s^2 off (2.9 deg of tilt), the levelling takes it.
+// The low-pass starts as the running mean of the samples after it, so the knock is gone one window (acc_tau_s)
+// later. Bound at 4 s: the levelling's share after 200 epochs of measurement variance (2 tau / dt) acc_sigma^2
+// against its prior init_tilt_sigma^2 (~1/200 of 2.9 deg, 0.015 deg), plus the mean's noise (0.03 m/s^2 over
+// 300 samples, 0.006 deg), times 5. Started from the first sample, the low-pass held the knock for a window and the
+// filter, weighing its first measurements most, kept 2.1 deg of it after 4 s and 0.4 deg after 20 s (now 0.02 and
+// 0.01).
+TEST(Ahrs, AKnockAtSwitchOnIsAveragedAwayWithinOneLowPassWindow) {
+  SimConfig c;
+  c.duration_s = 4.0;
+  const Quat q0 = quat_from_euler(0.2, -0.1, 2.0);
+  auto d = simulate(c, [&](double) { return q0; });
+  d.samples.front().acc_s.x() += 0.5;
+  const auto out = run(AhrsSettings{}, d.samples);
+  EXPECT_GT(tilt_error_deg(out.front().q_n_b, q0), 2.5);
+  constexpr double kTiltTol_deg = 0.1;
+  EXPECT_LT(tilt_error_deg(out.back().q_n_b, q0), kTiltTol_deg);
+}
+
 TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
   SimConfig c;
   c.duration_s = 120.0;
