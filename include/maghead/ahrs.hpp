@@ -103,6 +103,7 @@ struct AhrsParams {
   double mag_norm_tol = 0.06;           ///< disturbed when | |m| - F_ref | > mag_norm_tol F_ref
   double mag_dip_tol_rad = 0.0698;      ///< disturbed when |dip - dip_ref| > 4 deg
   double mag_new_field_s = 20.0;        ///< a disturbed but steady field is accepted as the new reference after this, s
+                                        ///< (and a d_m failing this soon after its learning is held closed this long)
   double mag_iron_rw_rel = 1.0e-4;      ///< d_m random walk, fraction of F per sqrt(s)
   double mag_iron_open_rel = 0.2;       ///< d_m 1-sigma when a disturbance opens it, fraction of F
   double mag_iron_rotation_rad = 0.5;   ///< d_m is trusted only after the body turned this far with a consistent fit
@@ -199,6 +200,9 @@ struct AhrsState {
   double iron_rotation_rad = 0.0;        ///< rotation angle turned since d_m was opened
   double iron_nis_lp = 0.0;              ///< low-passed normalised innovation squared of the d_m update (3 dof)
   double iron_doubt_s = 0.0;             ///< time the field has fitted the references without d_m but not with it
+  double iron_learned_at_s = -1e300;     ///< time_s when d_m was last learned
+  double iron_hold_s = 0.0;              ///< d_m held closed this long (its body-fixed hypothesis failed), s
+  int iron_failures = 0;                 ///< learned d_m dropped within mag_new_field_s of its learning, in a row
   Vec3 m_prev_s = Vec3::Zero();
   double time_s = 0.0;         ///< time since initialisation
   Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation
@@ -291,6 +295,7 @@ class AhrsFilter {
 
  private:
   void initialize(const Vec3& f_b, const Vec3* m_b) noexcept;
+  void drop_iron() noexcept;
   void strapdown(const Vec3& w_b, double dt) noexcept;
   void flush_propagation() noexcept;
   void acc_prefilter(const Vec3& f_b, double dt) noexcept;

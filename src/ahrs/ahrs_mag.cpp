@@ -26,6 +26,23 @@ double iron_open_variance(const AhrsParams& p, double F) noexcept {
 }
 }  // namespace
 
+void AhrsFilter::drop_iron() noexcept {
+  // d_m back to zero with zero covariance, as at the start. Dropped within mag_new_field_s of its learning, the
+  // learned offset stopped explaining the field soon after it seemed to: it was not body-fixed (a field that changes
+  // with position, seen over a short turn while the body also moves). d_m is then held closed for mag_new_field_s,
+  // twice that after a second such failure in a row and so on (iron_failures; cleared once a learned d_m keeps
+  // explaining the field for mag_new_field_s), so that it is not learned and fused wrong again at every turn; the
+  // changing field is meanwhile rejected by its norm and dip as any environmental disturbance.
+  state_.iron_b.setZero();
+  state_.P.bottomRows<3>().setZero();
+  state_.P.rightCols<3>().setZero();
+  state_.iron_cov = false;
+  state_.bad_time_s = 0.0;
+  state_.iron_doubt_s = 0.0;
+  if (state_.time_s - state_.iron_learned_at_s < settings_.params.mag_new_field_s)
+    state_.iron_hold_s = settings_.params.mag_new_field_s * std::ldexp(1.0, std::min(state_.iron_failures++, 6));
+}
+
 void AhrsFilter::iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept {
   // y = m_c - C_b_n m_ref_n = delta_d + C_b_n [m_ref x] delta_theta + noise; only the d rows of the gain are kept.
   const AhrsParams& p = settings_.params;
@@ -140,14 +157,17 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       }
       state_.iron_doubt_s = raw_fits ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
       if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
-        state_.iron_b.setZero();
-        state_.P.bottomRows<3>().setZero();
-        state_.P.rightCols<3>().setZero();
-        state_.iron_cov = false;
-        state_.bad_time_s = 0.0;
-        state_.iron_doubt_s = 0.0;
+        drop_iron();
         flags |= kAhrsIronDropped;
       }
+    }
+    // Held closed for iron_hold_s after a failure (drop_iron); a learned d_m that has kept explaining the field for
+    // mag_new_field_s clears the failures.
+    if (state_.iron_hold_s > 0.0) {
+      state_.iron_hold_s = std::max(0.0, state_.iron_hold_s - dt);
+    } else if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0 &&
+               state_.time_s - state_.iron_learned_at_s >= p.mag_new_field_s) {
+      state_.iron_failures = 0;
     }
     if (bad_norm || bad_dip) {
       dip = std::atan2(m_n.z(), Hh);
@@ -163,7 +183,15 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       // magnetometer against the gyro (rate x ~10 ms) and the tilt error move it by degrees with no offset at all
       // (BROAD 07, fast rotation, undisturbed: 26 % of the samples off in dip, 5 % in norm).
       if (bad_norm) state_.bad_time_s += dt;
-      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s) {
+      // A learned d_m whose corrected field is disturbed again for that long: within mag_new_field_s of being
+      // learned, the offset was not body-fixed (a field that changes with position, seen over a short turn while
+      // the body also moves: it stops explaining the field as the body turns on): drop_iron, and no re-opening.
+      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s && state_.iron_b.squaredNorm() > 0.0 &&
+          state_.time_s - state_.iron_learned_at_s < p.mag_new_field_s) {
+        drop_iron();
+        flags |= kAhrsIronDropped;
+      }
+      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s && state_.iron_hold_s == 0.0) {
         const double o2 = iron_open_variance(p, F);
         for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
         state_.iron_open = true;
@@ -197,6 +225,9 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
   // While d_m is being learned, the heading is fused only when the body-fixed hypothesis fits the data (mean
   // normalised innovation below 3 x its expected 3); an environmental field seen from a turning body does not.
   constexpr double kIronNisMax = 9.0;
+  // ... and frozen (learned) only below 2 x: an offset still moving (a magnet being brought in) can pass the first
+  // test for a moment; learned there, it would stop explaining the field as soon as the magnet settled.
+  constexpr double kIronNisLearn = 6.0;
   const bool iron_verified = state_.iron_rotation_rad > p.mag_iron_rotation_rad && state_.iron_nis_lp < kIronNisMax;
   if (state_.iron_open && !iron_verified) {
     if (fuse) flags |= kAhrsMagRejected;
@@ -234,17 +265,19 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       const double o2 = iron_open_variance(p, state_.field_ref);
       for (int i = 6; i < 9; ++i) state_.P(i, i) = std::max(state_.P(i, i), o2);
       state_.iron_nis_lp = 3.0;
+      state_.iron_rotation_rad = 0.0;  // the turning so far tested another offset
     }
     // Learned (frozen from now on) when its uncertainty is down to the observable level plus what the attitude
-    // uncertainty leaves (F times the attitude sigma), and the hypothesis fits.
+    // uncertainty leaves (F times the attitude sigma), and the hypothesis fits (kIronNisLearn).
     const double F = state_.field_ref;
     const Mat9& P = state_.P;
     const double att = std::sqrt(std::max({P(0, 0), P(1, 1), P(2, 2)}));
     const double ob = p.mag_iron_observable_rel * F + F * att;
     const double dmax = std::max({P(6, 6), P(7, 7), P(8, 8)});
-    if (dmax < ob * ob && iron_verified)
+    if (dmax < ob * ob && iron_verified && state_.iron_nis_lp < kIronNisLearn) {
       state_.iron_open = false;
-    else
+      state_.iron_learned_at_s = state_.time_s;
+    } else
       flags |= kAhrsIronUnobs;
   }
   {

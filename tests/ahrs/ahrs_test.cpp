@@ -418,7 +418,8 @@ TEST(Ahrs, HardIronIsRelearnedWhileTheMagnetIsStillBeingAttached) {
   AhrsFilter f(AhrsSettings{});
   const auto out = run(f, d.samples);
   EXPECT_LT((f.get_state().iron_b - b_m).norm(), kIronTol_uT);
-  // Learned and the heading fused again within 10 s of the end of the approach (measured: 1.8 s; without the
+  // Learned and the heading fused again within 10 s of the end of the approach (measured: 0.9 s, 0.13 uT off, the
+  // heading within 0.25 deg; 1.8 s while d_m could be frozen at any normalised innovation below 9; without the
   // re-opening 18.6 s, with the gyro-only heading 3.6 deg off by then); the heading stays within its bound.
   double learned_at = -1.0, max_heading = 0;
   for (std::size_t i = 0; i < out.size(); ++i) {
@@ -430,6 +431,47 @@ TEST(Ahrs, HardIronIsRelearnedWhileTheMagnetIsStillBeingAttached) {
   EXPECT_GT(learned_at, 0.0);
   EXPECT_LT(learned_at, kOn_s + kRamp_s + 10.0);
   EXPECT_LT(max_heading, 2.5);
+}
+
+// Rotation and translation at once through a field that changes with position (10-16 uT per metre, twice the
+// gradient of BROAD's lab, over +-0.6 m: up to ~10 uT, 20 % of F): over a short turn a change of the field looks like
+// a body-fixed offset from the body, and d_m may be learned from it; but the body turns on, and the offset stops
+// explaining the field. A d_m that fails so within mag_new_field_s of being learned was not body-fixed: it is
+// dropped and held closed for mag_new_field_s (twice that after a second failure in a row), and the changing field
+// is rejected by its norm and dip as any environmental disturbance. Compared with the same filter that never opens
+// d_m (pure rejection): the RMS heading error within 15 % of it (the learning phase before the hypothesis fails),
+// and hard_iron on less than 30 % of the time (measured over seeds 1-7: 7.7-9.0 %, RMS 0.97-1.04 times the
+// rejection's). Before the rule d_m was learned and re-opened over and over: hard_iron on 68 % of the time, the RMS
+// error 1.29 times the rejection's.
+TEST(Ahrs, AFieldThatChangesWithPositionIsNotKeptAsABodyFixedOffset) {
+  SimConfig c;
+  c.duration_s = 120.0;
+  c.bias_b = Vec3(0.002, -0.003, 0.001);
+  Mat3 G;  // uT/m, symmetric and traceless (curl- and divergence-free)
+  G << 4.0, 2.0, -6.0, 2.0, 8.0, 10.0, -6.0, 10.0, -12.0;
+  c.anomaly_n = [&](double t) {
+    const double u = std::max(0.0, t - 10.0);  // translation from 10 s on (the references are learned before)
+    const Vec3 p(0.6 * std::sin(2 * kPi * u / 20.0), 0.4 * std::sin(2 * kPi * u / 13.0),
+                 0.2 * std::sin(2 * kPi * u / 7.0));
+    return Vec3(G * p);
+  };
+  const auto d = simulate(c, coning);
+  AhrsSettings never_opened;
+  never_opened.params.mag_iron_open_after_s = 1e9;
+  const auto stats = [&](const std::vector<AhrsOutput>& out) {
+    std::size_t flagged = 0, n = 0;
+    double sq = 0;
+    for (std::size_t i = std::size_t(10.0 * c.rate_hz); i < out.size(); ++i, ++n) {
+      flagged += (out[i].flags & kAhrsHardIron) != 0;
+      sq += std::pow(heading_error_deg(out[i].q_n_b, d.truth[i]), 2);
+    }
+    return std::pair{double(flagged) / double(n), std::sqrt(sq / double(n))};
+  };
+  const auto [flagged, rms_deg] = stats(run(AhrsSettings{}, d.samples));
+  const auto [flagged_never, rms_never_deg] = stats(run(never_opened, d.samples));
+  EXPECT_EQ(flagged_never, 0.0);
+  EXPECT_LT(flagged, 0.3);
+  EXPECT_LT(rms_deg, 1.15 * rms_never_deg);
 }
 
 // The magnet comes off while the body rests: m - d_m is then off the references while m fits them. Re-opening

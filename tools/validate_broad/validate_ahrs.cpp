@@ -17,7 +17,8 @@
 // peer); --gyro-scale: the gyro's scale error against the reference (print_gyro_scale); --mag-delay: the
 // magnetometer's latency (print_mag_delay); --diag: flag shares; --magnet-scale: an attached magnet's offset
 // scaled 0.5-8x (print_magnet_scale);
-// --residual-iron: a hard iron the calibration does not know, 0-4 uT (print_residual_iron);
+// --residual-iron: a hard iron the calibration does not know, 0-4 uT (print_residual_iron); --translation-field:
+// rotation trials re-played through the field a translation trial's path crosses (print_translation_field);
 // --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
@@ -68,6 +69,7 @@ struct Trial {
   std::vector<maghead::AhrsSample> samples;
   std::vector<Quat> ref;  // q_n_b of the reference; w = NaN where lost
   std::vector<char> movement;
+  std::vector<Vec3> pos_n;  // reference position, NED axes (from BROAD's ENU), m; NaN where lost
 };
 
 Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s) {
@@ -76,12 +78,12 @@ Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s)
   const std::string path = dir + name + ".csv";
   std::ifstream in(path, std::ios::binary);
   maghead::CsvReader csv(in, path);
-  const char* cols[] = {"t_s",        "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2",
-                        "acc_y_m_s2", "acc_z_m_s2",  "mag_x_uT",    "mag_y_uT",    "mag_z_uT",
-                        "opt_qw",     "opt_qx",      "opt_qy",      "opt_qz",      "movement"};
-  std::array<std::size_t, 15> c{};
+  const char* cols[] = {"t_s",        "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2",  "acc_y_m_s2",
+                        "acc_z_m_s2", "mag_x_uT",    "mag_y_uT",    "mag_z_uT",    "opt_qw",      "opt_qx",
+                        "opt_qy",     "opt_qz",      "movement",    "opt_pos_x_m", "opt_pos_y_m", "opt_pos_z_m"};
+  std::array<std::size_t, 18> c{};
   for (std::size_t i = 0; i < c.size(); ++i) c[i] = csv.require(cols[i]);
-  std::array<double, 15> v{};
+  std::array<double, 18> v{};
   double t_prev = 0.0;
   bool first = true;
   while (csv.next()) {
@@ -100,6 +102,7 @@ Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s)
     t.ref.push_back(std::isnan(v[10]) ? Quat(std::nan(""), 0, 0, 0)
                                       : maghead::nav_from_body_from_enu_sensor(q_ref, C_b_s));
     t.movement.push_back(v[14] != 0.0);
+    t.pos_n.emplace_back(v[16], v[15], -v[17]);
   }
   return t;
 }
@@ -596,6 +599,104 @@ static int print_residual_iron(const std::vector<Trial>& trials, const maghead::
   return 0;
 }
 
+// --translation-field: rotation and translation at once (BROAD's combined trials, 19-23, none of them here). The
+// field's change with position is measured on a translation trial: a least-squares fit m_n = m_0 + G (p - p_mean)
+// over its samples with a reference (m_n the reading turned into NED with the reference attitude), G made
+// curl- and divergence-free ((G + G^T) / 2 minus its trace / 3: the field of sources outside the volume). A rotation
+// trial is then re-played with the field that the translation trial's own path would add, k G (p(j) - p(j0)), from
+// each trial's first movement on (j - j0 = i - i0, the path's last position held after its end), turned into sensor
+// axes with the rotation trial's reference attitude: the rotation trial's motion through the translation trial's
+// field. The inertial sensors do not see the translation (the magnetometer is what is probed). Printed: the AHRS in
+// real time, with d_m never opened (mag_iron_open_after_s 1e9: the field change only rejected, never taken for a
+// body-fixed offset), smoothed, the VQF peer, and the share of movement samples flagged hard_iron.
+static Trial with_translation_field(const Trial& rot, const Trial& path, const maghead::Mat3& G_n,
+                                    const maghead::Mat3& C_b_s, double k) {
+  const auto first_move = [](const Trial& t) {
+    return std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
+  };
+  const std::size_t i0 = first_move(rot), j0 = first_move(path);
+  Vec3 p0 = path.pos_n[j0];
+  for (std::size_t j = j0; !p0.allFinite() && j < path.pos_n.size(); ++j) p0 = path.pos_n[j];
+  Trial s = rot;
+  Vec3 add = Vec3::Zero(), p = p0;
+  Quat q = Quat::Identity();
+  bool have_q = false;
+  for (std::size_t i = 0; i < s.samples.size(); ++i) {
+    if (!std::isnan(rot.ref[i].w())) {
+      q = rot.ref[i];
+      have_q = true;
+    }
+    if (!s.samples[i].has_mag) continue;
+    const bool held = i > 0 && rot.samples[i - 1].has_mag && rot.samples[i].mag_s == rot.samples[i - 1].mag_s;
+    if (!held && i >= i0 && have_q) {
+      const std::size_t j = std::min(j0 + (i - i0), path.pos_n.size() - 1);
+      if (path.pos_n[j].allFinite()) p = path.pos_n[j];
+      add = C_b_s.transpose() * (q.toRotationMatrix().transpose() * (k * (G_n * (p - p0))));
+    }
+    s.samples[i].mag_s += add;
+  }
+  return s;
+}
+
+static maghead::Mat3 field_gradient_n(const Trial& t, const maghead::Mat3& C_b_s) {
+  // Least squares of m_n on (1, p - p_mean): normal equations of the 4 regressors, one right-hand side per axis.
+  std::vector<std::pair<Vec3, Vec3>> pm;  // (p_n, m_n)
+  for (std::size_t i = 0; i < t.samples.size(); ++i)
+    if (!std::isnan(t.ref[i].w()) && t.samples[i].has_mag && t.pos_n[i].allFinite())
+      pm.emplace_back(t.pos_n[i], t.ref[i].toRotationMatrix() * (C_b_s * t.samples[i].mag_s));
+  Vec3 pbar = Vec3::Zero();
+  for (const auto& e : pm) pbar += e.first;
+  pbar /= double(pm.size());
+  Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+  Eigen::Matrix<double, 4, 3> B = Eigen::Matrix<double, 4, 3>::Zero();
+  for (const auto& e : pm) {
+    Eigen::Vector4d x;
+    x << 1.0, e.first - pbar;
+    A += x * x.transpose();
+    B += x * e.second.transpose();
+  }
+  const Eigen::Matrix<double, 4, 3> coef = A.ldlt().solve(B);
+  const maghead::Mat3 G = coef.bottomRows<3>().transpose();  // G(r, c) = d m_r / d p_c
+  maghead::Mat3 S = 0.5 * (G + G.transpose());
+  S -= (S.trace() / 3.0) * maghead::Mat3::Identity();
+  return S;
+}
+
+static int print_translation_field(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
+  fmt::print(
+      "| rotation trial | path of | k | field change, p95 | AHRS heading | d_m never opened | smoothed | VQF heading | "
+      "hard_iron |\n|---|---|---|---|---|---|---|---|---|\n");
+  maghead::AhrsSettings closed = settings;
+  closed.params.mag_iron_open_after_s = 1e9;
+  const maghead::Mat3& C_b_s = settings.axes.C_b_s;
+  for (const std::size_t src : {std::size_t(3), std::size_t(4)}) {
+    const maghead::Mat3 G = field_gradient_n(trials[src], C_b_s);
+    for (const std::size_t base : {std::size_t(0), std::size_t(1), std::size_t(2)})
+      for (const double k : {1.0, 2.0}) {
+        const Trial t = with_translation_field(trials[base], trials[src], G, C_b_s, k);
+        std::vector<double> change;
+        for (std::size_t i = 0; i < t.samples.size(); ++i)
+          if (t.movement[i] && t.samples[i].has_mag)
+            change.push_back((t.samples[i].mag_s - trials[base].samples[i].mag_s).norm());
+        std::sort(change.begin(), change.end());
+        const auto out = run_ahrs(t, settings, false);
+        std::size_t moving = 0, iron = 0;
+        for (std::size_t i = 0; i < t.samples.size(); ++i)
+          if (t.movement[i]) {
+            ++moving;
+            iron += (out[i].flags & maghead::kAhrsHardIron) != 0;
+          }
+        fmt::print("| {} | {} | {:.0f} | {:.1f} uT | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % |\n",
+                   trials[base].name.substr(0, 2), trials[src].name.substr(0, 2), k,
+                   change.empty() ? 0.0 : change[change.size() * 95 / 100], score(t, out, false).heading_rmse_deg,
+                   score(t, run_ahrs(t, closed, false), false).heading_rmse_deg,
+                   score(t, run_ahrs(t, settings, true), false).heading_rmse_deg,
+                   score(t, run_vqf(t, C_b_s), false).heading_rmse_deg, 100.0 * double(iron) / double(moving));
+      }
+  }
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -658,6 +759,7 @@ static int run(int argc, char** argv) {
   if (mode == "--mag-corr") return print_mag_corr(trials, axes.C_b_s);
   if (mode == "--magnet-scale") return print_magnet_scale(trials, settings);
   if (mode == "--residual-iron") return print_residual_iron(trials, settings);
+  if (mode == "--translation-field") return print_translation_field(trials, settings);
   if (mode == "--mag-error")
     return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
                            argc > 3 ? std::stod(argv[3]) : 5.0);
@@ -840,7 +942,7 @@ int main(int argc, char** argv) {
     const bool nan = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
     std::cerr << "validate_ahrs: bad argument (" << (nan ? "not a number" : e.what())
               << "); modes: (none: the figures), --check, --loo, --vqf, --backward, --diag, --gyro-scale, --mag-delay, "
-                 "--mag-corr, --magnet-scale, --residual-iron, "
+                 "--mag-corr, --magnet-scale, --residual-iron, --translation-field, "
                  "--mag-error K [W], --trace|--trace-smooth|--trace-backward|--trace-vqf K [STEP [FROM]], each with "
                  "--set name=value after them\n";
     return 2;
