@@ -662,6 +662,38 @@ static maghead::Mat3 field_gradient_n(const Trial& t, const maghead::Mat3& C_b_s
   return S;
 }
 
+// The rotation trials and translation paths of --translation-field, k = 1 and 2: (base, path, k).
+constexpr std::array<std::tuple<std::size_t, std::size_t, double>, 12> kTranslationCases = {{{0, 3, 1.0},
+                                                                                             {0, 3, 2.0},
+                                                                                             {1, 3, 1.0},
+                                                                                             {1, 3, 2.0},
+                                                                                             {2, 3, 1.0},
+                                                                                             {2, 3, 2.0},
+                                                                                             {0, 4, 1.0},
+                                                                                             {0, 4, 2.0},
+                                                                                             {1, 4, 1.0},
+                                                                                             {1, 4, 2.0},
+                                                                                             {2, 4, 1.0},
+                                                                                             {2, 4, 2.0}}};
+
+// For --check: the mean real-time heading RMSE over kTranslationCases of the AHRS and of the same filter with d_m
+// never opened (pure rejection), deg.
+static std::pair<double, double> translation_field_means(const std::vector<Trial>& trials,
+                                                         const maghead::AhrsSettings& settings) {
+  maghead::AhrsSettings closed = settings;
+  closed.params.mag_iron_open_after_s = 1e9;
+  const maghead::Mat3& C_b_s = settings.axes.C_b_s;
+  const std::array<maghead::Mat3, 2> G = {field_gradient_n(trials[3], C_b_s), field_gradient_n(trials[4], C_b_s)};
+  double a = 0.0, c = 0.0;
+  for (const auto& [base, src, k] : kTranslationCases) {
+    const Trial t = with_translation_field(trials[base], trials[src], G[src - 3], C_b_s, k);
+    a += score(t, run_ahrs(t, settings, false), false).heading_rmse_deg;
+    c += score(t, run_ahrs(t, closed, false), false).heading_rmse_deg;
+  }
+  const double n = double(kTranslationCases.size());
+  return {a / n, c / n};
+}
+
 static int print_translation_field(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
   fmt::print(
       "| rotation trial | path of | k | field change, p95 | AHRS heading | d_m never opened | smoothed | VQF heading | "
@@ -669,30 +701,27 @@ static int print_translation_field(const std::vector<Trial>& trials, const maghe
   maghead::AhrsSettings closed = settings;
   closed.params.mag_iron_open_after_s = 1e9;
   const maghead::Mat3& C_b_s = settings.axes.C_b_s;
-  for (const std::size_t src : {std::size_t(3), std::size_t(4)}) {
-    const maghead::Mat3 G = field_gradient_n(trials[src], C_b_s);
-    for (const std::size_t base : {std::size_t(0), std::size_t(1), std::size_t(2)})
-      for (const double k : {1.0, 2.0}) {
-        const Trial t = with_translation_field(trials[base], trials[src], G, C_b_s, k);
-        std::vector<double> change;
-        for (std::size_t i = 0; i < t.samples.size(); ++i)
-          if (t.movement[i] && t.samples[i].has_mag)
-            change.push_back((t.samples[i].mag_s - trials[base].samples[i].mag_s).norm());
-        std::sort(change.begin(), change.end());
-        const auto out = run_ahrs(t, settings, false);
-        std::size_t moving = 0, iron = 0;
-        for (std::size_t i = 0; i < t.samples.size(); ++i)
-          if (t.movement[i]) {
-            ++moving;
-            iron += (out[i].flags & maghead::kAhrsHardIron) != 0;
-          }
-        fmt::print("| {} | {} | {:.0f} | {:.1f} uT | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % |\n",
-                   trials[base].name.substr(0, 2), trials[src].name.substr(0, 2), k,
-                   change.empty() ? 0.0 : change[change.size() * 95 / 100], score(t, out, false).heading_rmse_deg,
-                   score(t, run_ahrs(t, closed, false), false).heading_rmse_deg,
-                   score(t, run_ahrs(t, settings, true), false).heading_rmse_deg,
-                   score(t, run_vqf(t, C_b_s), false).heading_rmse_deg, 100.0 * double(iron) / double(moving));
+  const std::array<maghead::Mat3, 2> G = {field_gradient_n(trials[3], C_b_s), field_gradient_n(trials[4], C_b_s)};
+  for (const auto& [base, src, k] : kTranslationCases) {
+    const Trial t = with_translation_field(trials[base], trials[src], G[src - 3], C_b_s, k);
+    std::vector<double> change;
+    for (std::size_t i = 0; i < t.samples.size(); ++i)
+      if (t.movement[i] && t.samples[i].has_mag)
+        change.push_back((t.samples[i].mag_s - trials[base].samples[i].mag_s).norm());
+    std::sort(change.begin(), change.end());
+    const auto out = run_ahrs(t, settings, false);
+    std::size_t moving = 0, iron = 0;
+    for (std::size_t i = 0; i < t.samples.size(); ++i)
+      if (t.movement[i]) {
+        ++moving;
+        iron += (out[i].flags & maghead::kAhrsHardIron) != 0;
       }
+    fmt::print("| {} | {} | {:.0f} | {:.1f} uT | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.0f} % |\n",
+               trials[base].name.substr(0, 2), trials[src].name.substr(0, 2), k,
+               change.empty() ? 0.0 : change[change.size() * 95 / 100], score(t, out, false).heading_rmse_deg,
+               score(t, run_ahrs(t, closed, false), false).heading_rmse_deg,
+               score(t, run_ahrs(t, settings, true), false).heading_rmse_deg,
+               score(t, run_vqf(t, C_b_s), false).heading_rmse_deg, 100.0 * double(iron) / double(moving));
   }
   return 0;
 }
@@ -931,6 +960,13 @@ static int run(int argc, char** argv) {
     bound(f.rt[i].heading_rmse_deg < 0.5 * f.compass[i].heading_rmse_deg,
           trials[i].name + ": AHRS heading not better than half the compass's");
   bound(mean(f.rt, true, &Score::within2) > 0.7, "fewer than 70 % of the heading errors within 2 sigma");
+  // Turning while moving through the room's gradient (--translation-field): the field is environmental, so the
+  // body-fixed hypothesis (d_m) may cost at most its learning phases against pure rejection, 15 % (the coning test's
+  // bound, ahrs_test.cpp). Before the failure rule: 1.76 against 1.22 deg.
+  const auto [tf_ahrs, tf_closed] = translation_field_means(trials, settings);
+  bound(tf_ahrs < 1.15 * tf_closed,
+        fmt::format("--translation-field: AHRS {:.2f} deg, more than 1.15 x pure rejection's {:.2f}", tf_ahrs,
+                    tf_closed));
   return ok ? 0 : 1;
 }
 
