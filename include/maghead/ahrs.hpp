@@ -296,6 +296,12 @@ class AhrsFilter {
  private:
   void initialize(const Vec3& f_b, const Vec3* m_b) noexcept;
   void drop_iron() noexcept;
+  /// d_m was learned less than mag_new_field_s ago (a failure then counts against the body-fixed hypothesis).
+  bool iron_recently_learned() const noexcept {
+    return state_.time_s - state_.iron_learned_at_s < settings_.params.mag_new_field_s;
+  }
+  /// The first acc_tau_s after the initialisation, where the accelerometer low-pass is a running mean.
+  bool acc_lowpass_starting() const noexcept { return state_.time_s <= settings_.params.acc_tau_s; }
   void strapdown(const Vec3& w_b, double dt) noexcept;
   void flush_propagation() noexcept;
   void acc_prefilter(const Vec3& f_b, double dt) noexcept;

@@ -106,7 +106,7 @@ void AhrsFilter::flush_propagation_n() noexcept {
   // per epoch: A is smooth, and the filter's cutoff (0.075 Hz) is far below the epoch rate (50 Hz). lag_A grows
   // with time (|entries| <= t): its rounding stays below 1e-9 rad of tilt over 10^7 s.
   state_.lag_A += A;
-  if (state_.time_s <= settings_.params.acc_tau_s) {
+  if (acc_lowpass_starting()) {
     // The same running mean as acc_prefilter's at the start (per epoch).
     state_.lag_lp += (state_.prop_dt / state_.time_s) * (state_.lag_A - state_.lag_lp);
     if (acc_second_order_) prime_lowpass(epoch_alphas(state_.prop_dt), state_.lag_lp, state_.lag_s1, state_.lag_s2);
@@ -146,7 +146,7 @@ void AhrsFilter::acc_prefilter(const Vec3& f_b, double dt) noexcept {
   const Alphas& al = alphas(dt);
   state_.lin_acc_lp += al.acc * (lin - state_.lin_acc_lp);
   // Every sample enters the low-pass (back-and-forth accelerations average out only if all of them do).
-  if (state_.time_s <= p.acc_tau_s) {
+  if (acc_lowpass_starting()) {
     // The first acc_tau_s after the initialisation: the running mean of the samples since then, with the
     // second-order states held at its steady state. Started from the first sample instead, the low-pass would
     // carry that one sample's error for about tau, and the filter, which weighs its first measurements most,

@@ -39,7 +39,7 @@ void AhrsFilter::drop_iron() noexcept {
   state_.iron_cov = false;
   state_.bad_time_s = 0.0;
   state_.iron_doubt_s = 0.0;
-  if (state_.time_s - state_.iron_learned_at_s < settings_.params.mag_new_field_s)
+  if (iron_recently_learned())
     state_.iron_hold_s = settings_.params.mag_new_field_s * std::ldexp(1.0, std::min(state_.iron_failures++, 6));
 }
 
@@ -165,8 +165,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     // mag_new_field_s clears the failures.
     if (state_.iron_hold_s > 0.0) {
       state_.iron_hold_s = std::max(0.0, state_.iron_hold_s - dt);
-    } else if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0 &&
-               state_.time_s - state_.iron_learned_at_s >= p.mag_new_field_s) {
+    } else if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0 && !iron_recently_learned()) {
       state_.iron_failures = 0;
     }
     if (bad_norm || bad_dip) {
@@ -183,21 +182,21 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       // magnetometer against the gyro (rate x ~10 ms) and the tilt error move it by degrees with no offset at all
       // (BROAD 07, fast rotation, undisturbed: 26 % of the samples off in dip, 5 % in norm).
       if (bad_norm) state_.bad_time_s += dt;
-      // A learned d_m whose corrected field is disturbed again for that long: within mag_new_field_s of being
-      // learned, the offset was not body-fixed (a field that changes with position, seen over a short turn while
-      // the body also moves: it stops explaining the field as the body turns on): drop_iron, and no re-opening.
-      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s && state_.iron_b.squaredNorm() > 0.0 &&
-          state_.time_s - state_.iron_learned_at_s < p.mag_new_field_s) {
-        drop_iron();
-        flags |= kAhrsIronDropped;
-      }
-      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s && state_.iron_hold_s == 0.0) {
-        const double o2 = iron_open_variance(p, F);
-        for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
-        state_.iron_open = true;
-        state_.iron_cov = true;
-        state_.iron_nis_lp = 3.0;
-        state_.iron_rotation_rad = 0.0;
+      if (!state_.iron_open && state_.bad_time_s > p.mag_iron_open_after_s) {
+        if (state_.iron_b.squaredNorm() > 0.0 && iron_recently_learned()) {
+          // A learned d_m whose corrected field is disturbed again for that long, within mag_new_field_s of its
+          // learning: the offset was not body-fixed (a field that changes with position, seen over a short turn
+          // while the body also moves: it stops explaining the field as the body turns on): dropped, not re-opened.
+          drop_iron();
+          flags |= kAhrsIronDropped;
+        } else if (state_.iron_hold_s == 0.0) {
+          const double o2 = iron_open_variance(p, F);
+          for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
+          state_.iron_open = true;
+          state_.iron_cov = true;
+          state_.iron_nis_lp = 3.0;
+          state_.iron_rotation_rad = 0.0;
+        }
       }
       // New-field acceptance: a field that stays steady (within the tolerances of its own running mean).
       if (std::abs(norm - state_.new_norm) > p.mag_norm_tol * F || std::abs(dip - state_.new_dip) > p.mag_dip_tol_rad) {
@@ -277,8 +276,9 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     if (dmax < ob * ob && iron_verified && state_.iron_nis_lp < kIronNisLearn) {
       state_.iron_open = false;
       state_.iron_learned_at_s = state_.time_s;
-    } else
+    } else {
       flags |= kAhrsIronUnobs;
+    }
   }
   {
     const Vec3 d = state_.iron_b;
