@@ -88,6 +88,7 @@ class LineSource {
     return static_cast<int>(v);
   }
   const std::string& source() const { return source_; }
+  std::size_t line_no() const { return line_no_; }
 
  private:
   std::istream& in_;
@@ -174,10 +175,9 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
   LineSource src(in, source);
   ModelData d;
   d.name = std::filesystem::path(source).stem().string();
-  bool have_columns = false;
+  std::size_t columns_line = 0;  // line of the 'g/h n m ...' column line, 0 before it
   std::size_t n_epochs = 0;
   DegreeOrder order;
-  std::set<std::pair<int, int>> g_seen;
   int pending_h = -1;  // m of the g row whose h row must follow (m >= 1), else -1
   int pending_n = 0;
   while (src.next()) {
@@ -185,6 +185,8 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
     if (f.empty() || f[0].front() == '#') continue;
     if (f[0] == "c/s") continue;
     if (f[0] == "g/h") {
+      // One table per file: a second column line would restart the epochs under rows already read.
+      if (columns_line != 0) src.fail("second column line; the first is line " + std::to_string(columns_line));
       if (f.size() < 5 || f[1] != "n" || f[2] != "m") src.fail("column line must be 'g/h n m <epochs...> <SV>'");
       n_epochs = f.size() - 4;
       for (std::size_t k = 0; k < n_epochs; ++k) {
@@ -193,10 +195,10 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
       }
       if (f.back().find('-') == std::string_view::npos) src.fail("last column must be the SV interval, e.g. 2025-30");
       d.epoch_terms.assign(n_epochs, {});
-      have_columns = true;
+      columns_line = src.line_no();
       continue;
     }
-    if (!have_columns) src.fail("coefficient row before the 'g/h n m ...' column line");
+    if (columns_line == 0) src.fail("coefficient row before the 'g/h n m ...' column line");
     if (f.size() != n_epochs + 4)
       src.fail("expected " + std::to_string(n_epochs + 4) + " fields, got " + std::to_string(f.size()));
     const bool is_h = f[0] == "h";
@@ -230,7 +232,7 @@ ModelData read_igrf_table(std::istream& in, const std::string& source) {
       }
     }
   }
-  if (!have_columns) src.fail("no 'g/h n m ...' column line");
+  if (columns_line == 0) src.fail("no 'g/h n m ...' column line");
   if (pending_h >= 0)
     src.fail("file ends before the h row of (n, m) = (" + std::to_string(pending_n) + ", " + std::to_string(pending_h) +
              ")");

@@ -71,7 +71,9 @@ INSTANTIATE_TEST_SUITE_P(Geomag, BadFiles,
                                            BadCase{"igrf_truncated.txt", ":9:", "degree 2 is incomplete"},
                                            BadCase{"igrf_h_for_m0.txt", ":7:", "h is not defined for m = 0"},
                                            BadCase{"igrf_non_numeric.txt", ":8:", "coefficient '29,80': not a number"},
-                                           BadCase{"igrf_duplicated.txt", ":5:", "duplicated g(n, m) = (1, 0)"}));
+                                           BadCase{"igrf_duplicated.txt", ":5:", "duplicated g(n, m) = (1, 0)"},
+                                           BadCase{"igrf_second_column_line.txt",
+                                                   ":6:", "second column line; the first is line 3"}));
 
 TEST(IgrfReader, ReadsEpochsAndSecularVariation) {
   const auto d = read_model_file(test_data("geomag/tiny_igrf.txt"));
