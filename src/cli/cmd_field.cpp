@@ -7,6 +7,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "commands.hpp"
@@ -134,7 +135,10 @@ int run_batch(Context& ctx, const FieldOptions& o) {
   CsvWriter out(output.stream(), output.name(), in.live());
   std::vector<std::string> keys = all_element_keys();
   for (const auto& c : kUncertainty) keys.insert(keys.end() - 1, c.key);  // before zone, as in --json
-  std::vector<std::string> header = in.header();
+  // Every input column is passed through; one named as a result column (an earlier run's output read again) is
+  // renamed input_<name>, as heading and ahrs do, so that the output's header stays unique.
+  const std::vector<std::string_view> key_names(keys.begin(), keys.end());
+  std::vector<std::string> header = in.passthrough({}, key_names).names;
   header.insert(header.end(), keys.begin(), keys.end());
   out.header(header);
   BadRows bad(ctx.err, in.name(), std::numeric_limits<std::size_t>::max(), "empty result row");

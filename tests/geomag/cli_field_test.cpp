@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -186,6 +187,32 @@ TEST(CliFieldBatch, KeepsGoodRowsReportsBadOnesAndAgreesWithThePointPath) {
     const auto j = nlohmann::json::parse(p.out);
     EXPECT_EQ(j["date_decimal_year"].get<double>(), year);
     for (const char* k : kElementKeys) EXPECT_NEAR(num(row, k), j[k].get<double>(), kPathsAgreeTol) << k;
+  }
+}
+
+// An earlier output read again (a re-run, or a file that already carries some result columns): the input's result
+// columns are kept as input_<name>, so that the header stays unique and each result has one column (found by
+// fuzz_logs: a column named Y_nT in the input gave a header with Y_nT twice).
+TEST(CliFieldBatch, AnInputThatCarriesResultColumnsKeepsThemRenamed) {
+  const TempFile in("date,lat_deg,lon_deg,height_km\n2025.5,45,-75,0\n2027-06-30,-60,130,10\n", "points.csv");
+  const auto first = run_cli({"field", "--input", in.path()});
+  ASSERT_EQ(first.code, 0) << first.err;
+  const TempFile again(first.out, "again.csv");
+  const auto second = run_cli({"field", "--input", again.path()});
+  ASSERT_EQ(second.code, 0) << second.err;
+  const std::string header = second.out.substr(0, second.out.find('\n'));
+  std::set<std::string> names;
+  std::istringstream fields(header);
+  for (std::string name; std::getline(fields, name, ',');)
+    EXPECT_TRUE(names.insert(name).second) << "duplicated column " << name;
+  const auto rows0 = parse_csv(first.out), rows1 = parse_csv(second.out);
+  ASSERT_EQ(rows1.size(), rows0.size());
+  for (std::size_t r = 0; r < rows0.size(); ++r) {
+    EXPECT_EQ(rows1[r].at("input_zone"), rows0[r].at("zone"));
+    for (const char* k : kElementKeys) {
+      EXPECT_EQ(rows1[r].at(std::string("input_") + k), rows0[r].at(k)) << k;  // passed through as text
+      EXPECT_NEAR(num(rows1[r], k), num(rows0[r], k), kPathsAgreeTol) << k;    // and computed again
+    }
   }
 }
 
