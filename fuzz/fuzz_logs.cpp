@@ -37,16 +37,18 @@ std::set<std::string> input_columns(const std::string& text, bool& readable) {
   }
 }
 
-// Every row as wide as the header; every column not copied from the input and not text (flags, zone) is a finite
-// number or empty.
+// Every row as wide as the header; every column not copied from the input (under its name or as input_NAME) and
+// not text (flags, zone) is a finite number or empty.
 void check_table(const std::string& text, const std::set<std::string>& passed_through) {
   std::istringstream in(text);
   try {
     maghead::CsvReader csv(in, "out.csv");
     std::vector<std::size_t> numeric;
     for (std::size_t i = 0; i < csv.header().size(); ++i) {
-      const std::string& name = csv.header()[i];
-      if (passed_through.count(name) == 0 && name != "flags" && name != "zone") numeric.push_back(i);
+      std::string name = csv.header()[i];
+      const bool copied = passed_through.count(name) > 0;
+      while (name.rfind("input_", 0) == 0) name.erase(0, 6);  // an input column renamed for a clash
+      if (!copied && passed_through.count(name) == 0 && name != "flags" && name != "zone") numeric.push_back(i);
     }
     while (csv.next()) {
       if (!csv.row_problem().empty()) std::abort();  // a row narrower or wider than the header

@@ -34,6 +34,14 @@ void check_roles(const ColumnMap& map, std::span<const std::string_view> roles) 
     for (auto b = std::next(a); b != map.end(); ++b)
       if (a->second == b->second)
         throw InputError(fmt::format("--columns: '{}' is mapped to both '{}' and '{}'", a->second, a->first, b->first));
+  // A role mapped onto another role's own name, that role not mapped elsewhere: one column would be read as both
+  // (--columns mx=mz reads mz as mx and as mz). A swap (mx=my,my=mx) maps both and is fine.
+  for (const auto& [role, header] : map)
+    if (header != role && map.count(header) == 0 && std::find(roles.begin(), roles.end(), header) != roles.end())
+      throw InputError(
+          fmt::format("--columns: '{}' is mapped to '{}' but is also the column of '{}' (map '{}' to "
+                      "its own column too, e.g. {}=other)",
+                      header, role, header, header, header));
 }
 
 // A live input (pipe, FIFO, terminal) read as data arrives: a read returns as soon as it holds a whole line (or

@@ -41,7 +41,8 @@ class LogInput {
  public:
   /// Opens `path` ("-": standard input, named "<stdin>"), reads the header and checks `columns` (the --columns
   /// text) against `roles`, the roles this command reads: an unknown role (the message lists the valid ones), a
-  /// role given twice or two roles mapped to one header name are InputError. Regular files are read through a
+  /// role given twice, two roles mapped to one header name, or a role mapped to another role's own name while that
+  /// role keeps it (mx=mz without mz=...) are InputError. Regular files are read through a
   /// 1 MiB buffer; live() is true for a pipe, FIFO or terminal.
   LogInput(const std::string& path, const std::string& columns, std::span<const std::string_view> roles);
   ~LogInput();

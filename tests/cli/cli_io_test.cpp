@@ -200,6 +200,28 @@ TEST(CliIo, ColumnsRejectsUnknownRolesListingTheValidOnesAndDuplicates) {
   EXPECT_EQ(run_cli({"field", "--input", pts.path(), "--columns", "date=when"}).code, 0);
 }
 
+// A role mapped onto another role's own column, which that role keeps, would read one column twice: mx=mz gave a
+// heading from (mz, my, mz) and exit 0. A swap maps both roles and is an ordinary mapping.
+TEST(CliIo, ColumnsRefuseOneColumnReadAsTwoRolesButAcceptASwap) {
+  TempFile log("t_s,mx,my,mz,ax,ay,az\n0,20,0,40,0,0,-9.8\n", "log.csv");
+  for (const char* spec : {"mx=mz", "t_s=mx", "ax=az,ay=ax"}) {
+    const auto r = run_cli({"heading", "--input", log.path(), "--columns", spec});
+    EXPECT_EQ(r.code, 2) << spec;
+    EXPECT_NE(r.err.find("is also the column of"), std::string::npos) << spec << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << spec;
+  }
+  const auto swap = run_cli({"heading", "--input", log.path(), "--columns", "mx=my,my=mx"});
+  ASSERT_EQ(swap.code, 0) << swap.err;
+  // Level, m_b = (0, 20, 40) as read after the swap: psi = atan2(-m_y, m_x) = -90 deg, printed as 270.
+  std::istringstream lines(swap.out);
+  std::string header, row;
+  ASSERT_TRUE(std::getline(lines, header) && std::getline(lines, row));
+  EXPECT_EQ(header.rfind("t_s,roll_deg,pitch_deg,magnetic_heading_deg,", 0), 0u) << header;
+  EXPECT_EQ(row.rfind("0,0.000000,0.000000,270.000000,", 0), 0u) << row;
+  TempFile pts("date,lat_deg,lon_deg,height_km\n2026.0,45,-75,0\n", "pts.csv");
+  EXPECT_EQ(run_cli({"field", "--input", pts.path(), "--columns", "lat_deg=lon_deg"}).code, 2);
+}
+
 // ---- names ----
 
 TEST(CliIo, GeomagModelIsAcceptedByEveryCommandTakingAModel) {
