@@ -295,6 +295,9 @@ class AhrsFilter {
 
  private:
   void initialize(const Vec3& f_b, const Vec3* m_b) noexcept;
+  /// After a gap whose unknown rotation exceeds detail::kGapRestartRad: initialises again from this sample,
+  /// keeping the gyro bias, the field references and the last magnetometer reading.
+  void restart_after_gap(const Vec3& f_b, const Vec3* m_b) noexcept;
   void drop_iron() noexcept;
   /// d_m was learned less than mag_new_field_s ago (a failure then counts against the body-fixed hypothesis).
   bool iron_recently_learned() const noexcept {

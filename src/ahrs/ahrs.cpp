@@ -301,6 +301,11 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     // A gap: the rotation in between is unknown beyond what the current rate suggests.
     sample_flags_ |= kAhrsGap;
     const double extra = (w_b - state_.bias_b).norm() * dt + 0.01 * dt;
+    if (!(extra <= detail::kGapRestartRad)) {
+      restart_after_gap(f_b, mag_new ? &m_b : nullptr);
+      sample_flags_ |= kAhrsInit;
+      return output();
+    }
     for (int i = 0; i < 3; ++i) state_.P(i, i) += extra * extra;
   }
   strapdown(w_b, dt);

@@ -19,6 +19,14 @@ inline constexpr double kMotionHz = 1.0;
 // over about 1 / (2 pi f), s (0.16 s).
 inline constexpr double kMotionResidualCorrS = 1.0 / (2.0 * std::numbers::pi * kMotionHz);
 
+// A gap (dt > max_dt_s) adds its unknown rotation, |w - b_g| dt + 0.01 rad/s dt, to the attitude's 1-sigma. Beyond
+// half a radian the filter starts again from the sample after the gap (levelling and compass, as at the start):
+// the error state is a small angle (sin 0.5 = 0.479, 4 % off; at 1 rad 16 %), so a propagated attitude that
+// uncertain no longer has a meaningful covariance, and the start's 2 deg / 10 deg are better founded. Without the
+// bound a day-long gap gave a heading sigma of 1e14 deg, and the smoother's combination of such covariances
+// printed zeros and NaN.
+inline constexpr double kGapRestartRad = 0.5;
+
 // Quaternion of the rotation vector v (rad).
 // Per-sample increments are small (|v| < 0.05 rad up to 14 rad/s at 285 Hz): there the series of cos(a/2) and
 // sin(a/2)/a to a^4 is exact to a^6/46080 < 4e-13, and costs no library call.

@@ -296,6 +296,28 @@ void AhrsFilter::initialize(const Vec3& f_b, const Vec3* m_b) noexcept {
   state_.time_s = 0.0;
 }
 
+void AhrsFilter::restart_after_gap(const Vec3& f_b, const Vec3* m_b) noexcept {
+  // What outlasts a gap: the gyro's bias (it drifts slowly; its covariance goes back to the prior), the field
+  // references (the place's, learned or given) and the last magnetometer reading (held values stay held). The rest
+  // starts again from this sample, as at the start: levelling, compass, a new low-pass, d_m closed.
+  AhrsState fresh;
+  fresh.bias_b = state_.bias_b;
+  fresh.field_ref = state_.field_ref;
+  fresh.dip_ref = state_.dip_ref;
+  fresh.ref_known = state_.ref_known;
+  fresh.ref_sum_norm = state_.ref_sum_norm;
+  fresh.ref_sum_dip = state_.ref_sum_dip;
+  fresh.ref_time_s = state_.ref_time_s;
+  fresh.pending_norm = state_.pending_norm;
+  fresh.pending_dip = state_.pending_dip;
+  fresh.has_pending_norm = state_.has_pending_norm;
+  fresh.has_pending_dip = state_.has_pending_dip;
+  fresh.m_prev_s = state_.m_prev_s;
+  fresh.has_prev_mag = state_.has_prev_mag;
+  state_ = fresh;
+  initialize(f_b, m_b);
+}
+
 AhrsOutput AhrsFilter::output() const noexcept {
   // The attitude covariance including the propagation not yet applied (first order: the noise of this epoch).
   Mat3 P_tt = state_.P.topLeftCorner<3, 3>();

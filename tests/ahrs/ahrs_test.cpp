@@ -588,6 +588,56 @@ TEST(Ahrs, TimeGoingBackwardsAndGapsAreFlagged) {
   EXPECT_TRUE(std::isfinite(og.true_heading_rad));
 }
 
+// A gap whose unknown rotation exceeds half a radian (detail::kGapRestartRad: 0.01 rad/s of possible motion over
+// 50 s at rest) starts the filter again from the sample after it, keeping the gyro bias: a logger that stopped for
+// a day, or a time stamp of 1e300, gave a heading sigma of 1e14 deg and, smoothed, zeros and NaN. The body is
+// moved during the gap; each side is 20 s at rest, as in BiasConvergesAtRestAndTiltStaysSmall, whose tolerances
+// hold after the restart too (the bias is already known there).
+TEST(Ahrs, ALongGapStartsAgainKeepingTheBias) {
+  SimConfig c;
+  c.duration_s = 20.0;
+  c.bias_b = Vec3(0.01, -0.006, 0.004);
+  const auto before = simulate(c, [](double) { return quat_from_euler(0.05, -0.1, 1.0); });
+  c.seed = 2;
+  const auto after = simulate(c, [](double) { return quat_from_euler(-0.2, 0.15, -2.0); });
+  constexpr double kTiltTol_deg = 0.5, kHeadingTol_deg = 0.5;
+  for (const double gap_s : {86400.0, 1e300}) {
+    std::vector<AhrsSample> in = before.samples;
+    std::vector<Quat> truth = before.truth;
+    const std::size_t k = in.size();
+    in.insert(in.end(), after.samples.begin(), after.samples.end());
+    truth.insert(truth.end(), after.truth.begin(), after.truth.end());
+    in[k].dt_s = gap_s;
+    const auto out = run(AhrsSettings{}, in);
+    std::vector<AhrsOutput> sm(in.size());
+    smooth_ahrs(AhrsSettings{}, in, sm);
+    for (const std::vector<AhrsOutput>* o : {&out, static_cast<const std::vector<AhrsOutput>*>(&sm)})
+      for (std::size_t i = 0; i < in.size(); ++i) {
+        const AhrsOutput& r = (*o)[i];
+        ASSERT_TRUE(std::isfinite(r.true_heading_rad) && std::isfinite(r.roll_rad) && std::isfinite(r.pitch_rad))
+            << gap_s << " " << i;
+        ASSERT_TRUE(r.heading_sigma_rad > 0.0 && r.heading_sigma_rad <= kPi) << gap_s << " " << i;
+        ASSERT_TRUE(r.inclination_sigma_rad > 0.0 && r.inclination_sigma_rad <= kPi) << gap_s << " " << i;
+      }
+    EXPECT_TRUE(out[k].flags & kAhrsGap);
+    EXPECT_TRUE(out[k].flags & kAhrsInit);
+    EXPECT_FALSE(out[k - 1].flags & kAhrsInit);
+    EXPECT_EQ(out[k].gyro_bias_b, out[k - 1].gyro_bias_b);  // kept as it was
+    for (const std::vector<AhrsOutput>* o : {&out, static_cast<const std::vector<AhrsOutput>*>(&sm)}) {
+      EXPECT_LT(tilt_error_deg(o->back().q_n_b, truth.back()), kTiltTol_deg) << gap_s;
+      EXPECT_LT(heading_error_deg(o->back().q_n_b, truth.back()), kHeadingTol_deg) << gap_s;
+      EXPECT_LT(heading_error_deg((*o)[k - 1].q_n_b, truth[k - 1]), kHeadingTol_deg) << gap_s;
+    }
+  }
+  // A short gap at rest (0.2 s: 0.002 rad of possible motion) is propagated, not restarted.
+  std::vector<AhrsSample> in = before.samples;
+  in[1500].dt_s = 0.2;
+  const auto out = run(AhrsSettings{}, in);
+  EXPECT_TRUE(out[1500].flags & kAhrsGap);
+  EXPECT_FALSE(out[1500].flags & kAhrsInit);
+  EXPECT_LT(heading_error_deg(out[1500].q_n_b, before.truth[1500]), kHeadingTol_deg);
+}
+
 TEST(Ahrs, SmootherIsAtLeastAsGoodAsTheFilterAndMoreCertain) {
   SimConfig c;
   c.duration_s = 60.0;
