@@ -4,12 +4,14 @@
 // + bias + white noise; accelerometer f_b = C_b_n (a_n - g_n) with g_n = (0, 0, g) + white noise;
 // magnetometer eq. (6.9) (sensor_model.hpp) + white noise. Sensor axes = body axes.
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <random>
 #include <vector>
 
 #include "maghead/ahrs.hpp"
+#include "maghead/conventions.hpp"
 #include "maghead/sensor_model.hpp"
 
 namespace maghead::test {
@@ -82,6 +84,61 @@ inline Vec3 attitude_error_n(const Quat& q_est, const Quat& q_true) {
   if (d.w() < 0) d.coeffs() = -d.coeffs();
   const Eigen::AngleAxisd aa(d);
   return aa.angle() * aa.axis();
+}
+
+// ---- shared by the AHRS tests ----
+
+inline std::vector<AhrsOutput> run(AhrsFilter& f, const std::vector<AhrsSample>& in) {
+  std::vector<AhrsOutput> out(in.size());
+  f.update(in, out);
+  return out;
+}
+inline std::vector<AhrsOutput> run(const AhrsSettings& s, const std::vector<AhrsSample>& in) {
+  AhrsFilter f(s);
+  return run(f, in);
+}
+
+// Settings whose noise model matches the simulation exactly (white noise, no low-pass, no correlation inflation):
+// the filter is then near-optimal and its covariance can be tested for consistency.
+inline AhrsSettings matched(const SimConfig& c) {
+  AhrsSettings s;
+  s.params.gyro_noise_rad_s_sqrt_hz = c.gyro_noise;
+  s.params.gyro_bias_rw_rad_s2_sqrt_hz = 1e-7;
+  s.params.gyro_scale_sigma = 0.0;
+  s.params.gyro_heading_scale_sigma = 0.0;
+  s.params.acc_tau_s = 0.0;
+  s.params.acc_sigma_rad = c.acc_noise / 9.80665;
+  s.params.acc_lin_gain = 0.0;
+  s.params.acc_rate_gain_s = 0.0;
+  const double H = c.F_uT * std::cos(c.dip_rad);
+  s.params.mag_heading_sigma_rad = c.mag_noise / H;
+  s.params.mag_corr_time_s = 0.0;
+  s.params.mag_vector_sigma_rel = c.mag_noise / c.F_uT;
+  s.declination_rad = c.declination_rad;
+  return s;
+}
+
+// A rotating and tilting body: heading turns at 20 deg/s, roll and pitch oscillate by 20 and 15 deg (coning).
+inline Quat coning(double t) { return quat_from_euler(0.35 * std::sin(0.9 * t), 0.26 * std::cos(0.7 * t), 0.35 * t); }
+
+inline double heading_error_deg(const Quat& est, const Quat& truth) {
+  return rad_to_deg(std::abs(attitude_error_n(est, truth).z()));
+}
+inline double tilt_error_deg(const Quat& est, const Quat& truth) {
+  return rad_to_deg(attitude_error_n(est, truth).head<2>().norm());
+}
+
+// The largest tilt and heading errors from sample `from` on, deg.
+inline double max_tilt_error_deg(const std::vector<AhrsOutput>& out, const std::vector<Quat>& truth, std::size_t from) {
+  double m = 0;
+  for (std::size_t i = from; i < out.size(); ++i) m = std::max(m, tilt_error_deg(out[i].q_n_b, truth[i]));
+  return m;
+}
+inline double max_heading_error_deg(const std::vector<AhrsOutput>& out, const std::vector<Quat>& truth,
+                                    std::size_t from) {
+  double m = 0;
+  for (std::size_t i = from; i < out.size(); ++i) m = std::max(m, heading_error_deg(out[i].q_n_b, truth[i]));
+  return m;
 }
 
 }  // namespace maghead::test
