@@ -40,7 +40,8 @@ double HeadingStatistics::circular_mean_heading_deg() const noexcept {
 
 double HeadingStatistics::circular_std_deg() const noexcept {
   const double R = std::min(1.0, std::hypot(sum_sin_, sum_cos_) / static_cast<double>(headed_));
-  return R > 0 ? rad_to_deg(std::sqrt(-2.0 * std::log(R))) : 180.0;
+  // 2 ln(1 / R), not -2 ln R: for R = 1 (equal headings) that is +0, where -2 ln R is -0 and printed "-0.0".
+  return R > 0 ? rad_to_deg(std::sqrt(2.0 * std::log(1.0 / R))) : 180.0;
 }
 
 double HeadingStatistics::mean_field_norm() const noexcept { return sum_norm_ / static_cast<double>(computed_); }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -167,6 +168,10 @@ TEST(CliHeading, ColumnMappingAndSummary) {
   EXPECT_EQ(j["settings"]["sensor_axes"], "x,-y,-z");
   EXPECT_EQ(j["settings"]["references"]["gravity"], 1.0);  // data in g
   EXPECT_NEAR(j["heading"]["circular_mean_true_heading_deg"].get<double>(), 3.0, 1e-9);
+  // Equal headings: a spread of zero to rounding (1e-6 deg covers R = 1 - 1e-16), never printed as -0.0.
+  const double spread = j["heading"]["circular_std_deg"].get<double>();
+  EXPECT_LT(spread, 1e-6);
+  EXPECT_FALSE(std::signbit(spread));
 }
 
 TEST(CliHeading, OutputFileAndOptionConflicts) {
