@@ -19,6 +19,7 @@
 // scaled 0.5-8x (print_magnet_scale);
 // --residual-iron: a hard iron the calibration does not know, 0-4 uT (print_residual_iron); --translation-field:
 // rotation trials re-played through the field a translation trial's path crosses (print_translation_field);
+// --force-tilt: the fast tilt error fitted by the horizontal force and a time offset (print_force_tilt);
 // --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
@@ -296,6 +297,101 @@ static std::vector<maghead::AhrsOutput> run_vqf(const Trial& t, const maghead::M
     out[i].gyro_bias_b = C_b_s * Vec3(b[0], b[1], b[2]);
   }
   return out;
+}
+
+// --force-tilt: what the fast tilt error is made of. Per sample with a reference: e = the horizontal part of the
+// error rotation vector log(q_est q_ref^-1) (NED), f = the horizontal specific force and w = the horizontal rate,
+// both turned into NED with the reference attitude; all high-passed (minus their centred 1-s means, where the
+// reference is valid over the whole second), over the movement samples. The least-squares fit
+// e = K f + tau w dt (K 2 x 2, tau one number): k = (K_EN - K_NE) / 2 is a tilt about the horizontal axis
+// perpendicular to the force, towards it (e = k (e_D x f)); tau (samples) is how far the estimate's turning lags
+// the reference's (a time offset between the two). Printed with the fast tilt's RMS before and after removing the
+// fit, and the RMS of the 1-s means (the slow tilt error). The gyro alone (the accelerometer and magnetometer
+// updates off) shows what the gyro and the reference disagree on; the filter and VQF what each makes of it.
+struct ForceTilt {
+  double k = 0.0, lag_samples = 0.0, rms_rad = 0.0, rms_after_rad = 0.0, slow_rms_rad = 0.0;
+};
+
+static ForceTilt force_tilt(const Trial& t, const std::vector<maghead::AhrsOutput>& out, const maghead::Mat3& C_b_s) {
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  using Mat5 = Eigen::Matrix<double, 5, 5>;
+  using Vec5 = Eigen::Matrix<double, 5, 1>;
+  const std::size_t n = t.samples.size(), half = 143;  // 0.5 s at 285.7 Hz
+  const double dt = n > 1 ? t.samples[1].dt_s : 0.0035;
+  std::vector<Vec6> x(n, Vec6::Zero()), sum(n + 1, Vec6::Zero());  // (e, f, w dt), horizontal
+  std::vector<double> valid_sum(n + 1, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool ok = !std::isnan(t.ref[i].w());
+    if (ok) {
+      Quat d = out[i].q_n_b * t.ref[i].inverse();
+      if (d.w() < 0.0) d.coeffs() *= -1.0;
+      const Vec3 f_n = t.ref[i] * (C_b_s * t.samples[i].acc_s), w_n = t.ref[i] * (C_b_s * t.samples[i].gyr_s);
+      x[i] << 2.0 * d.x(), 2.0 * d.y(), f_n.x(), f_n.y(), w_n.x() * dt, w_n.y() * dt;
+    }
+    valid_sum[i + 1] = valid_sum[i] + (ok ? 1.0 : 0.0);
+    sum[i + 1] = sum[i] + x[i];
+  }
+  Mat5 AtA = Mat5::Zero();
+  Vec5 Atb = Vec5::Zero();
+  double bb = 0.0, slow = 0.0;
+  std::size_t m = 0;
+  for (std::size_t i = half; i + half < n; ++i) {
+    if (!t.movement[i] || valid_sum[i + half + 1] - valid_sum[i - half] < double(2 * half + 1)) continue;
+    const Vec6 mean = (sum[i + half + 1] - sum[i - half]) / double(2 * half + 1);
+    const Vec6 h = x[i] - mean;
+    Vec5 r0, r1;  // the rows of e_N and e_E in (K_NN, K_NE, K_EN, K_EE, tau)
+    r0 << h(2), h(3), 0.0, 0.0, h(4);
+    r1 << 0.0, 0.0, h(2), h(3), h(5);
+    AtA += r0 * r0.transpose() + r1 * r1.transpose();
+    Atb += r0 * h(0) + r1 * h(1);
+    bb += h(0) * h(0) + h(1) * h(1);
+    slow += mean.head<2>().squaredNorm();
+    ++m;
+  }
+  ForceTilt r;
+  if (m == 0) return r;
+  const Eigen::LDLT<Mat5> ldlt(AtA);
+  if (ldlt.info() != Eigen::Success) return r;
+  const Vec5 c = ldlt.solve(Atb);
+  r.k = 0.5 * (c(2) - c(1));
+  r.lag_samples = -c(4);  // e = tau w dt with tau < 0: the estimate is behind
+  r.rms_rad = std::sqrt(bb / double(m));
+  r.rms_after_rad = std::sqrt(std::max(0.0, bb - c.dot(Atb)) / double(m));  // residual: b'b - c'A'b
+  r.slow_rms_rad = std::sqrt(slow / double(m));
+  return r;
+}
+
+static int print_force_tilt(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
+  maghead::AhrsSettings gyro_only = settings;
+  gyro_only.params.acc_sigma_rad = 1.0;
+  gyro_only.params.mag_heading_sigma_rad = 100.0;
+  fmt::print(
+      "Fast tilt error (1-s high-pass) fitted as K f + tau w dt, movement samples: k in 1e-4 rad per m/s^2 "
+      "(e = k e_D x f), lag = -tau in samples; fast tilt RMS before -> after removing the fit, and the slow (1-s "
+      "mean) tilt RMS, deg\n\n"
+      "| trial | f RMS, m/s^2 | gyro alone: k, lag, fast, slow | filter | VQF |\n"
+      "|---|---|---|---|---|\n");
+  for (const Trial& t : trials) {
+    const ForceTilt g = force_tilt(t, run_ahrs(t, gyro_only, false), settings.axes.C_b_s);
+    const ForceTilt a = force_tilt(t, run_ahrs(t, settings, false), settings.axes.C_b_s);
+    const ForceTilt v = force_tilt(t, run_vqf(t, settings.axes.C_b_s), settings.axes.C_b_s);
+    double f2 = 0.0;
+    std::size_t m = 0;
+    for (std::size_t i = 0; i < t.samples.size(); ++i) {
+      if (!t.movement[i] || std::isnan(t.ref[i].w())) continue;
+      const Vec3 f_n = t.ref[i] * (settings.axes.C_b_s * t.samples[i].acc_s);
+      f2 += f_n.head<2>().squaredNorm();
+      ++m;
+    }
+    const auto cell = [](const ForceTilt& x) {
+      return fmt::format("{:+.1f}, {:.2f}, {:.2f} -> {:.2f}, {:.2f}", 1e4 * x.k, x.lag_samples,
+                         maghead::rad_to_deg(x.rms_rad), maghead::rad_to_deg(x.rms_after_rad),
+                         maghead::rad_to_deg(x.slow_rms_rad));
+    };
+    fmt::print("| {} | {:.1f} | {} | {} | {} |\n", t.name.substr(0, 2), m ? std::sqrt(f2 / double(m)) : 0.0, cell(g),
+               cell(a), cell(v));
+  }
+  return 0;
 }
 
 // --vqf: the VQF peer (bench/peer/vqf_peer.hpp, a re-implementation of VQF at its defaults) on the same trials,
@@ -789,6 +885,7 @@ static int run(int argc, char** argv) {
   if (mode == "--magnet-scale") return print_magnet_scale(trials, settings);
   if (mode == "--residual-iron") return print_residual_iron(trials, settings);
   if (mode == "--translation-field") return print_translation_field(trials, settings);
+  if (mode == "--force-tilt") return print_force_tilt(trials, settings);
   if (mode == "--mag-error")
     return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
                            argc > 3 ? std::stod(argv[3]) : 5.0);
