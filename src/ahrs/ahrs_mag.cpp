@@ -20,6 +20,13 @@ using detail::quat_exp;
 using detail::Vec9;
 
 namespace {
+// While d_m is being learned, the heading is fused only when the body-fixed hypothesis fits the data (mean
+// normalised innovation below 3 x its expected 3); an environmental field seen from a turning body does not.
+constexpr double kIronNisMax = 9.0;
+// ... and frozen (learned) only below 2 x: an offset still moving (a magnet being brought in) can pass the first
+// test for a moment; learned there, it would stop explaining the field as soon as the magnet settled.
+constexpr double kIronNisLearn = 6.0;
+
 // d_m's variance per axis when a disturbance opens it (and the floor it is put back to while the offset still moves).
 double iron_open_variance(const AhrsParams& p, double F) noexcept {
   return (p.mag_iron_open_rel * F) * (p.mag_iron_open_rel * F);
@@ -126,6 +133,10 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     }
   }
   bool fuse = Hh > 1e-9 * norm;
+  bool dropped_now = false;
+  const auto iron_verified_now = [&] {
+    return state_.iron_rotation_rad > p.mag_iron_rotation_rad && state_.iron_nis_lp < kIronNisMax;
+  };
   if (state_.ref_known) {
     const double F = state_.field_ref;
     const bool bad_norm = std::abs(norm - F) > p.mag_norm_tol * F;
@@ -148,17 +159,30 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     // seen from a body that hardly turned). Counted up while so and down otherwise (single readings are noisy);
     // after half of mag_iron_open_after_s, before the disturbance would re-open d_m (which, at rest, could not be
     // learned again), d_m is dropped: zero with zero covariance from the next sample on, as at the start.
+    const auto raw_field_fits = [&] {
+      const Vec3 r_n = C_n_b * m_b;
+      const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
+      return std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && !dip_off(r_n, rh);
+    };
     if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0) {
-      bool raw_fits = false;
-      if (bad_norm || bad_dip) {
-        const Vec3 r_n = C_n_b * m_b;
-        const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
-        raw_fits = std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && !dip_off(r_n, rh);
-      }
+      const bool raw_fits = (bad_norm || bad_dip) && raw_field_fits();
       state_.iron_doubt_s = raw_fits ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
       if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
         drop_iron();
         flags |= kAhrsIronDropped;
+      }
+    } else if (state_.iron_open && !iron_verified_now()) {
+      // An open d_m not yet verified by turning, while the uncorrected field fits the references: the disturbance
+      // that opened it has gone (a magnet taken away before the body turned enough to learn it; at rest that can
+      // be never). d_m is closed at zero as at the start, and the heading fused again from the next reading.
+      // Left open, the magnetometer stayed rejected until the body turned half a radian (BROAD 33, the smoother's
+      // backward pass, where the magnet goes at rest: the whole first rest, 32 s, without a heading update).
+      state_.iron_doubt_s = raw_field_fits() ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
+      if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
+        drop_iron();
+        state_.iron_open = false;
+        flags |= kAhrsIronDropped;
+        dropped_now = true;
       }
     }
     // Held closed for iron_hold_s after a failure (drop_iron); a learned d_m that has kept explaining the field for
@@ -194,6 +218,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
           for (int i = 6; i < 9; ++i) state_.P(i, i) += o2;
           state_.iron_open = true;
           state_.iron_cov = true;
+          state_.iron_doubt_s = 0.0;
           state_.iron_nis_lp = 3.0;
           state_.iron_rotation_rad = 0.0;
         }
@@ -221,13 +246,8 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       state_.bad_time_s = std::max(0.0, state_.bad_time_s - dt);
     }
   }
-  // While d_m is being learned, the heading is fused only when the body-fixed hypothesis fits the data (mean
-  // normalised innovation below 3 x its expected 3); an environmental field seen from a turning body does not.
-  constexpr double kIronNisMax = 9.0;
-  // ... and frozen (learned) only below 2 x: an offset still moving (a magnet being brought in) can pass the first
-  // test for a moment; learned there, it would stop explaining the field as soon as the magnet settled.
-  constexpr double kIronNisLearn = 6.0;
-  const bool iron_verified = state_.iron_rotation_rad > p.mag_iron_rotation_rad && state_.iron_nis_lp < kIronNisMax;
+  if (dropped_now) fuse = false;  // this reading's m_n was corrected with the d_m just dropped
+  const bool iron_verified = iron_verified_now();
   if (state_.iron_open && !iron_verified) {
     if (fuse) flags |= kAhrsMagRejected;
     fuse = false;

@@ -1,5 +1,6 @@
 // The AHRS's magnetometer on synthetic recordings with known truth (ahrs_sim.hpp): environmental disturbances,
-// heading-only updates, body-fixed hard iron learned and dropped, a field that changes with position, latency.
+// heading-only updates, body-fixed hard iron learned and dropped (and closed again unlearned), a field that changes
+// with position, latency.
 #include "maghead/ahrs.hpp"
 
 #include <gtest/gtest.h>
@@ -178,6 +179,31 @@ TEST(Ahrs, AFieldThatChangesWithPositionIsNotKeptAsABodyFixedOffset) {
   EXPECT_LT(rms_deg, 1.15 * rms_never_deg);
 }
 
+// What a run did about a magnet: samples carrying `flag` in (t0, t1), iron_dropped events (a magnetometer
+// decision's flags stay on until the next epoch's, so events, not samples), and from `after_s` on the share of
+// samples with the magnetometer rejected and the largest heading error.
+struct IronRun {
+  std::size_t flagged = 0, dropped = 0;
+  double rejected_share_after = 0.0, max_heading_after_deg = 0.0;
+};
+IronRun iron_run(const std::vector<AhrsOutput>& out, const SimData& d, double rate_hz, std::uint32_t flag, double t0,
+                 double t1, double after_s) {
+  IronRun r;
+  std::size_t after = 0, rejected = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double t = double(i) / rate_hz;
+    if (t > t0 && t < t1) r.flagged += (out[i].flags & flag) != 0;
+    r.dropped += (out[i].flags & kAhrsIronDropped) != 0 && (i == 0 || !(out[i - 1].flags & kAhrsIronDropped));
+    if (t > after_s) {
+      ++after;
+      rejected += (out[i].flags & kAhrsMagRejected) != 0;
+      r.max_heading_after_deg = std::max(r.max_heading_after_deg, heading_error_deg(out[i].q_n_b, d.truth[i]));
+    }
+  }
+  r.rejected_share_after = after ? double(rejected) / double(after) : 1.0;
+  return r;
+}
+
 // The magnet comes off while the body rests: m - d_m is then off the references while m fits them. Re-opening
 // d_m would leave it unlearnable (no rotation at rest) and the heading unfused to the end; the filter drops d_m
 // instead and fuses the magnetometer again.
@@ -189,26 +215,33 @@ TEST(Ahrs, HardIronIsDroppedWhenTheMagnetIsRemovedAtRest) {
   c.iron_b = [&](double t) { return t > 20.0 && t < 75.0 ? b_m : Vec3::Zero(); };
   const auto attitude = [](double t) { return coning(std::min(t, 70.0)); };  // at rest from 70 s
   const auto d = simulate(c, attitude);
-  const auto out = run(AhrsSettings{}, d.samples);
-  std::size_t learned = 0, rejected_after = 0, after = 0, dropped = 0;
-  double max_heading = 0;
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    const double t = double(i) / c.rate_hz;
-    if (t > 60 && t < 70) learned += (out[i].flags & kAhrsHardIron) != 0;
-    // Events, not samples: a magnetometer decision's flags stay on until the next epoch's.
-    dropped += (out[i].flags & kAhrsIronDropped) != 0 && (i == 0 || !(out[i - 1].flags & kAhrsIronDropped));
-    if (t > 80) {
-      ++after;
-      rejected_after += (out[i].flags & kAhrsMagRejected) != 0;
-      max_heading = std::max(max_heading, heading_error_deg(out[i].q_n_b, d.truth[i]));
-    }
-  }
-  EXPECT_GT(learned, 900u);  // d_m learned during the rotation (10 s at 100 Hz, nearly all flagged)
-  EXPECT_EQ(dropped, 1u);
+  const IronRun r = iron_run(run(AhrsSettings{}, d.samples), d, c.rate_hz, kAhrsHardIron, 60.0, 70.0, 80.0);
+  EXPECT_GT(r.flagged, 900u);  // d_m learned during the rotation (10 s at 100 Hz, nearly all flagged)
+  EXPECT_EQ(r.dropped, 1u);
   // Fused again: single readings may still fail the 6 % / 4 deg checks on noise (0.2 uT on 48 uT: rarely).
-  EXPECT_LT(double(rejected_after), 0.02 * double(after));
-  EXPECT_LT(max_heading, 2.5);  // the bound of the learning test above
+  EXPECT_LT(r.rejected_share_after, 0.02);
+  EXPECT_LT(r.max_heading_after_deg, 2.5);  // the bound of the learning test above
   EXPECT_TRUE(AhrsFilter(AhrsSettings{}).get_state().iron_b.isZero());
+}
+
+// A magnet brought next to the resting body and taken away again before it moves: the disturbance lasts long
+// enough to open d_m (1 s), which cannot be verified or learned without turning. Once the field is back on the
+// references without d_m, d_m is closed at zero and the heading fused again; left open, the magnetometer stayed
+// rejected for as long as the body rested (here the last 38 s, every sample).
+TEST(Ahrs, AnOpenHardIronIsClosedWhenTheFieldReturnsAtRest) {
+  SimConfig c;
+  c.duration_s = 90.0;
+  c.bias_b = Vec3(0.002, -0.003, 0.001);
+  // -8 uT on body z from 40 s to 50 s: |m| falls by about 8 sin(dip) = 7 uT, 15 % (the norm check's 6 %).
+  c.iron_b = [](double t) { return t > 40.0 && t < 50.0 ? Vec3(1.0, -0.5, -8.0) : Vec3::Zero(); };
+  const auto attitude = [](double t) { return coning(std::min(t, 30.0)); };  // at rest from 30 s
+  const auto d = simulate(c, attitude);
+  // From 52 s: 0.5 s of agreement (half of mag_iron_open_after_s) after the removal, and a margin for the epochs.
+  const IronRun r = iron_run(run(AhrsSettings{}, d.samples), d, c.rate_hz, kAhrsIronUnobs, 42.0, 50.0, 52.0);
+  EXPECT_GT(r.flagged, 700u);  // d_m open, and unobservable at rest, for nearly all of 42-50 s
+  EXPECT_EQ(r.dropped, 1u);
+  EXPECT_LT(r.rejected_share_after, 0.02);  // as the removal test above
+  EXPECT_LT(r.max_heading_after_deg, 2.5);
 }
 
 // A magnetometer 50 ms late (5 samples) in a 1.5 rad/s turn: its azimuth lags by w tau = 4.3 deg. With mag_delay_s
