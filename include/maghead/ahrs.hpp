@@ -59,7 +59,7 @@ enum AhrsFlag : std::uint32_t {
   kAhrsGap = 1u << 12,          ///< `gap`: dt larger than max_dt_s (attitude uncertainty inflated)
   kAhrsTime = 1u << 13,         ///< `time`: dt <= 0 or not finite: the sample was not used
   kAhrsBadRow = 1u << 14,       ///< `bad_row`: set by callers that could not read a row; never by the filter
-  kAhrsIronDropped = 1u << 15,  ///< `iron_dropped`: the learned d_m no longer fitted the field and was dropped
+  kAhrsIronDropped = 1u << 15,  ///< `iron_dropped`: d_m dropped (learned: no longer fits; open: the field came back)
   kAhrsPassesDisagree = 1u << 16,  ///< `passes_disagree` (smooth_ahrs only): the forward and backward passes differ
                                    ///< by more than twice what their covariances allow (the sigma is scaled up)
 };
