@@ -199,10 +199,10 @@ struct AhrsState {
   double new_norm = 0.0, new_dip = 0.0;  ///< running mean of the disturbed field (new-field acceptance)
   double iron_rotation_rad = 0.0;        ///< rotation angle turned since d_m was opened
   double iron_nis_lp = 0.0;              ///< low-passed normalised innovation squared of the d_m update (3 dof)
-  double iron_doubt_s = 0.0;  ///< time the field has fitted the references without d_m (and, learned, not with it)
-  double iron_learned_at_s = -1e300;  ///< time_s when d_m was last learned
-  double iron_hold_s = 0.0;           ///< d_m held closed this long (its body-fixed hypothesis failed), s
-  int iron_failures = 0;              ///< learned d_m dropped within mag_new_field_s of its learning, in a row
+  double iron_doubt_s = 0.0;             ///< time the field has fitted the references without d_m (see drop_iron)
+  double iron_learned_at_s = -1e300;     ///< time_s when d_m was last learned
+  double iron_hold_s = 0.0;              ///< d_m held closed this long (its body-fixed hypothesis failed), s
+  int iron_failures = 0;                 ///< learned d_m dropped within mag_new_field_s of its learning, in a row
   Vec3 m_prev_s = Vec3::Zero();
   double time_s = 0.0;         ///< time since initialisation
   Mat3 prop_A = Mat3::Zero();  ///< sum of C_n_b dt since the last covariance propagation

@@ -34,15 +34,16 @@ double iron_open_variance(const AhrsParams& p, double F) noexcept {
 }  // namespace
 
 void AhrsFilter::drop_iron() noexcept {
-  // d_m back to zero with zero covariance, as at the start. Dropped within mag_new_field_s of its learning, the
-  // learned offset stopped explaining the field soon after it seemed to: it was not body-fixed (a field that changes
-  // with position, seen over a short turn while the body also moves). d_m is then held closed for mag_new_field_s,
-  // twice that after a second such failure in a row and so on (iron_failures; cleared once a learned d_m keeps
-  // explaining the field for mag_new_field_s), so that it is not learned and fused wrong again at every turn; the
-  // changing field is meanwhile rejected by its norm and dip as any environmental disturbance.
+  // d_m back to zero with zero covariance and closed, as at the start. Dropped within mag_new_field_s of its learning,
+  // the learned offset stopped explaining the field soon after it seemed to: it was not body-fixed (a field that
+  // changes with position, seen over a short turn while the body also moves). d_m is then held closed for
+  // mag_new_field_s, twice that after a second such failure in a row and so on (iron_failures; cleared once a learned
+  // d_m keeps explaining the field for mag_new_field_s), so that it is not learned and fused wrong again at every turn;
+  // the changing field is meanwhile rejected by its norm and dip as any environmental disturbance.
   state_.iron_b.setZero();
   state_.P.bottomRows<3>().setZero();
   state_.P.rightCols<3>().setZero();
+  state_.iron_open = false;
   state_.iron_cov = false;
   state_.bad_time_s = 0.0;
   state_.iron_doubt_s = 0.0;
@@ -154,35 +155,30 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
     const bool bad_dip = dip_off(m_n, Hh);
     if (bad_norm) flags |= kAhrsMagNorm;
     if (bad_dip) flags |= kAhrsMagDip;
-    // A learned d_m that the field no longer supports: the corrected field is off the references while the
-    // uncorrected one fits them (the attached magnet was removed, or d_m had absorbed an environmental gradient
-    // seen from a body that hardly turned). Counted up while so and down otherwise (single readings are noisy);
-    // after half of mag_iron_open_after_s, before the disturbance would re-open d_m (which, at rest, could not be
-    // learned again), d_m is dropped: zero with zero covariance from the next sample on, as at the start.
-    const auto raw_field_fits = [&] {
-      const Vec3 r_n = C_n_b * m_b;
-      const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
-      return std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && !dip_off(r_n, rh);
-    };
-    if (!state_.iron_open && state_.iron_b.squaredNorm() > 0.0) {
-      const bool raw_fits = (bad_norm || bad_dip) && raw_field_fits();
+    // A d_m that the field no longer needs: dropped (zero with zero covariance from the next sample on, as at the
+    // start) once the uncorrected field has fitted the references for half of mag_iron_open_after_s net (counted up
+    // while so and down otherwise: single readings are noisy).
+    // - Learned, while the corrected field is off the references (the attached magnet was removed, or d_m had
+    //   absorbed an environmental gradient seen from a body that hardly turned); dropped before the disturbance
+    //   would re-open d_m, which, at rest, could not be learned again.
+    // - Open and not yet verified by turning (the disturbance that opened it has gone: a magnet taken away before
+    //   the body turned enough to learn it; at rest that can be never). Left open, the magnetometer stayed rejected
+    //   until the body turned half a radian (BROAD 33, the smoother's backward pass, where the magnet goes at rest:
+    //   the whole first rest, 32 s, without a heading update).
+    const bool learned = !state_.iron_open && state_.iron_b.squaredNorm() > 0.0;
+    const bool unverified = state_.iron_open && !iron_verified_now();
+    if (learned || unverified) {
+      bool raw_fits = false;
+      if (unverified || bad_norm || bad_dip) {
+        const Vec3 r_n = C_n_b * m_b;
+        const double rh = std::sqrt(r_n.x() * r_n.x() + r_n.y() * r_n.y());
+        raw_fits = std::abs(m_b.norm() - F) <= p.mag_norm_tol * F && !dip_off(r_n, rh);
+      }
       state_.iron_doubt_s = raw_fits ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
       if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
         drop_iron();
         flags |= kAhrsIronDropped;
-      }
-    } else if (state_.iron_open && !iron_verified_now()) {
-      // An open d_m not yet verified by turning, while the uncorrected field fits the references: the disturbance
-      // that opened it has gone (a magnet taken away before the body turned enough to learn it; at rest that can
-      // be never). d_m is closed at zero as at the start, and the heading fused again from the next reading.
-      // Left open, the magnetometer stayed rejected until the body turned half a radian (BROAD 33, the smoother's
-      // backward pass, where the magnet goes at rest: the whole first rest, 32 s, without a heading update).
-      state_.iron_doubt_s = raw_field_fits() ? state_.iron_doubt_s + dt : std::max(0.0, state_.iron_doubt_s - dt);
-      if (state_.iron_doubt_s > 0.5 * p.mag_iron_open_after_s) {
-        drop_iron();
-        state_.iron_open = false;
-        flags |= kAhrsIronDropped;
-        dropped_now = true;
+        dropped_now = unverified;  // this reading's m_n was corrected with the open d_m just dropped
       }
     }
     // Held closed for iron_hold_s after a failure (drop_iron); a learned d_m that has kept explaining the field for
@@ -246,7 +242,7 @@ void AhrsFilter::mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) no
       state_.bad_time_s = std::max(0.0, state_.bad_time_s - dt);
     }
   }
-  if (dropped_now) fuse = false;  // this reading's m_n was corrected with the d_m just dropped
+  if (dropped_now) fuse = false;
   const bool iron_verified = iron_verified_now();
   if (state_.iron_open && !iron_verified) {
     if (fuse) flags |= kAhrsMagRejected;
