@@ -20,6 +20,7 @@
 // --residual-iron: a hard iron the calibration does not know, 0-4 uT (print_residual_iron); --translation-field:
 // rotation trials re-played through the field a translation trial's path crosses (print_translation_field);
 // --force-tilt: the fast tilt error fitted by the horizontal force and a time offset (print_force_tilt);
+// --combined: rotation trials carried along a translation trial's path, its acceleration and field (print_combined);
 // --set name=value: a parameter changed (a short name below or the library name; exploration only).
 #include <fmt/format.h>
 
@@ -106,6 +107,11 @@ Trial load(const std::string& dir, const char* name, const maghead::Mat3& C_b_s)
     t.pos_n.emplace_back(v[16], v[15], -v[17]);
   }
   return t;
+}
+
+// The index of a trial's first movement sample (its size when it has none).
+std::size_t first_movement(const Trial& t) {
+  return std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
 }
 
 struct Score {
@@ -592,7 +598,7 @@ static int print_mag_error(const Trial& t, const maghead::Mat3& C_b_s, double W)
 static Trial scaled_magnet(const Trial& t, const maghead::Mat3& C_b_s, double k) {
   const std::size_t n = t.samples.size();
   const double dt = t.samples[1].dt_s;
-  const std::size_t first_move = std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
+  const std::size_t first_move = first_movement(t);
   const std::size_t rest_end = first_move > std::size_t(5.0 / dt) ? first_move - std::size_t(5.0 / dt) : 0;
   Vec3 m_ref_n = Vec3::Zero();
   std::size_t count = 0;
@@ -707,10 +713,7 @@ static int print_residual_iron(const std::vector<Trial>& trials, const maghead::
 // body-fixed offset), smoothed, the VQF peer, and the share of movement samples flagged hard_iron.
 static Trial with_translation_field(const Trial& rot, const Trial& path, const maghead::Mat3& G_n,
                                     const maghead::Mat3& C_b_s, double k) {
-  const auto first_move = [](const Trial& t) {
-    return std::size_t(std::find(t.movement.begin(), t.movement.end(), 1) - t.movement.begin());
-  };
-  const std::size_t i0 = first_move(rot), j0 = first_move(path);
+  const std::size_t i0 = first_movement(rot), j0 = first_movement(path);
   Vec3 p0 = path.pos_n[j0];
   for (std::size_t j = j0; !p0.allFinite() && j < path.pos_n.size(); ++j) p0 = path.pos_n[j];
   Trial s = rot;
@@ -822,6 +825,102 @@ static int print_translation_field(const std::vector<Trial>& trials, const maghe
   return 0;
 }
 
+// --combined: BROAD's combined trials (19-23: rotation and translation at once, none of them here) made from a
+// rotation trial and a translation trial, for the accelerometer what --translation-field is for the magnetometer.
+// The translation trial's linear acceleration in NED, a_n = C_n_b f_b - f_n0 (its accelerometer turned into NED with
+// its reference attitude, the last valid one held where the reference is lost; f_n0 its mean over the trial's first
+// rest, which takes out gravity and the accelerometer's bias as it sits at rest), is added to the rotation trial's
+// accelerometer from each trial's first movement on (j - j0 = i - i0, nothing after the path's end), turned into
+// sensor axes with the rotation trial's reference attitude: the rotation trial's turning carried along the
+// translation trial's path. The gyro is the rotation trial's. "+ field" adds the field change of --translation-field
+// (k = 1) as well: the whole combined motion. Printed: the AHRS in real time (heading / inclination), smoothed, and
+// the VQF peer, each on the rotation trial alone, with the acceleration, and with the acceleration and the field.
+static Trial with_translation_accel(const Trial& rot, const Trial& path, const maghead::Mat3& C_b_s) {
+  const std::size_t i0 = first_movement(rot), j0 = first_movement(path);
+  Vec3 f0 = Vec3::Zero();
+  std::size_t n0 = 0;
+  for (std::size_t j = 0; j < j0; ++j)
+    if (!std::isnan(path.ref[j].w())) {
+      f0 += path.ref[j].toRotationMatrix() * (C_b_s * path.samples[j].acc_s);
+      ++n0;
+    }
+  if (n0 == 0) throw std::runtime_error(path.name + ": no reference in the first rest");
+  f0 /= double(n0);
+  Trial s = rot;
+  Quat q_rot = Quat::Identity(), q_path = Quat::Identity();
+  bool have_rot = false, have_path = false;
+  for (std::size_t i = 0; i < s.samples.size(); ++i) {
+    if (!std::isnan(rot.ref[i].w())) {
+      q_rot = rot.ref[i];
+      have_rot = true;
+    }
+    if (i < i0 || !have_rot) continue;
+    const std::size_t j = j0 + (i - i0);
+    if (j >= path.samples.size()) break;
+    for (std::size_t jj = j; !have_path && jj > 0; --jj)  // the path's attitude at the start of its movement
+      if (!std::isnan(path.ref[jj].w())) {
+        q_path = path.ref[jj];
+        have_path = true;
+      }
+    if (!std::isnan(path.ref[j].w())) q_path = path.ref[j];
+    const Vec3 a_n = q_path.toRotationMatrix() * (C_b_s * path.samples[j].acc_s) - f0;
+    s.samples[i].acc_s += C_b_s.transpose() * (q_rot.toRotationMatrix().transpose() * a_n);
+  }
+  return s;
+}
+
+static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
+  const maghead::Mat3& C_b_s = settings.axes.C_b_s;
+  fmt::print(
+      "Rotation trials carried along a translation trial's path (heading / inclination RMSE, deg, movement samples)\n\n"
+      "| rotation | path | added force, RMS | AHRS: alone | + acceleration | + field | smoothed: alone | + acc. | "
+      "+ field | VQF: alone | + acc. | + field |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::array<std::array<double, 6>, 3> sum{};  // [ahrs, smoothed, vqf][alone h, i, acc h, i, field h, i]
+  std::size_t cases = 0;
+  for (std::size_t base : {0u, 1u, 2u}) {
+    const std::array<Score, 3> alone = {score(trials[base], run_ahrs(trials[base], settings, false), false),
+                                        score(trials[base], run_ahrs(trials[base], settings, true), false),
+                                        score(trials[base], run_vqf(trials[base], C_b_s), false)};
+    for (std::size_t src : {3u, 4u, 5u}) {
+      const Trial acc = with_translation_accel(trials[base], trials[src], C_b_s);
+      const Trial both = with_translation_field(acc, trials[src], field_gradient_n(trials[src], C_b_s), C_b_s, 1.0);
+      double f2 = 0;
+      std::size_t nf = 0;
+      for (std::size_t i = 0; i < acc.samples.size(); ++i)
+        if (acc.movement[i]) {
+          f2 += (acc.samples[i].acc_s - trials[base].samples[i].acc_s).squaredNorm();
+          ++nf;
+        }
+      const std::array<Score, 3> with_acc = {score(acc, run_ahrs(acc, settings, false), false),
+                                             score(acc, run_ahrs(acc, settings, true), false),
+                                             score(acc, run_vqf(acc, C_b_s), false)};
+      const std::array<Score, 3> with_field = {score(both, run_ahrs(both, settings, false), false),
+                                               score(both, run_ahrs(both, settings, true), false),
+                                               score(both, run_vqf(both, C_b_s), false)};
+      fmt::print("| {} | {} | {:.1f} m/s^2 |", trials[base].name.substr(0, 2), trials[src].name.substr(0, 2),
+                 std::sqrt(f2 / double(std::max<std::size_t>(nf, 1))));
+      for (std::size_t e = 0; e < 3; ++e) {
+        fmt::print(" {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} |", alone[e].heading_rmse_deg,
+                   alone[e].incl_rmse_deg, with_acc[e].heading_rmse_deg, with_acc[e].incl_rmse_deg,
+                   with_field[e].heading_rmse_deg, with_field[e].incl_rmse_deg);
+        const Score* sc[] = {&alone[e], &with_acc[e], &with_field[e]};
+        for (std::size_t v = 0; v < 3; ++v) {
+          sum[e][2 * v] += sc[v]->heading_rmse_deg;
+          sum[e][2 * v + 1] += sc[v]->incl_rmse_deg;
+        }
+      }
+      fmt::print("\n");
+      ++cases;
+    }
+  }
+  fmt::print("| mean | | |");
+  for (const auto& s : sum)
+    for (std::size_t v = 0; v < 3; ++v)
+      fmt::print(" {:.2f} / {:.2f} |", s[2 * v] / double(cases), s[2 * v + 1] / double(cases));
+  fmt::print("\n");
+  return 0;
+}
+
 static int print_vqf_peer(const std::vector<Trial>& trials, const maghead::Mat3& C_b_s, bool check) {
   constexpr double kTolDeg = 0.02;
   bool ok = true;
@@ -886,6 +985,7 @@ static int run(int argc, char** argv) {
   if (mode == "--residual-iron") return print_residual_iron(trials, settings);
   if (mode == "--translation-field") return print_translation_field(trials, settings);
   if (mode == "--force-tilt") return print_force_tilt(trials, settings);
+  if (mode == "--combined") return print_combined(trials, settings);
   if (mode == "--mag-error")
     return print_mag_error(trials.at(std::stoul(argc > 2 ? argv[2] : "")), axes.C_b_s,
                            argc > 3 ? std::stod(argv[3]) : 5.0);
@@ -1075,7 +1175,7 @@ int main(int argc, char** argv) {
     const bool nan = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
     std::cerr << "validate_ahrs: bad argument (" << (nan ? "not a number" : e.what())
               << "); modes: (none: the figures), --check, --loo, --vqf, --backward, --diag, --gyro-scale, --mag-delay, "
-                 "--mag-corr, --magnet-scale, --residual-iron, --translation-field, "
+                 "--mag-corr, --magnet-scale, --residual-iron, --translation-field, --force-tilt, --combined, "
                  "--mag-error K [W], --trace|--trace-smooth|--trace-backward|--trace-vqf K [STEP [FROM]], each with "
                  "--set name=value after them\n";
     return 2;
