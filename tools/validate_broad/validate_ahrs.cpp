@@ -874,8 +874,10 @@ static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsS
   fmt::print(
       "Rotation trials carried along a translation trial's path (heading / inclination RMSE, deg, movement samples)\n\n"
       "| rotation | path | added force, RMS | AHRS: alone | + acceleration | + field | smoothed: alone | + acc. | "
-      "+ field | VQF: alone | + acc. | + field |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "+ field | VQF: alone | + acc. | + field | AHRS + field, within 1 / 2 sigma |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::array<std::array<double, 6>, 3> sum{};  // [ahrs, smoothed, vqf][alone h, i, acc h, i, field h, i]
+  std::array<double, 2> within{};              // the AHRS + field: heading errors within 1 and 2 sigma
   std::size_t cases = 0;
   for (std::size_t base : {0u, 1u, 2u}) {
     const std::array<Score, 3> alone = {score(trials[base], run_ahrs(trials[base], settings, false), false),
@@ -894,7 +896,7 @@ static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsS
       const std::array<Score, 3> with_acc = {score(acc, run_ahrs(acc, settings, false), false),
                                              score(acc, run_ahrs(acc, settings, true), false),
                                              score(acc, run_vqf(acc, C_b_s), false)};
-      const std::array<Score, 3> with_field = {score(both, run_ahrs(both, settings, false), false),
+      const std::array<Score, 3> with_field = {score(both, run_ahrs(both, settings, false), true),
                                                score(both, run_ahrs(both, settings, true), false),
                                                score(both, run_vqf(both, C_b_s), false)};
       fmt::print("| {} | {} | {:.1f} m/s^2 |", trials[base].name.substr(0, 2), trials[src].name.substr(0, 2),
@@ -909,7 +911,8 @@ static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsS
           sum[e][2 * v + 1] += sc[v]->incl_rmse_deg;
         }
       }
-      fmt::print("\n");
+      fmt::print(" {:.0f} / {:.0f} % |\n", 100 * with_field[0].within1, 100 * with_field[0].within2);
+      for (std::size_t k = 0; k < 2; ++k) within[k] += k ? with_field[0].within2 : with_field[0].within1;
       ++cases;
     }
   }
@@ -917,7 +920,7 @@ static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsS
   for (const auto& s : sum)
     for (std::size_t v = 0; v < 3; ++v)
       fmt::print(" {:.2f} / {:.2f} |", s[2 * v] / double(cases), s[2 * v + 1] / double(cases));
-  fmt::print("\n");
+  fmt::print(" {:.0f} / {:.0f} % |\n", 100 * within[0] / double(cases), 100 * within[1] / double(cases));
   return 0;
 }
 
