@@ -833,8 +833,9 @@ static int print_translation_field(const std::vector<Trial>& trials, const maghe
 // accelerometer from each trial's first movement on (j - j0 = i - i0, nothing after the path's end), turned into
 // sensor axes with the rotation trial's reference attitude: the rotation trial's turning carried along the
 // translation trial's path. The gyro is the rotation trial's. "+ field" adds the field change of --translation-field
-// (k = 1) as well: the whole combined motion. Printed: the AHRS in real time (heading / inclination), smoothed, and
-// the VQF peer, each on the rotation trial alone, with the acceleration, and with the acceleration and the field.
+// (k = 1) as well: the whole combined motion, for the paths whose fit is a field (checked first on the translation
+// trial itself). Printed: the AHRS in real time (heading / inclination), smoothed, and the VQF peer, each on the
+// rotation trial alone, with the acceleration, and with the acceleration and the field.
 static Trial with_translation_accel(const Trial& rot, const Trial& path, const maghead::Mat3& C_b_s) {
   const std::size_t i0 = first_movement(rot), j0 = first_movement(path);
   Vec3 f0 = Vec3::Zero();
@@ -871,21 +872,43 @@ static Trial with_translation_accel(const Trial& rot, const Trial& path, const m
 
 static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsSettings& settings) {
   const maghead::Mat3& C_b_s = settings.axes.C_b_s;
+  // Whether a translation trial's fit is its field: the trial re-played with the fitted change taken out (k = -1).
+  // A field fit cleans the readings; a fit that has absorbed something else (the reference's own errors that move with
+  // the path) makes them worse, and its path then gets no "+ field" below.
   fmt::print(
-      "Rotation trials carried along a translation trial's path (heading / inclination RMSE, deg, movement samples)\n\n"
+      "The fitted field on its own translation trial: heading RMSE as recorded and with the fitted change taken out\n\n"
+      "| trial | AHRS as recorded | taken out | VQF as recorded | taken out | a field |\n|---|---|---|---|---|---|\n");
+  std::array<maghead::Mat3, 3> G{};
+  std::array<bool, 3> is_field{};
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Trial& t = trials[3 + k];
+    G[k] = field_gradient_n(t, C_b_s);
+    const Trial clean = with_translation_field(t, t, G[k], C_b_s, -1.0);
+    const double a0 = score(t, run_ahrs(t, settings, false), false).heading_rmse_deg;
+    const double a1 = score(clean, run_ahrs(clean, settings, false), false).heading_rmse_deg;
+    const double v0 = score(t, run_vqf(t, C_b_s), false).heading_rmse_deg;
+    const double v1 = score(clean, run_vqf(clean, C_b_s), false).heading_rmse_deg;
+    is_field[k] = v1 < v0;  // VQF follows the readings closely: they got better
+    fmt::print("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {} |\n", t.name.substr(0, 2), a0, a1, v0, v1,
+               is_field[k] ? "yes" : "no");
+  }
+  fmt::print(
+      "\nRotation trials carried along a translation trial's path (heading / inclination RMSE, deg, movement "
+      "samples)\n\n"
       "| rotation | path | added force, RMS | AHRS: alone | + acceleration | + field | smoothed: alone | + acc. | "
       "+ field | VQF: alone | + acc. | + field | AHRS + field, within 1 / 2 sigma |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  std::array<std::array<double, 6>, 3> sum{};  // [ahrs, smoothed, vqf][alone h, i, acc h, i, field h, i]
-  std::array<double, 2> within{};              // the AHRS + field: heading errors within 1 and 2 sigma
-  std::size_t cases = 0;
+  // [ahrs, smoothed, vqf][alone h, i, acc h, i, field h, i]; the AHRS + field's shares within 1 and 2 sigma
+  std::array<std::array<double, 6>, 3> sum{};
+  std::array<double, 2> within{};
+  std::size_t cases = 0, field_cases = 0;
   for (std::size_t base : {0u, 1u, 2u}) {
     const std::array<Score, 3> alone = {score(trials[base], run_ahrs(trials[base], settings, false), false),
                                         score(trials[base], run_ahrs(trials[base], settings, true), false),
                                         score(trials[base], run_vqf(trials[base], C_b_s), false)};
-    for (std::size_t src : {3u, 4u, 5u}) {
-      const Trial acc = with_translation_accel(trials[base], trials[src], C_b_s);
-      const Trial both = with_translation_field(acc, trials[src], field_gradient_n(trials[src], C_b_s), C_b_s, 1.0);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Trial& path = trials[3 + k];
+      const Trial acc = with_translation_accel(trials[base], path, C_b_s);
       double f2 = 0;
       std::size_t nf = 0;
       for (std::size_t i = 0; i < acc.samples.size(); ++i)
@@ -896,31 +919,45 @@ static int print_combined(const std::vector<Trial>& trials, const maghead::AhrsS
       const std::array<Score, 3> with_acc = {score(acc, run_ahrs(acc, settings, false), false),
                                              score(acc, run_ahrs(acc, settings, true), false),
                                              score(acc, run_vqf(acc, C_b_s), false)};
-      const std::array<Score, 3> with_field = {score(both, run_ahrs(both, settings, false), true),
-                                               score(both, run_ahrs(both, settings, true), false),
-                                               score(both, run_vqf(both, C_b_s), false)};
-      fmt::print("| {} | {} | {:.1f} m/s^2 |", trials[base].name.substr(0, 2), trials[src].name.substr(0, 2),
+      std::array<Score, 3> with_field{};
+      if (is_field[k]) {
+        const Trial both = with_translation_field(acc, path, G[k], C_b_s, 1.0);
+        with_field = {score(both, run_ahrs(both, settings, false), true),
+                      score(both, run_ahrs(both, settings, true), false), score(both, run_vqf(both, C_b_s), false)};
+      }
+      fmt::print("| {} | {} | {:.1f} m/s^2 |", trials[base].name.substr(0, 2), path.name.substr(0, 2),
                  std::sqrt(f2 / double(std::max<std::size_t>(nf, 1))));
       for (std::size_t e = 0; e < 3; ++e) {
-        fmt::print(" {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} |", alone[e].heading_rmse_deg,
-                   alone[e].incl_rmse_deg, with_acc[e].heading_rmse_deg, with_acc[e].incl_rmse_deg,
-                   with_field[e].heading_rmse_deg, with_field[e].incl_rmse_deg);
-        const Score* sc[] = {&alone[e], &with_acc[e], &with_field[e]};
-        for (std::size_t v = 0; v < 3; ++v) {
-          sum[e][2 * v] += sc[v]->heading_rmse_deg;
-          sum[e][2 * v + 1] += sc[v]->incl_rmse_deg;
-        }
+        fmt::print(" {:.2f} / {:.2f} | {:.2f} / {:.2f} |", alone[e].heading_rmse_deg, alone[e].incl_rmse_deg,
+                   with_acc[e].heading_rmse_deg, with_acc[e].incl_rmse_deg);
+        if (is_field[k])
+          fmt::print(" {:.2f} / {:.2f} |", with_field[e].heading_rmse_deg, with_field[e].incl_rmse_deg);
+        else
+          fmt::print(" - |");
+        sum[e][0] += alone[e].heading_rmse_deg;
+        sum[e][1] += alone[e].incl_rmse_deg;
+        sum[e][2] += with_acc[e].heading_rmse_deg;
+        sum[e][3] += with_acc[e].incl_rmse_deg;
+        sum[e][4] += with_field[e].heading_rmse_deg;
+        sum[e][5] += with_field[e].incl_rmse_deg;
       }
-      fmt::print(" {:.0f} / {:.0f} % |\n", 100 * with_field[0].within1, 100 * with_field[0].within2);
-      for (std::size_t k = 0; k < 2; ++k) within[k] += k ? with_field[0].within2 : with_field[0].within1;
+      if (is_field[k]) {
+        fmt::print(" {:.0f} / {:.0f} % |\n", 100 * with_field[0].within1, 100 * with_field[0].within2);
+        within[0] += with_field[0].within1;
+        within[1] += with_field[0].within2;
+        ++field_cases;
+      } else {
+        fmt::print(" - |\n");
+      }
       ++cases;
     }
   }
   fmt::print("| mean | | |");
+  const double nf = double(std::max<std::size_t>(field_cases, 1));
   for (const auto& s : sum)
-    for (std::size_t v = 0; v < 3; ++v)
-      fmt::print(" {:.2f} / {:.2f} |", s[2 * v] / double(cases), s[2 * v + 1] / double(cases));
-  fmt::print(" {:.0f} / {:.0f} % |\n", 100 * within[0] / double(cases), 100 * within[1] / double(cases));
+    fmt::print(" {:.2f} / {:.2f} | {:.2f} / {:.2f} | {:.2f} / {:.2f} |", s[0] / double(cases), s[1] / double(cases),
+               s[2] / double(cases), s[3] / double(cases), s[4] / nf, s[5] / nf);
+  fmt::print(" {:.0f} / {:.0f} % |\n", 100 * within[0] / nf, 100 * within[1] / nf);
   return 0;
 }
 
