@@ -13,6 +13,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -47,7 +48,8 @@ struct AhrsOptions {
   int threads = 2;
   std::size_t max_messages = 20;
   CLI::Option *declination_opt = nullptr, *lat_opt = nullptr, *lon_opt = nullptr, *date_opt = nullptr,
-              *model_opt = nullptr, *rate_opt = nullptr, *field_norm_opt = nullptr, *dip_opt = nullptr;
+              *model_opt = nullptr, *rate_opt = nullptr, *field_norm_opt = nullptr, *dip_opt = nullptr,
+              *gyro_unit_opt = nullptr;
 };
 
 constexpr std::array<std::string_view, 15> kOutputColumns = {"roll_deg",
@@ -68,6 +70,25 @@ constexpr std::array<std::string_view, 15> kOutputColumns = {"roll_deg",
 
 constexpr std::size_t kBatchRows = 1024;
 constexpr std::size_t kBatches = 4;
+
+// The gyro's unit: --gyro-unit when given, else the one the three gyro columns' names state alike ("Gyroscope X
+// (deg/s)", "gyr_x_rad_s"), else rad/s. A --gyro-unit that contradicts the names is used, with a warning.
+std::string gyro_unit(const AhrsOptions& o, const LogInput& in, const AhrsLayout& L, std::ostream& err) {
+  std::optional<std::string> named = rate_unit_in_name(in.header()[L.g[0]]);
+  for (int i = 1; i < 3; ++i)
+    if (rate_unit_in_name(in.header()[L.g[i]]) != named) named.reset();
+  if (!named) return o.gyro_unit;
+  if (o.gyro_unit_opt->count()) {
+    if (*named != o.gyro_unit)
+      err << "maghead: warning: " << in.name() << ": --gyro-unit " << o.gyro_unit
+          << ", but the gyro columns' names say " << *named << " (the option is used)\n";
+    return o.gyro_unit;
+  }
+  if (*named != "rad/s")
+    err << "maghead: note: " << in.name() << ": gyro in " << *named
+        << ", as its columns' names say (--gyro-unit overrides)\n";
+  return *named;
+}
 
 void check_options(const AhrsOptions& o) {
   if (o.gyro_unit != "rad/s" && o.gyro_unit != "deg/s")
@@ -119,6 +140,7 @@ class AhrsRun {
   std::vector<AhrsReferenceChange> changes_;  // the model points along a route, from which sample on
   std::string kept_text_;
   std::vector<std::size_t> kept_end_;
+  std::string gyro_unit_;  // --gyro-unit, or the unit the gyro columns' names state
 };
 
 AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCalibration& calibration) {
@@ -227,7 +249,7 @@ nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) co
   nlohmann::json settings = {
       {"input", o_.input},
       {"sensor_axes", settings_.axes.spec},
-      {"gyro_unit", o_.gyro_unit},
+      {"gyro_unit", gyro_unit_},
       {"accelerometer_unit", acc_unit},
       {"calibration", o_.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o_.calibration)},
       {"declination_source", d.declination},
@@ -260,6 +282,8 @@ int AhrsRun::run() {
   MagCalibration calibration;
   settings_ = make_settings(calibration_F, calibration);
   L_ = find_ahrs_layout(in_, kOutputColumns);
+  in_.note_recognised(ctx_.err);
+  gyro_unit_ = gyro_unit(o_, in_, L_, ctx_.err);
   if (!L_.t && !o_.rate_opt->count())
     throw InputError(in_.name() + ": no t_s column: give the sample rate with --rate-hz");
   refs_ = make_reference_policy(o_, calibration_F, in_.name(), L_.lat.has_value());
@@ -286,7 +310,7 @@ int AhrsRun::run() {
     out_->header(names);
   }
   AhrsReader::Config rc;
-  rc.gyro_deg_s = o_.gyro_unit == "deg/s";
+  rc.gyro_deg_s = gyro_unit_ == "deg/s";
   if (o_.rate_opt->count()) rc.rate_hz = o_.rate_hz;
   rc.height_km = o_.height_km;
   rc.calibration_F = calibration_F;
@@ -348,7 +372,8 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   c->add_option("--columns", o->columns,
                 "Column names: gx=..,gy=..,gz=..,ax=..,ay=..,az=..,mx=..,my=..,mz=..,t_s=..,lat_deg=..,lon_deg=..,"
                 "height_km=..,date=..");
-  c->add_option("--gyro-unit", o->gyro_unit, "rad/s (default) or deg/s");
+  o->gyro_unit_opt =
+      c->add_option("--gyro-unit", o->gyro_unit, "rad/s (default, unless the gyro columns' names say deg/s) or deg/s");
   o->rate_opt = c->add_option("--rate-hz", o->rate_hz, "Sample rate when there is no t_s column, Hz");
   c->add_flag("--smooth", o->smooth, "Offline: forward filter and backward pass over the whole recording");
   c->add_flag("--json-summary", o->json_summary, "Print a JSON summary instead of the rows (unless --output)");

@@ -257,6 +257,7 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
 
   refuse_same_file(o.input, o.output);
   LogInput log(o.input, o.columns, kRoles);
+  log.note_recognised(ctx.err);
   BadRows bad(ctx.err, log.name(), kMaxRowMessages, "row skipped");
   const Recording rec = read_recording(o, bad, log);
   bad.finish(rec.rows, "skipped");

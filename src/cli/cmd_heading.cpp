@@ -354,6 +354,7 @@ int HeadingRun::run() {
   std::optional<double> calibration_F;
   PipelineSettings settings = make_settings(calibration_F);
   L_ = find_layout(in_, o_.attitude);
+  in_.note_recognised(ctx_.err);
   refs_ = make_reference_policy(o_, calibration_F, in_.name(), L_.lat.has_value());
   refs_->configure(settings);
   pipeline_ = std::make_unique<HeadingPipeline>(settings);

@@ -95,20 +95,28 @@ LogInput::LogInput(const std::string& path, const std::string& columns, std::spa
     live_buf_ = std::make_unique<LiveInBuf>(fd);
     file_ = std::make_unique<std::istream>(live_buf_.get());
     csv_ = std::make_unique<CsvReader>(*file_, name_);
-    return;
-  }
-  if (path == "-") {
+  } else if (path == "-") {
     csv_ = std::make_unique<CsvReader>(std::cin, name_);
-    return;
+  } else {
+    buffer_.resize(kFileBuffer);
+    auto f = std::make_unique<std::ifstream>();
+    f->rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+    errno = 0;
+    f->open(path, std::ios::binary);
+    if (!*f) throw cannot_open(path);
+    file_ = std::move(f);
+    csv_ = std::make_unique<CsvReader>(*file_, name_);
   }
-  buffer_.resize(kFileBuffer);
-  auto f = std::make_unique<std::ifstream>();
-  f->rdbuf()->pubsetbuf(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
-  errno = 0;
-  f->open(path, std::ios::binary);
-  if (!*f) throw cannot_open(path);
-  file_ = std::move(f);
-  csv_ = std::make_unique<CsvReader>(*file_, name_);
+  recognised_ = recognise_columns(csv_->header(), map_, roles);
+  for (const auto& r : recognised_) map_.emplace(r.role, r.header);
+}
+
+void LogInput::note_recognised(std::ostream& err) const {
+  if (recognised_.empty()) return;
+  err << "maghead: note: " << name_ << ": columns recognised by name:";
+  for (std::size_t i = 0; i < recognised_.size(); ++i)
+    err << (i ? ", " : " ") << recognised_[i].role << "='" << recognised_[i].header << "'";
+  err << " (--columns overrides)\n";
 }
 
 LogInput::~LogInput() = default;

@@ -8,6 +8,7 @@
 #include <istream>
 #include <memory>
 #include <optional>
+#include <ostream>
 #include <span>
 #include <streambuf>
 #include <string>
@@ -43,7 +44,8 @@ class LogInput {
   /// text) against `roles`, the roles this command reads: an unknown role (the message lists the valid ones), a
   /// role given twice, two roles mapped to one header name, or a role mapped to another role's own name while that
   /// role keeps it (mx=mz without mz=...) are InputError. Regular files are read through a
-  /// 1 MiB buffer; live() is true for a pipe, FIFO or terminal.
+  /// 1 MiB buffer; live() is true for a pipe, FIFO or terminal. Roles the file names in a common way
+  /// (recognise_columns) are mapped as if given with --columns; recognised() lists them.
   LogInput(const std::string& path, const std::string& columns, std::span<const std::string_view> roles);
   ~LogInput();
   LogInput(const LogInput&) = delete;
@@ -52,6 +54,11 @@ class LogInput {
   const std::string& name() const { return name_; }
   bool live() const { return live_; }
   const std::vector<std::string>& header() const { return csv_->header(); }
+  /// The roles found by their header names (in the order of the roles), none when the file uses the roles' names.
+  const std::vector<RecognisedColumn>& recognised() const { return recognised_; }
+  /// "maghead: note: FILE: columns recognised by name: gx='Gyroscope X (deg/s)', ... (--columns overrides)" on
+  /// `err`, when any were.
+  void note_recognised(std::ostream& err) const;
   std::optional<std::size_t> find(std::string_view role) const { return find_column(*csv_, map_, role); }
   /// Throws InputError naming the file and the missing column.
   std::size_t require(std::string_view role) const { return require_column(*csv_, map_, role); }
@@ -87,6 +94,7 @@ class LogInput {
   std::unique_ptr<std::istream> file_;
   std::unique_ptr<CsvReader> csv_;
   ColumnMap map_;
+  std::vector<RecognisedColumn> recognised_;
 };
 
 /// True when every component is within kMaxSensorValue (NaN is not).

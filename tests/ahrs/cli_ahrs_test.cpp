@@ -232,6 +232,67 @@ TEST(CliAhrs, DeclinationShiftsTrueHeadingOnly) {
   EXPECT_EQ(f[6], "10.000000");
 }
 
+// The same log with a header renamed: `names` replaces "t_s,gx,gy,gz,ax,ay,az,mx,my,mz".
+std::string renamed(const std::string& csv, const std::string& names) {
+  return names + csv.substr(csv.find(",note\n"));
+}
+
+// A log whose columns are named as loggers name them (x-io's GUI export, the BROAD files' CSV form) reads as the
+// same log under the roles' own names: the rows after the header are equal byte for byte, the gyro's unit is taken
+// from the names, and stderr says what was recognised. --columns and --gyro-unit still decide where given.
+TEST(CliAhrs, ColumnsNamedAsLoggersNameThemAreRecognised) {
+  const auto d = turning(3.0);
+  const std::string deg = make_csv(d, true), rad = make_csv(d);
+  TempFile canon_deg(deg, "canon_deg.csv"), canon_rad(rad, "canon_rad.csv");
+  const auto ref_deg = run_cli({"ahrs", "--input", canon_deg.path(), "--gyro-unit", "deg/s"});
+  const auto ref_rad = run_cli({"ahrs", "--input", canon_rad.path()});
+  ASSERT_EQ(ref_deg.code, 0) << ref_deg.err;
+  ASSERT_EQ(ref_rad.code, 0) << ref_rad.err;
+  const auto body = [](const std::string& out) { return out.substr(out.find('\n')); };
+
+  TempFile xio(renamed(deg,
+                       "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),Accelerometer X (g),"
+                       "Accelerometer Y (g),Accelerometer Z (g),Magnetometer X (uT),Magnetometer Y (uT),"
+                       "Magnetometer Z (uT)"),
+               "xio.csv");
+  const auto a = run_cli({"ahrs", "--input", xio.path()});
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_EQ(body(a.out), body(ref_deg.out));
+  EXPECT_EQ(a.out.rfind("Time (s),note,roll_deg,", 0), 0u) << a.out.substr(0, 80);
+  EXPECT_NE(a.err.find("gx='Gyroscope X (deg/s)', gy='Gyroscope Y (deg/s)'"), std::string::npos) << a.err;
+  EXPECT_NE(a.err.find("t_s='Time (s)'"), std::string::npos) << a.err;
+  EXPECT_NE(a.err.find("gyro in deg/s, as its columns' names say"), std::string::npos) << a.err;
+
+  TempFile broad(
+      renamed(rad,
+              "t_s,gyr_x_rad_s,gyr_y_rad_s,gyr_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2,mag_x_uT,mag_y_uT,mag_z_uT"),
+      "broad.csv");
+  const auto b = run_cli({"ahrs", "--input", broad.path()});
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(b.out, ref_rad.out);  // the time column keeps its name t_s: the whole output is the same
+  EXPECT_EQ(b.err.find("gyro in"), std::string::npos) << b.err;  // rad/s is the default: nothing to say
+
+  // An explicit --gyro-unit is used, and a contradiction with the names is said.
+  const auto c = run_cli({"ahrs", "--input", broad.path(), "--gyro-unit", "deg/s"});
+  EXPECT_NE(c.err.find("--gyro-unit deg/s, but the gyro columns' names say rad/s"), std::string::npos) << c.err;
+  // --columns wins over a recognised name: gz mapped to the x column.
+  const auto m = run_cli({"ahrs", "--input", xio.path(), "--columns", "gz=Gyroscope X (deg/s),gx=Gyroscope Z (deg/s)"});
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_NE(body(m.out), body(ref_deg.out));
+  EXPECT_NE(m.err.find("gy='Gyroscope Y (deg/s)'"), std::string::npos) << m.err;
+  EXPECT_EQ(m.err.find("gx='"), std::string::npos) << m.err;
+
+  // Two columns that both name gx: none is taken, and the missing column is an error as before.
+  TempFile two(renamed(rad,
+                       "t_s,gyr_x_rad_s,gyr_y_rad_s,gyr_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2,gyro_x,mag_y_uT,"
+                       "mag_z_uT"),
+               "two.csv");
+  const auto t = run_cli({"ahrs", "--input", two.path()});
+  EXPECT_EQ(t.code, 2);
+  EXPECT_NE(t.err.find("missing required column 'gx'"), std::string::npos) << t.err;
+  EXPECT_TRUE(t.out.empty());
+}
+
 TEST(CliAhrs, FusionLogWithHeldMagnetometerRunsThrough) {
   const std::string path = std::string(MAGHEAD_SHARED_DIR) + "/data/fusion_sensor_data.csv";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " absent";
@@ -245,6 +306,10 @@ TEST(CliAhrs, FusionLogWithHeldMagnetometerRunsThrough) {
   EXPECT_EQ(L.size(), 13514u + 1);
   EXPECT_NE(r.out.find("mag_held"), std::string::npos);
   EXPECT_EQ(r.out.find("nan"), std::string::npos);
+  // x-io's names are recognised, the gyro's unit with them: the same output without --columns and --gyro-unit.
+  const auto plain = run_cli({"ahrs", "--input", path, "--sensor-axes", "x,-y,-z"});
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_EQ(plain.out, r.out);
 }
 
 }  // namespace

@@ -142,11 +142,16 @@ TEST(CliAhrsUnit, FusionLogInRadiansIsCaught) {
       "t_s=Time (s),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s),ax=Accelerometer X (g),"
       "ay=Accelerometer Y (g),az=Accelerometer Z (g),mx=Magnetometer X (uT),my=Magnetometer Y (uT),"
       "mz=Magnetometer Z (uT)";
-  const auto wrong = run_cli({"ahrs", "--input", path, "--columns", cols, "--json-summary"});
+  // Declared rad/s against the columns' names: used as declared (with a warning), and the check catches it.
+  const auto wrong = run_cli({"ahrs", "--input", path, "--columns", cols, "--gyro-unit", "rad/s", "--json-summary"});
   EXPECT_EQ(wrong.code, 2);
+  EXPECT_NE(wrong.err.find("the gyro columns' names say deg/s"), std::string::npos) << wrong.err;
   EXPECT_NE(wrong.err.find("use --gyro-unit deg/s"), std::string::npos) << wrong.err;
   const auto ok = run_cli({"ahrs", "--input", path, "--columns", cols, "--gyro-unit", "deg/s", "--json-summary"});
   EXPECT_EQ(ok.code, 0) << ok.err;
+  // Without --gyro-unit the names' deg/s is used.
+  const auto named = run_cli({"ahrs", "--input", path, "--columns", cols, "--json-summary"});
+  EXPECT_EQ(named.code, 0) << named.err;
 }
 
 // A live input (a pipe): the result row of the first input row comes while the pipe is still open.

@@ -197,7 +197,15 @@ TEST(CliCalibrate, FusionSensorDataRefusesTheEllipsoidAndSuggestsTheSphere) {
 TEST(CliCalibrate, FusionSensorDataCalibratesWithTheSphere) {
   const std::string path = shared_file("data/fusion_sensor_data.csv");
   if (path.empty()) GTEST_SKIP() << "../shared/data/fusion_sensor_data.csv is absent";
-  const auto r = run_cli({"calibrate", "--input", path, "--columns", kFusionColumns, "--model", "sphere", "--json"});
+  // The log's accelerometer columns ("Accelerometer X (g)", ...) are recognised by name, and with them the dip's
+  // consistency over heading sectors is checked: the sphere fit of this 22 % coverage makes it worse (3.3 -> 7.9
+  // deg), so the result is refused as poor (exit 3); --accept-poor writes it.
+  const auto poor = run_cli({"calibrate", "--input", path, "--columns", kFusionColumns, "--model", "sphere", "--json"});
+  EXPECT_EQ(poor.code, 3) << poor.err;
+  EXPECT_NE(poor.err.find("ax='Accelerometer X (g)'"), std::string::npos) << poor.err;
+  EXPECT_NE(poor.err.find("the dip less consistent"), std::string::npos) << poor.err;
+  const auto r = run_cli(
+      {"calibrate", "--input", path, "--columns", kFusionColumns, "--model", "sphere", "--json", "--accept-poor"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_LT(j["residual_rms"].get<double>(), 0.5 * j["raw_residual_rms"].get<double>());

@@ -200,6 +200,40 @@ TEST(CliIo, ColumnsRejectsUnknownRolesListingTheValidOnesAndDuplicates) {
   EXPECT_EQ(run_cli({"field", "--input", pts.path(), "--columns", "date=when"}).code, 0);
 }
 
+// Columns named as loggers name them are found without --columns, by every command that reads sensor columns:
+// heading (a level log: heading 0 from m_b = (20, 0, 40)) and calibrate (the radius-50 sphere) give what the roles'
+// own names give, and say on stderr what they recognised.
+TEST(CliIo, SensorColumnsNamedAsLoggersNameThemAreRecognised) {
+  const std::string canon = level_log(3);
+  TempFile a(canon, "canon.csv");
+  TempFile b(
+      "Time (s),Magnetometer X (uT),Magnetometer Y (uT),Magnetometer Z (uT),acc_x [m/s^2],acc_y [m/s^2],"
+      "acc_z [m/s^2]" +
+          canon.substr(canon.find('\n')),
+      "named.csv");
+  const auto ra = run_cli({"heading", "--input", a.path()}), rb = run_cli({"heading", "--input", b.path()});
+  ASSERT_EQ(ra.code, 0) << ra.err;
+  ASSERT_EQ(rb.code, 0) << rb.err;
+  EXPECT_EQ(rb.out, ra.out);  // heading names its time column t_s whatever the input calls it
+  EXPECT_NE(rb.err.find("columns recognised by name: t_s='Time (s)', mx='Magnetometer X (uT)'"), std::string::npos)
+      << rb.err;
+  EXPECT_EQ(ra.err.find("recognised"), std::string::npos) << ra.err;
+
+  const std::string sphere = sphere_recording();
+  TempFile s1(sphere, "s1.csv"), s2("mag_x_uT,mag_y_uT,mag_z_uT" + sphere.substr(sphere.find('\n')), "s2.csv");
+  const auto c1 = run_cli({"calibrate", "--input", s1.path(), "--json"});
+  const auto c2 = run_cli({"calibrate", "--input", s2.path(), "--json"});
+  ASSERT_EQ(c1.code, 0) << c1.err;
+  ASSERT_EQ(c2.code, 0) << c2.err;
+  EXPECT_EQ(c2.out, c1.out);
+  EXPECT_NE(c2.err.find("mx='mag_x_uT'"), std::string::npos) << c2.err;
+  // A time in another unit than seconds is not taken for t_s.
+  TempFile ms("Time (ms),mx,my,mz,ax,ay,az" + canon.substr(canon.find('\n')), "ms.csv");
+  const auto rm = run_cli({"heading", "--input", ms.path()});
+  ASSERT_EQ(rm.code, 0) << rm.err;
+  EXPECT_EQ(rm.err.find("recognised"), std::string::npos) << rm.err;
+}
+
 // A role mapped onto another role's own column, which that role keeps, would read one column twice: mx=mz gave a
 // heading from (mz, my, mz) and exit 0. A swap maps both roles and is an ordinary mapping.
 TEST(CliIo, ColumnsRefuseOneColumnReadAsTwoRolesButAcceptASwap) {
