@@ -130,7 +130,11 @@ class AhrsRun {
   std::unique_ptr<ReferencePolicy> refs_;
   std::unique_ptr<AhrsFilter> filter_;
   std::unique_ptr<CsvWriter> out_;
-  std::size_t rows_ = 0;
+  // From here on, members the computing thread writes for every row. The reading thread reads the ones above (in_,
+  // L_) for every row: on a cache line of their own, the two threads do not invalidate each other's lines. When
+  // LogInput grew by one vector, they came to share one: 1.23x the CPU time and 1.22x the wall time with two threads
+  // (farm-bench, 21 pairs, 1 M rows; with --threads 1 equal).
+  alignas(64) std::size_t rows_ = 0;
   std::array<std::size_t, kAhrsFlagCount> per_flag_{};
   // Rows held back (file input) until the gyro-unit check has a verdict.
   bool holding_ = false;
