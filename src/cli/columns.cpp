@@ -74,8 +74,6 @@ std::string lower(std::string_view s) {
   return r;
 }
 
-bool starts_with(std::string_view s, std::string_view p) { return s.substr(0, p.size()) == p; }
-
 // "(...)" or "[...]" after optional spaces, the whole rest; its content in `inside`.
 bool bracketed(std::string_view rest, std::string_view& inside) {
   rest = trim(rest);
@@ -101,7 +99,7 @@ bool unit_suffix(std::string_view rest) {
 // SENSOR[sep]AXIS[unit] for one of the sensor's prefixes (name lower-cased and trimmed).
 bool sensor_axis(std::string_view name, const Sensor& sensor, char axis) {
   for (const std::string_view p : sensor.prefixes) {
-    if (p.empty() || !starts_with(name, p)) continue;
+    if (p.empty() || !name.starts_with(p)) continue;
     std::string_view rest = name.substr(p.size());
     if (!rest.empty() && std::string_view(" _.-").find(rest.front()) != std::string_view::npos) rest.remove_prefix(1);
     if (rest.empty() || rest.front() != axis) continue;
@@ -115,7 +113,7 @@ bool sensor_axis(std::string_view name, const Sensor& sensor, char axis) {
 // t, time or timestamp in seconds: "_s" or "(s)" / "[s]".
 bool time_in_seconds(std::string_view name) {
   for (const std::string_view p : {"timestamp", "time", "t"}) {
-    if (!starts_with(name, p)) continue;
+    if (!name.starts_with(p)) continue;
     const std::string_view rest = name.substr(p.size());
     std::string_view inside;
     if (rest == "_s" || (bracketed(rest, inside) && inside == "s")) return true;
