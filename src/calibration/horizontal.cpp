@@ -44,8 +44,11 @@ Mat2 shape2_derivative(int k) {
   return E;
 }
 
+// The hard iron is fitted in the mean level frame T (its vertical, along the mean down direction, unobservable and
+// kept 0): b_body = T^T (bx, by, 0), and its levelled horizontal part at sample i is (L_i T^T (bx, by, 0)).head<2>().
 struct Levelled {
   std::vector<Mat3> L;  // per sample: body -> levelled
+  std::vector<Mat3> B;  // per sample: mean level frame -> levelled, L_i T^T (a small tilt correction)
   std::vector<Vec2> h;  // levelled horizontal components of the raw measurement
 };
 
@@ -59,7 +62,7 @@ double evaluate(const Levelled& lv, const Vec5& t, double H, RobustLoss loss, do
   double cost = 0.0;
   Vec5 J;
   for (std::size_t i = 0; i < lv.h.size(); ++i) {
-    const Vec2 c = (lv.L[i] * b3).head<2>();
+    const Vec2 c = (lv.B[i] * b3).head<2>();
     const Vec2 y = lv.h[i] - c;
     const Vec2 z = S * y;
     const double n = z.norm();
@@ -68,8 +71,8 @@ double evaluate(const Levelled& lv, const Vec5& t, double H, RobustLoss loss, do
     if (!A || !(n > 0.0)) continue;
     const Vec2 u = z / n;
     const Vec2 su = S.transpose() * u;
-    J(0) = -su.dot(lv.L[i].block<2, 1>(0, 0));
-    J(1) = -su.dot(lv.L[i].block<2, 1>(0, 1));
+    J(0) = -su.dot(lv.B[i].block<2, 1>(0, 0));
+    J(1) = -su.dot(lv.B[i].block<2, 1>(0, 1));
     J(2) = u.x() * y.x();
     J(3) = u.y() * y.y();
     J(4) = u.x() * y.y() + u.y() * y.x();
@@ -134,9 +137,11 @@ CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<co
   const Mat3 T = calib::mean_level_frame(down_b);
   Levelled lv;
   lv.L.resize(n);
+  lv.B.resize(n);
   lv.h.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     lv.L[i] = calib::level_rotation(T, down_b[i]);
+    lv.B[i] = lv.L[i] * T.transpose();
     lv.h[i] = (lv.L[i] * m_m_b[i]).head<2>();
   }
 
@@ -172,7 +177,7 @@ CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<co
   const std::optional<double> H_given =
       m_n ? std::optional<double>(std::hypot(m_n->x(), m_n->y())) : o.horizontal_field;
   const double H = H_given.value_or(radius);
-  // c_i = (L_i (bx, by, 0)) ~ (bx, by) for small tilts: start there.
+  // c_i = (L_i T^T (bx, by, 0)) ~ (bx, by) for small tilts: start there.
   Vec5 t;
   t << c0.x(), c0.y(), H / radius, H / radius, 0.0;
   const double floor = kSigmaFloorRel * H;
@@ -245,13 +250,13 @@ CalibrationResult calibrate_horizontal(std::span<const Vec3> m_m_b, std::span<co
   {
     const Vec3 b3(t(0), t(1), 0.0);
     for (std::size_t i = 0; i < n; ++i) {
-      const Vec2 y = lv.h[i] - (lv.L[i] * b3).head<2>();
+      const Vec2 y = lv.h[i] - (lv.B[i] * b3).head<2>();
       const Vec2 z = S2 * y;
       const double nz = z.norm();
       if (!(nz > 0.0)) continue;
       const Vec2 u = z / nz, su = S2.transpose() * u;
       Vec5 J;
-      J << -su.dot(lv.L[i].block<2, 1>(0, 0)), -su.dot(lv.L[i].block<2, 1>(0, 1)), u.x() * y.x(), u.y() * y.y(),
+      J << -su.dot(lv.B[i].block<2, 1>(0, 0)), -su.dot(lv.B[i].block<2, 1>(0, 1)), u.x() * y.x(), u.y() * y.y(),
           u.x() * y.y() + u.y() * y.x();
       const double ri = res[i] / c, sg = sigma / c;
       sw.add(i, J, calib::robust_weight(o.loss, ri, sg), ri, calib::robust_psi_derivative(o.loss, ri, sg));

@@ -329,6 +329,30 @@ TEST(CliCalibrate, LevelSwingDefaultsToTheHorizontalModelAndHeadingUsesIt) {
     EXPECT_NE(t.out.find(k), std::string::npos) << k << "\n" << t.out;
 }
 
+// The same level swing on a board mounted z-up (its sensor axes turned half a turn about x: y and z of every
+// reading reversed, the accelerometer reading +1 g on z). The hard iron is fitted in the mean level frame, so the
+// fit is the same: (bx, -by) in these axes, within the 0.1 uT. (The fit once took its parameters as body x,
+// y in the cost and as level-frame ones in the result: a z-up board got by with the wrong sign and a poor status.)
+TEST(CliCalibrate, LevelSwingOfAZUpBoardFitsTheSameHardIron) {
+  const Vec3 b(6.0, -4.5, 3.0);
+  Mat3 M = Mat3::Zero();
+  M(0, 0) = 0.04, M(1, 1) = -0.02, M(0, 1) = M(1, 0) = 0.015;
+  LevelSwing s = simulate_level_swing(3000, kField_n, b, M, 0.1, deg_to_rad(2.0), 77);
+  const Mat3 flip = Vec3(1.0, -1.0, -1.0).asDiagonal();
+  for (auto& m : s.m_m_b) m = flip * m;
+  for (auto& f : s.f_b) f = flip * f;
+  TempFile in(level_swing_csv(s), "zup.csv");
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["method"], "horizontal");
+  EXPECT_EQ(j["status"], "ok");
+  constexpr double kSwingHardIronTol_uT = 0.1;  // the target
+  EXPECT_NEAR(j["hard_iron"][0].get<double>(), b.x(), kSwingHardIronTol_uT);
+  EXPECT_NEAR(j["hard_iron"][1].get<double>(), -b.y(), kSwingHardIronTol_uT);
+  EXPECT_NEAR(j["hard_iron"][2].get<double>(), 0.0, 0.02);  // unobservable, kept 0 along the mean vertical
+}
+
 TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {
   TempFile in("mx,my,mz\n1,2,3\n", "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "horizontal"});
