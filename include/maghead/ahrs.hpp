@@ -163,8 +163,9 @@ struct AhrsReference {
 /// Everything the filter needs.
 struct AhrsSettings {
   AhrsParams params;
-  MagCalibration calibration;    ///< hard and soft iron in SENSOR axes (identity = uncalibrated)
+  MagCalibration calibration;    ///< hard and soft iron in the magnetometer's axes (identity = uncalibrated)
   SensorAxes axes;               ///< sensor-to-body mapping
+  MagAxes mag_axes;              ///< magnetometer-to-sensor mapping (identity: the gyro's and accelerometer's axes)
   double declination_rad = 0.0;  ///< alpha_nE (east +); set_declination_rad() per sample
   AhrsReference reference;
 };

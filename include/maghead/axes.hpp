@@ -37,4 +37,27 @@ struct SensorAxes {
 /// reflection (det = -1).
 SensorAxes parse_sensor_axes(std::string_view spec);
 
+/// A magnetometer whose axes are not those of the gyro and accelerometer (a separate chip in the package or on the
+/// board: the AK8963 in the MPU-9250, the AK09916 in the ICM-20948). A spec names, for each sensor axis in the
+/// order x, y, z (the gyro's and accelerometer's), the magnetometer axis that points that way, with a sign:
+/// `y,x,-z` means  s_x = m_y, s_y = m_x, s_z = -m_z  (the MPU-9250's datasheet axes); `x,-y,-z` the ICM-20948's.
+/// v_s = C_s_m v_m. Reflections are accepted: the mapping describes how a chip reports its readings, and a
+/// magnetometer that reports one axis reversed is a reflection of the IMU's frame.
+/// A calibration (hard and soft iron) stays in the magnetometer's own axes, the axes of its columns: a fit of the
+/// raw readings holds whatever the mapping.
+struct MagAxes {
+  Mat3 C_s_m = Mat3::Identity();  ///< magnetometer-to-sensor mapping: v_s = C_s_m v_m (entries 0 and +/-1)
+  std::string spec = "x,y,z";     ///< the canonical spec, for messages and summaries
+};
+
+/// Parses a magnetometer-axes spec (the same item syntax as parse_sensor_axes). Throws InputError
+/// "magnetometer axes 'SPEC': reason" when an item is malformed or a magnetometer axis is used twice.
+MagAxes parse_mag_axes(std::string_view spec);
+
+/// The spec of a signed permutation C ("x,-y,-z": for each row, the column's axis with its sign).
+std::string axis_mapping_spec(const Mat3& C);
+
+/// True when C is a signed permutation (each row and column one entry +/-1, the others 0): what the parsers make.
+bool is_axis_mapping(const Mat3& C) noexcept;
+
 }  // namespace maghead

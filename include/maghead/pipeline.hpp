@@ -2,15 +2,15 @@
 /// @file pipeline.hpp
 /// The per-sample heading pipeline, usable without the CLI:
 ///
-///   raw m_s, f_s (sensor axes)
-///     -> calibrate        m_c = W^-1 (m_s - b_m)                      (sensor_model.hpp, in sensor axes)
-///     -> map axes         m_b = C_b_s m_c,  f_b = C_b_s f_s           (axes.hpp)
+///   raw m_s, f_s (sensor axes; the magnetometer in its own axes when mag_axes says they differ)
+///     -> calibrate        m_c = W^-1 (m_s - b_m)                      (sensor_model.hpp, in the magnetometer's axes)
+///     -> map axes         m_b = C_b_s C_s_m m_c,  f_b = C_b_s f_s     (axes.hpp)
 ///     -> level            roll, pitch from f_b (Groves eq. 5.101), or given roll/pitch
 ///     -> tilt-compensate  magnetic heading psi_mb (eq. 6.6), horizontal field H, vertical field V, dip atan2(V, H)
 ///     -> declination      psi_nb = psi_mb + alpha_nE (eq. 6.7)
 ///     -> checks           flags (below)
 ///
-/// W^-1 and C_b_s are folded into one matrix at construction; a sample costs a few multiplications, four square
+/// W^-1, C_s_m and C_b_s are folded into one matrix at construction; a sample costs a few multiplications, four square
 /// roots, three divisions (two angles share one) and no library trigonometry (fast_trig in src/pipeline, accurate
 /// to 1e-11 rad).
 /// Nothing is allocated and nothing throws per sample; poor data is reported through the flags.
@@ -105,8 +105,9 @@ struct ReferenceSettings {
 
 /// Everything the pipeline needs.
 struct PipelineSettings {
-  MagCalibration calibration;    ///< hard and soft iron in SENSOR axes and data units (identity = uncalibrated)
+  MagCalibration calibration;    ///< hard and soft iron in the magnetometer's axes and data units (identity = none)
   SensorAxes axes;               ///< sensor-to-body mapping
+  MagAxes mag_axes;              ///< magnetometer-to-sensor mapping (identity: the accelerometer's axes)
   double declination_rad = 0.0;  ///< alpha_nE, positive east (any finite angle; used wrapped to (-pi, pi]);
                                  ///< change it per sample with set_declination_rad()
   FlagThresholds thresholds;

@@ -427,20 +427,22 @@ def _drop_repeated(m: _np.ndarray):
 
 def calibrate(mag, *, model="ellipsoid", field_magnitude=None, field_ned=None, attitude_deg=None, lat_deg=None,
               lon_deg=None, height_km=0.0, date=None, robust="cauchy", geomag_model="wmm2025",
-              drop_repeated=True, **unknown) -> Calibration:
+              drop_repeated=True, mag_axes="x,y,z", **unknown) -> Calibration:
     """Hard and soft iron from a recording ``mag`` (N, 3), any one unit (as ``maghead calibrate``).
 
     model: "sphere", "diagonal", "ellipsoid" (default) or "attitude-aided" (needs attitude_deg (N, 3) roll, pitch,
     yaw in deg and field_ned or a position). Reference field: field_magnitude (data unit), field_ned (N, E, D, data
     unit) or lat_deg/lon_deg/date (the geomagnetic model, data assumed in uT); without one W has det 1 and F is
     fitted. robust: "cauchy", "huber" or "none". drop_repeated: drop rows that repeat the previous sample (the CLI's
-    default). Raises CalibrationRefused when the data cannot determine the model (with the simpler model they
+    default). mag_axes: for a magnetometer on its own chip, the magnetometer axis along the sensor's x, y, z (the
+    attitudes' frame; MPU-9250: "y,x,-z"): the attitudes are turned into the magnetometer's axes and the result is
+    in them, as the data are. Raises CalibrationRefused when the data cannot determine the model (with the simpler model they
     support), InputError for bad arguments.
     """
     if unknown:
         _check_kwargs("calibrate", unknown, ("model", "field_magnitude", "field_ned", "attitude_deg", "lat_deg",
                                              "lon_deg", "height_km", "date", "robust", "geomag_model",
-                                             "drop_repeated"))
+                                             "drop_repeated", "mag_axes"))
     m = _array("mag", mag, 2, 3)
     att = None if attitude_deg is None else _array("attitude_deg", attitude_deg, 2, 3)
     point = lat_deg is not None or lon_deg is not None or date is not None
@@ -478,7 +480,8 @@ def calibrate(mag, *, model="ellipsoid", field_magnitude=None, field_ned=None, a
                 att = _np.ascontiguousarray(att[keep])
     if not isinstance(model, str):
         raise InputError(f"model: expected a model name, got {model!r}")
-    result, status, reason_code, suggested = _core.calibrate(m, model, F, H, att, ned, str(robust))
+    _check_axes("x,y,z", mag_axes)
+    result, status, reason_code, suggested = _core.calibrate(m, model, F, H, att, ned, str(robust), mag_axes)
     result["repeated_rows_removed"] = repeated
     if status != "ok":
         raise CalibrationRefused(result.get("reason", reason_code), reason_code, suggested, result)
@@ -518,20 +521,28 @@ _DEFAULTS = dict(_core.DEFAULT_THRESHOLDS)
 _DEFAULT_OPTIONS = (_DEFAULTS["norm_tol"], _DEFAULTS["dip_tol_deg"] * _np.pi / 180.0, _DEFAULTS["tilt_tol"],
                     _DEFAULTS["weak_h"])
 
+def _check_axes(sensor_axes, mag_axes):
+    for name, v, example in (("sensor_axes", sensor_axes, "x,-y,-z"), ("mag_axes", mag_axes, "y,x,-z")):
+        if not isinstance(v, str):
+            raise InputError(f"{name}: expected a string such as '{example}', got {v!r}")
+
+
 _EYE3 = _np.eye(3)
 _ZERO3 = _np.zeros(3)
 _DEG = _np.pi / 180.0
 
 
 def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, declination_deg=None, lat_deg=None,
-            lon_deg=None, height_km=0.0, date=None, model="wmm2025", sensor_axes="x,y,z",
+            lon_deg=None, height_km=0.0, date=None, model="wmm2025", sensor_axes="x,y,z", mag_axes="x,y,z",
             **thresholds) -> HeadingResult:
     """True heading, roll, pitch and disturbance flags for every sample (the ``maghead heading`` pipeline).
 
     mag: (N, 3) raw magnetometer, sensor axes, any one unit; acc: (N, 3) specific force, sensor axes (m/s^2 or g)
     for levelling, or roll_deg and pitch_deg (N,) given (body FRD relative to NED). calibration: a Calibration, a
     calibration dict or file (sensor axes, the data's unit). sensor_axes: the sensor axis along body forward,
-    right, down (e.g. "x,-y,-z" for FLU/NWU sensors). Declination: declination_deg (deg, + east; one value or (N,)),
+    right, down (e.g. "x,-y,-z" for FLU/NWU sensors). mag_axes: for a magnetometer whose axes are not the
+    accelerometer's, the magnetometer axis along the sensor's x, y, z (MPU-9250: "y,x,-z"; the calibration stays
+    in the magnetometer's axes). Declination: declination_deg (deg, + east; one value or (N,)),
     or lat_deg/lon_deg (deg), height_km and date (one value each or (N,) per sample) from ``model``.
 
     Keyword options (as the CLI's): norm_tol (0.06), dip_tol_deg (4), tilt_tol (0.05), weak_h (0.15); references
@@ -581,7 +592,8 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
     if not isinstance(model, (str, _os.PathLike)):
         raise InputError(f"model: expected a model name or a file path, got {model!r}")
     out = HeadingResult()
-    args = (r, p, b, W, sensor_axes, decl, field_norm, None if dip is None else dip * _DEG,
+    _check_axes(sensor_axes, mag_axes)
+    args = (r, p, b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
             None if cal is None else cal.field_magnitude, lat, lon, hgt, yr, _os.fspath(model),
             bool(thresholds.get("extrapolate", False)) if thresholds else False, gravity) + opt
     try:
@@ -590,8 +602,6 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
         # pybind11 could not convert an argument: convert here, so that the error names it.
         m = _array("mag", mag, 2, 3)
         a = None if acc is None else _array("acc", acc, 2, 3)
-        if not isinstance(sensor_axes, str):
-            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}") from None
         refs, sources = _core.heading_samples(out, m, a, *args)
     if thresholds and thresholds.get("t_s") is not None:
         t = _array("t_s", thresholds["t_s"], 1)
@@ -626,7 +636,7 @@ class HeadingPipeline:
     """
 
     def __init__(self, *, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
-                 date=None, model="wmm2025", sensor_axes="x,y,z", **thresholds):
+                 date=None, model="wmm2025", sensor_axes="x,y,z", mag_axes="x,y,z", **thresholds):
         if thresholds:
             _check_kwargs("HeadingPipeline", thresholds, _HEADING_OPTIONS - {"t_s"})
         cal = _calibration_of(calibration)
@@ -651,9 +661,8 @@ class HeadingPipeline:
             if yr.size != 1:
                 raise InputError("date: HeadingPipeline takes one date")
             point = (float(lat[0]), float(lon[0]), float(hgt[0]), float(yr[0]))
-        if not isinstance(sensor_axes, str):
-            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
-        self._p = _core.Pipeline(b, W, sensor_axes, decl, field_norm, None if dip is None else dip * _DEG,
+        _check_axes(sensor_axes, mag_axes)
+        self._p = _core.Pipeline(b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
                                  None if cal is None else cal.field_magnitude, point, _os.fspath(model),
                                  bool(thresholds.get("extrapolate", False)), gravity, o["norm_tol"],
                                  o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
@@ -693,7 +702,7 @@ AHRS_FLAGS: dict = dict(_core.AHRS_FLAGS)
 AHRS_PARAMS: dict = dict(_core.AHRS_DEFAULT_PARAMS)
 
 _AHRS_OPTIONS = {"calibration", "declination_deg", "lat_deg", "lon_deg", "height_km", "date", "model",
-                 "extrapolate", "sensor_axes", "gyro_unit", "field_norm", "dip_deg"}
+                 "extrapolate", "sensor_axes", "mag_axes", "gyro_unit", "field_norm", "dip_deg"}
 _STANDARD_GRAVITY = 9.80665
 
 
@@ -708,7 +717,7 @@ class _AhrsConfig:
 
     def __init__(self, func, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
                  date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z", gyro_unit="rad/s",
-                 field_norm=None, dip_deg=None, params=None, per_sample=False):
+                 field_norm=None, dip_deg=None, params=None, per_sample=False, mag_axes="x,y,z"):
         # per_sample (ahrs()): declination_deg and the model position may be one value or one per sample; they are
         # kept for the C++ side (the library's reference policy, as the CLI's) instead of evaluated here.
         params = params or {}
@@ -767,14 +776,14 @@ class _AhrsConfig:
             self.field_norm = self.user_field_norm = _scalar("field_norm", field_norm, positive=True)
         if dip_deg is not None:
             self.dip_rad = _scalar("dip_deg", dip_deg) * _DEG
-        if not isinstance(sensor_axes, str):
-            raise InputError(f"sensor_axes: expected a string such as 'x,-y,-z', got {sensor_axes!r}")
+        _check_axes(sensor_axes, mag_axes)
         self.sensor_axes = sensor_axes
+        self.mag_axes = mag_axes
         self.acc_scale = None  # m/s^2 (1) or g (9.80665), detected on the first sample as the CLI does
         self.cal_checked = False
 
     def core(self):
-        return _core.Ahrs(self.b, self.W, self.sensor_axes, self.declination_rad, self.field_norm, self.dip_rad,
+        return _core.Ahrs(self.b, self.W, self.sensor_axes, self.mag_axes, self.declination_rad, self.field_norm, self.dip_rad,
                           self.params)
 
     def arrays(self, gyr, acc, mag, n_expected=None):
@@ -841,14 +850,16 @@ _AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_
 
 def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None,
          lon_deg=None, height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
-         gyro_unit="rad/s", field_norm=None, dip_deg=None, smooth=False, **params) -> dict:
+         mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, smooth=False, **params) -> dict:
     """Attitude and heading through motion (the ``maghead ahrs`` filter) for every sample of a recording.
 
     gyr: (N, 3) angular rate, sensor axes, rad/s (or gyro_unit="deg/s"); acc: (N, 3) specific force, sensor axes,
     m/s^2 or g (detected from the first row, as the CLI); mag: (N, 3) magnetometer, sensor axes, any one unit, a row
     of three NaN = no magnetometer sample at that time (the CLI's empty cells), or None. t_s: (N,) sample times, s,
     strictly increasing; or rate_hz (Hz). calibration: a Calibration, dict or file (sensor axes, the data's unit).
-    sensor_axes: the sensor axis along body forward, right, down (e.g. "x,-y,-z"). Declination: declination_deg
+    sensor_axes: the sensor axis along body forward, right, down (e.g. "x,-y,-z"). mag_axes: for a magnetometer on
+    its own chip, the magnetometer axis along the sensor's x, y, z (MPU-9250: "y,x,-z"; ICM-20948: "x,-y,-z"; the
+    calibration stays in the magnetometer's axes). Declination: declination_deg
     (deg, + east; one value or (N,) per sample) or lat_deg/lon_deg/height_km/date from ``model`` (one position, or
     (N,) per sample along a route, as the CLI's per-row columns: the model is evaluated where the position
     changes), which also gives the dip reference; the field-norm reference is the calibration's field_magnitude,
@@ -859,7 +870,7 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
 
     Returns a dict of arrays (the CLI's output columns): """
     cfg = _AhrsConfig("ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model, extrapolate,
-                      sensor_axes, gyro_unit, field_norm, dip_deg, params, per_sample=True)
+                      sensor_axes, gyro_unit, field_norm, dip_deg, params, per_sample=True, mag_axes=mag_axes)
     if rate_hz is not None:
         rate_hz = _scalar("rate_hz", rate_hz, positive=True)
     g, a, m = cfg.arrays(gyr, acc, mag)
@@ -869,7 +880,7 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
         out["t_s"] = _array("t_s", t_s, 1)
     lat, lon, hgt, yr = cfg.points if cfg.points is not None else (None, None, None, None)
     _core.ahrs_samples(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
-                       cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
+                       cfg.mag_axes, cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
                        None if cfg.cal is None else cfg.cal.field_magnitude, lat, lon, hgt, yr, cfg.model,
                        cfg.extrapolate, cfg.params, bool(smooth))
     return out
@@ -892,9 +903,9 @@ class Ahrs:
 
     def __init__(self, *, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None,
                  height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
-                 gyro_unit="rad/s", field_norm=None, dip_deg=None, **params):
+                 mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, **params):
         self._cfg = _AhrsConfig("Ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model,
-                                extrapolate, sensor_axes, gyro_unit, field_norm, dip_deg, params)
+                                extrapolate, sensor_axes, gyro_unit, field_norm, dip_deg, params, mag_axes=mag_axes)
         self._rate = None if rate_hz is None else _scalar("rate_hz", rate_hz, positive=True)
         self._f = self._cfg.core()
         self._t_prev = None

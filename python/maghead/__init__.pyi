@@ -79,7 +79,7 @@ def calibrate(mag: ArrayLike, *, model: Literal["sphere", "diagonal", "ellipsoid
               attitude_deg: Optional[ArrayLike] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
               height_km: float = ..., date: Optional[DateLike] = ...,
               robust: Literal["cauchy", "huber", "none"] = ..., geomag_model: str = ...,
-              drop_repeated: bool = ...) -> Calibration: ...
+              drop_repeated: bool = ..., mag_axes: str = ...) -> Calibration: ...
 
 class HeadingResult(dict[str, np.ndarray]):
     references: dict[str, Any]
@@ -88,7 +88,7 @@ def heading(mag: ArrayLike, acc: Optional[ArrayLike] = ..., *, roll_deg: Optiona
             pitch_deg: Optional[ArrayLike] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
             declination_deg: Optional[ArrayLike] = ..., lat_deg: Optional[ArrayLike] = ...,
             lon_deg: Optional[ArrayLike] = ..., height_km: ArrayLike = ..., date: Optional[DateLike] = ...,
-            model: str = ..., sensor_axes: str = ..., norm_tol: float = ..., dip_tol_deg: float = ...,
+            model: str = ..., sensor_axes: str = ..., mag_axes: str = ..., norm_tol: float = ..., dip_tol_deg: float = ...,
             tilt_tol: float = ..., weak_h: float = ..., field_norm: float = ..., dip_deg: float = ...,
             gravity: float = ..., extrapolate: bool = ..., t_s: Optional[ArrayLike] = ...) -> HeadingResult:
     """(N,) arrays: roll_deg, pitch_deg, magnetic_heading_deg, true_heading_deg, declination_deg,
@@ -98,7 +98,7 @@ class HeadingPipeline:
     """The heading pipeline as a stream (state kept between calls)."""
     def __init__(self, *, calibration: Union[Calibration, dict, PathLike, None] = ..., declination_deg: Optional[float] = ...,
                  lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ..., height_km: float = ...,
-                 date: Optional[DateLike] = ..., model: str = ..., sensor_axes: str = ..., norm_tol: float = ...,
+                 date: Optional[DateLike] = ..., model: str = ..., sensor_axes: str = ..., mag_axes: str = ..., norm_tol: float = ...,
                  dip_tol_deg: float = ..., tilt_tol: float = ..., weak_h: float = ..., field_norm: float = ...,
                  dip_deg: float = ..., gravity: float = ..., extrapolate: bool = ...) -> None: ...
     def update(self, mag: ArrayLike, acc: Optional[ArrayLike] = ..., roll_deg: Optional[float] = ...,
@@ -118,7 +118,7 @@ def ahrs(gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s:
          rate_hz: Optional[float] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
          declination_deg: Optional[ArrayLike] = ..., lat_deg: Optional[ArrayLike] = ...,
          lon_deg: Optional[ArrayLike] = ..., height_km: ArrayLike = ..., date: Optional[DateLike] = ...,
-         model: str = ..., extrapolate: bool = ..., sensor_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ...,
+         model: str = ..., extrapolate: bool = ..., sensor_axes: str = ..., mag_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ...,
          field_norm: Optional[float] = ..., dip_deg: Optional[float] = ..., smooth: bool = ...,
          **params: float) -> dict[str, np.ndarray]:
     """gyr (N, 3) rad/s (or deg/s), acc (N, 3) m/s^2 or g, mag (N, 3) any unit (NaN row = no sample), sensor axes;
@@ -131,7 +131,7 @@ class Ahrs:
     def __init__(self, *, rate_hz: Optional[float] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,
                  declination_deg: Optional[float] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
                  height_km: float = ..., date: Optional[DateLike] = ..., model: str = ..., extrapolate: bool = ...,
-                 sensor_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ..., field_norm: Optional[float] = ...,
+                 sensor_axes: str = ..., mag_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ..., field_norm: Optional[float] = ...,
                  dip_deg: Optional[float] = ..., **params: float) -> None: ...
     def update(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s: Optional[float] = ...,
                dt_s: Optional[float] = ...) -> dict[str, Any]:

@@ -38,8 +38,8 @@ py::dict default_params() {
 }
 
 AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                           double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
-                           const py::dict& params) {
+                           const std::string& mag_axes, double declination_rad, std::optional<double> field_norm,
+                           std::optional<double> dip_rad, const py::dict& params) {
   if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("calibration: hard_iron must have shape (3,)");
   if (W.ndim() != 2 || W.shape(0) != 3 || W.shape(1) != 3)
     throw InputError("calibration: soft_iron must have shape (3, 3)");
@@ -51,6 +51,7 @@ AhrsSettings make_settings(const F64Array& hard_iron, const F64Array& W, const s
   if (!s.calibration.hard_iron_s.allFinite()) throw InputError("calibration: hard_iron is not finite");
   if (!s.calibration.W.allFinite()) throw InputError("calibration: soft_iron is not finite");
   s.axes = parse_sensor_axes(sensor_axes);
+  s.mag_axes = parse_mag_axes(mag_axes);
   if (!std::isfinite(declination_rad)) throw InputError("declination_deg: must be finite");
   s.declination_rad = declination_rad;
   if (field_norm && !(std::isfinite(*field_norm) && *field_norm > 0.0))
@@ -216,9 +217,10 @@ py::dict output_dict(const AhrsOutput& r) {
 // maghead.Ahrs: the causal filter, one sample or a batch at a time, its state kept between calls.
 class Streaming {
  public:
-  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, double declination_rad,
-            std::optional<double> field_norm, std::optional<double> dip_rad, const py::dict& params)
-      : filter_(make_settings(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, params)) {}
+  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, const std::string& mag_axes,
+            double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
+            const py::dict& params)
+      : filter_(make_settings(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad, params)) {}
 
   // The whole batch is checked before the filter moves: an InputError leaves the state as it was.
   void update_batch(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
@@ -290,12 +292,13 @@ class Streaming {
 void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
                   const std::optional<F64Array>& mag, const F64Array& dt, double gyro_scale, double acc_scale,
                   const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                  const std::optional<F64Array>& declination_rad, std::optional<double> field_norm,
-                  std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
-                  const std::optional<F64Array>& lat_deg, const std::optional<F64Array>& lon_deg,
-                  const std::optional<F64Array>& height_km, const std::optional<F64Array>& decimal_year,
-                  const std::string& model, bool extrapolate, const py::dict& params, bool smooth) {
-  AhrsSettings s = make_settings(hard_iron, W, sensor_axes, 0.0, field_norm, dip_rad, params);
+                  const std::string& mag_axes, const std::optional<F64Array>& declination_rad,
+                  std::optional<double> field_norm, std::optional<double> dip_rad,
+                  std::optional<double> calibration_field_magnitude, const std::optional<F64Array>& lat_deg,
+                  const std::optional<F64Array>& lon_deg, const std::optional<F64Array>& height_km,
+                  const std::optional<F64Array>& decimal_year, const std::string& model, bool extrapolate,
+                  const py::dict& params, bool smooth) {
+  AhrsSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, 0.0, field_norm, dip_rad, params);
   const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
   const std::size_t n = in.n;
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
@@ -360,14 +363,14 @@ void bind_ahrs(py::module_& m) {
   m.attr("AHRS_DEFAULT_PARAMS") = default_params();
   m.def("ahrs_samples", &ahrs_samples, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
         py::arg("gyro_scale"), py::arg("acc_scale"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
-        py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"),
-        py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"), py::arg("decimal_year"), py::arg("model"),
-        py::arg("extrapolate"), py::arg("params"), py::arg("smooth"));
+        py::arg("mag_axes"), py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"),
+        py::arg("calibration_field_magnitude"), py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"),
+        py::arg("decimal_year"), py::arg("model"), py::arg("extrapolate"), py::arg("params"), py::arg("smooth"));
   py::class_<Streaming>(m, "Ahrs")
-      .def(py::init<const F64Array&, const F64Array&, const std::string&, double, std::optional<double>,
-                    std::optional<double>, const py::dict&>(),
-           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
-           py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"))
+      .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, double,
+                    std::optional<double>, std::optional<double>, const py::dict&>(),
+           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("mag_axes"),
+           py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"))
       .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
            py::arg("gyro_scale"), py::arg("acc_scale"))
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"),

@@ -113,9 +113,10 @@ std::size_t check_shapes(const F64Array& mag, const std::optional<F64Array>& acc
 
 // The pipeline settings from the calibration (b_m, W), axes, first per-sample values and thresholds.
 PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                               std::optional<double> declination_rad, std::optional<double> dip_ref_rad,
-                               std::optional<double> field_norm_ref, std::optional<double> gravity, double norm_tol,
-                               double dip_tol_rad, double tilt_tol, double weak_h) {
+                               const std::string& mag_axes, std::optional<double> declination_rad,
+                               std::optional<double> dip_ref_rad, std::optional<double> field_norm_ref,
+                               std::optional<double> gravity, double norm_tol, double dip_tol_rad, double tilt_tol,
+                               double weak_h) {
   if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("calibration: hard_iron must have shape (3,)");
   if (W.ndim() != 2 || W.shape(0) != 3 || W.shape(1) != 3)
     throw InputError("calibration: soft_iron must have shape (3, 3)");
@@ -126,6 +127,7 @@ PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, con
   }
   if (!s.calibration.hard_iron_s.allFinite()) throw InputError("calibration: hard_iron is not finite");
   s.axes = parse_sensor_axes(sensor_axes);
+  s.mag_axes = parse_mag_axes(mag_axes);
   s.thresholds = {norm_tol, dip_tol_rad, tilt_tol, weak_h};
   if (declination_rad) s.declination_rad = *declination_rad;
   s.reference.dip_rad = dip_ref_rad;
@@ -217,20 +219,21 @@ py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const
 py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                           const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
                           const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                          const std::optional<F64Array>& declination_rad, std::optional<double> field_norm,
-                          std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
-                          const std::optional<F64Array>& lat_deg, const std::optional<F64Array>& lon_deg,
-                          const std::optional<F64Array>& height_km, const std::optional<F64Array>& decimal_year,
-                          const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_tol,
-                          double dip_tol_rad, double tilt_tol, double weak_h) {
+                          const std::string& mag_axes, const std::optional<F64Array>& declination_rad,
+                          std::optional<double> field_norm, std::optional<double> dip_rad,
+                          std::optional<double> calibration_field_magnitude, const std::optional<F64Array>& lat_deg,
+                          const std::optional<F64Array>& lon_deg, const std::optional<F64Array>& height_km,
+                          const std::optional<F64Array>& decimal_year, const std::string& model, bool extrapolate,
+                          std::optional<double> gravity, double norm_tol, double dip_tol_rad, double tilt_tol,
+                          double weak_h) {
   const std::size_t n = check_shapes(mag, acc, roll_rad, pitch_rad);
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
   const Points points = points_of(lat_deg, lon_deg, height_km, decimal_year, n);
   const ReferenceOptions o =
       reference_options(decl, field_norm, dip_rad, calibration_field_magnitude, model, extrapolate, points);
   ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
-  PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
-                                     norm_tol, dip_tol_rad, tilt_tol, weak_h);
+  PipelineSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, std::nullopt, std::nullopt, std::nullopt,
+                                     gravity, norm_tol, dip_tol_rad, tilt_tol, weak_h);
   policy.configure(s);
   HeadingPipeline pipeline(s);  // validates the settings (InputError "pipeline setting ...")
   policy.start(pipeline);
@@ -248,13 +251,14 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
 class Streaming {
  public:
   // The references as maghead.heading takes them, with one model point at most (lat, lon, height, year).
-  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+  Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, const std::string& mag_axes,
             std::optional<double> declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
             std::optional<double> calibration_field_magnitude, std::optional<std::array<double, 4>> point,
             const std::string& model, bool extrapolate, std::optional<double> gravity, double norm_tol,
             double dip_tol_rad, double tilt_tol, double weak_h)
-      : pipeline_(make(hard_iron, W, sensor_axes, declination_rad, field_norm, dip_rad, calibration_field_magnitude,
-                       point, model, extrapolate, gravity, norm_tol, dip_tol_rad, tilt_tol, weak_h, sources_)) {}
+      : pipeline_(make(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad,
+                       calibration_field_magnitude, point, model, extrapolate, gravity, norm_tol, dip_tol_rad, tilt_tol,
+                       weak_h, sources_)) {}
 
   // One sample: mag (3,), and acc (3,) or roll/pitch in deg. A dict of floats (flags an int), the columns' keys.
   py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
@@ -316,8 +320,9 @@ class Streaming {
     return v;
   }
   static HeadingPipeline make(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                              std::optional<double> declination_rad, std::optional<double> field_norm,
-                              std::optional<double> dip_rad, std::optional<double> calibration_field_magnitude,
+                              const std::string& mag_axes, std::optional<double> declination_rad,
+                              std::optional<double> field_norm, std::optional<double> dip_rad,
+                              std::optional<double> calibration_field_magnitude,
                               std::optional<std::array<double, 4>> point, const std::string& model, bool extrapolate,
                               std::optional<double> gravity, double norm_tol, double dip_tol_rad, double tilt_tol,
                               double weak_h, ReferencePolicy::Description& sources) {
@@ -330,8 +335,8 @@ class Streaming {
     o.extrapolate = extrapolate;
     if (point) o.point = ReferenceOptions::Point{(*point)[0], (*point)[1], (*point)[2], date_text((*point)[3])};
     ReferencePolicy policy(o, "lat_deg/lon_deg/height_km/date");
-    PipelineSettings s = make_settings(hard_iron, W, sensor_axes, std::nullopt, std::nullopt, std::nullopt, gravity,
-                                       norm_tol, dip_tol_rad, tilt_tol, weak_h);
+    PipelineSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, std::nullopt, std::nullopt, std::nullopt,
+                                       gravity, norm_tol, dip_tol_rad, tilt_tol, weak_h);
     policy.configure(s);
     HeadingPipeline p(s);
     policy.start(p);
@@ -347,21 +352,24 @@ class Streaming {
 
 void bind_heading(py::module_& m) {
   m.def("heading_samples", &heading_samples, py::arg("out"), py::arg("mag"), py::arg("acc"), py::arg("roll_rad"),
-        py::arg("pitch_rad"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
+        py::arg("pitch_rad"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("mag_axes"),
         py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"),
         py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"), py::arg("decimal_year"), py::arg("model"),
         py::arg("extrapolate"), py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"),
         py::arg("weak_h"));
   m.def(
       "parse_sensor_axes", [](const std::string& spec) { return parse_sensor_axes(spec).spec; }, py::arg("spec"));
+  m.def(
+      "parse_mag_axes", [](const std::string& spec) { return parse_mag_axes(spec).spec; }, py::arg("spec"));
   py::class_<Streaming>(m, "Pipeline")
-      .def(py::init<const F64Array&, const F64Array&, const std::string&, std::optional<double>, std::optional<double>,
-                    std::optional<double>, std::optional<double>, std::optional<std::array<double, 4>>,
-                    const std::string&, bool, std::optional<double>, double, double, double, double>(),
-           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("declination_rad"),
-           py::arg("field_norm"), py::arg("dip_rad"), py::arg("calibration_field_magnitude"), py::arg("point"),
-           py::arg("model"), py::arg("extrapolate"), py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"),
-           py::arg("tilt_tol"), py::arg("weak_h"))
+      .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, std::optional<double>,
+                    std::optional<double>, std::optional<double>, std::optional<double>,
+                    std::optional<std::array<double, 4>>, const std::string&, bool, std::optional<double>, double,
+                    double, double, double>(),
+           py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("mag_axes"),
+           py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"),
+           py::arg("calibration_field_magnitude"), py::arg("point"), py::arg("model"), py::arg("extrapolate"),
+           py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"))
       .def("sources", &Streaming::sources)
       .def("update", &Streaming::update, py::arg("mag"), py::arg("acc") = py::none(), py::arg("roll_deg") = py::none(),
            py::arg("pitch_deg") = py::none())

@@ -11,6 +11,7 @@
 
 #include "common.hpp"
 #include "maghead/attitude.hpp"
+#include "maghead/axes.hpp"
 #include "maghead/budget.hpp"
 #include "maghead/budget_io.hpp"
 #include "maghead/calibration.hpp"
@@ -186,8 +187,11 @@ RobustLoss loss_of(const std::string& name) {
 // Returns (result dict as calibration_result_json, status, refusal reason name, suggested model or None).
 py::tuple calibrate_samples(const F64Array& mag, const std::string& model_name, std::optional<double> field_magnitude,
                             std::optional<double> horizontal_field, const std::optional<F64Array>& attitude_deg,
-                            const std::optional<F64Array>& field_ned, const std::string& loss) {
+                            const std::optional<F64Array>& field_ned, const std::string& loss,
+                            const std::string& mag_axes) {
   const std::size_t n = rows_of_n3(mag, "mag");
+  // The attitudes turned into the magnetometer's axes (C_m_s = C_s_m^T): the fit stays in the axes of its data.
+  const Mat3 C_m_s = parse_mag_axes(mag_axes).C_s_m.transpose();
   const auto model = parse_calibration_model(model_name);
   if (!model) throw InputError("model: '" + model_name + "' is not one of sphere, diagonal, ellipsoid, attitude-aided");
   const bool aided = *model == CalibrationModel::attitude_aided;
@@ -218,7 +222,7 @@ py::tuple calibrate_samples(const F64Array& mag, const std::string& model_name, 
       for (std::size_t i = 0; i < n; ++i) {
         if (!(std::isfinite(a[3 * i]) && std::isfinite(a[3 * i + 1]) && std::isfinite(a[3 * i + 2])))
           throw InputError(fmt::format("attitude_deg: row {} is not finite", i));
-        C[i] = dcm_body_from_nav({deg_to_rad(a[3 * i]), deg_to_rad(a[3 * i + 1]), deg_to_rad(a[3 * i + 2])});
+        C[i] = C_m_s * dcm_body_from_nav({deg_to_rad(a[3 * i]), deg_to_rad(a[3 * i + 1]), deg_to_rad(a[3 * i + 2])});
       }
       r = calibrate_with_attitude(std::span<const Vec3>(m, n), C, m_n, opt);
     } else {
@@ -263,7 +267,8 @@ void bind_models(py::module_& m) {
       },
       py::arg("text"), py::arg("source"), py::arg("n"), py::arg("seed"));
   m.def("calibrate", &calibrate_samples, py::arg("mag"), py::arg("model"), py::arg("field_magnitude"),
-        py::arg("horizontal_field"), py::arg("attitude_deg"), py::arg("field_ned"), py::arg("robust"));
+        py::arg("horizontal_field"), py::arg("attitude_deg"), py::arg("field_ned"), py::arg("robust"),
+        py::arg("mag_axes"));
   m.def(
       "read_calibration_file", [](const std::string& path) { return calibration_parts(read_calibration_file(path)); },
       py::arg("path"));

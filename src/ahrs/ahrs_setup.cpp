@@ -139,9 +139,10 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
     throw InputError("AHRS calibration: not finite");
   const double det = settings_.calibration.W.determinant();
   if (!(std::abs(det) > 1e-9)) throw InputError("AHRS calibration: soft-iron matrix W is singular");
+  if (!is_axis_mapping(settings_.mag_axes.C_s_m)) throw InputError("AHRS mag_axes: C_s_m is not a signed permutation");
 
   acc_second_order_ = p.acc_lowpass_order == 2 && p.acc_tau_s > 0.0;
-  mag_matrix_ = settings_.axes.C_b_s * settings_.calibration.W.inverse();
+  mag_matrix_ = settings_.axes.C_b_s * settings_.mag_axes.C_s_m * settings_.calibration.W.inverse();
   mag_offset_ = settings_.calibration.hard_iron_s;
   declination_ = settings_.declination_rad;
   coeff_.q_theta_white = p.gyro_noise_rad_s_sqrt_hz * p.gyro_noise_rad_s_sqrt_hz;

@@ -56,6 +56,7 @@ AhrsLayout find_ahrs_layout(const LogInput& in, std::span<const std::string_view
 AhrsReader::AhrsReader(LogInput& in, const AhrsLayout& layout, Config config, ReferencePolicy& refs)
     : in_(in), L_(layout), c_(std::move(config)), refs_(refs), check_(c_.gyro_deg_s) {
   gyro_scale_ = c_.gyro_deg_s ? kRadPerDeg : 1.0;
+  if (!L_.m) check_.without_magnetometer();
 }
 
 const char* AhrsReader::acc_unit() const { return acc_scale_ == 0.0 ? "" : acc_scale_ == 1.0 ? "m/s^2" : "g"; }
@@ -126,9 +127,13 @@ void AhrsReader::checks(const AhrsRow& r) {
     throw InputError(fmt::format(
         "{}gyro rate {} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", where(), round_trip(rate),
         c_.gyro_deg_s ? "check the gyro columns and unit" : "is the gyro in deg/s? use --gyro-unit deg/s"));
-  if (c_.unit_check && check_.verdict() == GyroUnitCheck::Verdict::pending &&
-      check_.add(s.gyr_s, s.acc_s, s.has_mag ? &s.mag_s : nullptr, s.dt_s) == GyroUnitCheck::Verdict::wrong_unit)
-    throw InputError(where() + check_.explain());
+  if (c_.unit_check && check_.pending()) {
+    const Vec3 m_s = c_.C_s_m * s.mag_s;  // the magnetometer in sensor axes (--mag-axes)
+    if (check_.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, s.dt_s) == GyroUnitCheck::Verdict::wrong_unit)
+      throw InputError(where() + check_.explain());
+    if (check_.axes_verdict() == GyroUnitCheck::AxesVerdict::wrong_axes)
+      throw InputError(where() + check_.explain_axes(c_.C_s_m));
+  }
   if (!calibration_checked_ && s.has_mag && c_.calibration_F) {
     calibration_checked_ = true;
     const double n = apply_calibration(c_.calibration, s.mag_s).norm();
@@ -144,7 +149,7 @@ void AhrsReader::checks(const AhrsRow& r) {
 bool AhrsReader::fill(AhrsBatch& b) {
   b.clear();
   // Pending from the start: a check that throws while this batch fills leaves it pending (held, not written).
-  b.unit_pending = c_.unit_check && check_.verdict() == GyroUnitCheck::Verdict::pending;
+  b.unit_pending = c_.unit_check && check_.pending();
   while (b.rows.size() < c_.batch_rows && in_.next()) {
     AhrsRow& r = b.rows.emplace_back();
     r.line = in_.line();
@@ -174,7 +179,10 @@ bool AhrsReader::fill(AhrsBatch& b) {
       throw;
     }
   }
-  b.unit_pending = c_.unit_check && check_.verdict() == GyroUnitCheck::Verdict::pending;
+  if (b.rows.size() < c_.batch_rows && c_.unit_check && check_.pending() &&
+      check_.finish() == GyroUnitCheck::AxesVerdict::wrong_axes)  // the input ended: what its samples tell
+    throw InputError(fmt::format("{}: ", in_.name()) + check_.explain_axes(c_.C_s_m));
+  b.unit_pending = c_.unit_check && check_.pending();
   return !b.rows.empty();
 }
 

@@ -46,7 +46,7 @@ struct AhrsBatch {
   std::vector<AhrsRow> rows;
   std::string text;
   std::vector<std::string> reasons;
-  bool unit_pending = false;  // the gyro-unit check had no verdict yet after this batch
+  bool unit_pending = false;  // the gyro-unit / magnetometer-axes check had no verdicts yet after this batch
   void clear() {
     rows.clear();
     text.clear();
@@ -62,7 +62,8 @@ class AhrsReader {
     double height_km = 0.0;               // without a height_km column
     std::optional<double> calibration_F;  // the calibration's field_magnitude (its fit is checked)
     MagCalibration calibration;
-    bool text = true;  // keep the rows' text (the output is written)
+    Mat3 C_s_m = Mat3::Identity();  // --mag-axes: the magnetometer into sensor axes (the checks see it mapped)
+    bool text = true;               // keep the rows' text (the output is written)
     bool unit_check = true;
     std::size_t batch_rows = 1024;  // rows per batch (1 for a live input)
   };

@@ -40,7 +40,7 @@ namespace {
 
 struct AhrsOptions {
   std::string input, output, calibration, columns, model{geomag::kDefaultModel}, date;
-  std::string sensor_axes = "x,y,z", gyro_unit = "rad/s";
+  std::string sensor_axes = "x,y,z", mag_axes = "x,y,z", gyro_unit = "rad/s";
   std::vector<std::string> params;  // --param NAME=VALUE
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0, rate_hz = 0.0;
   double field_norm = 0.0, dip_deg = 0.0;
@@ -163,6 +163,7 @@ AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCal
     }
   }
   s.axes = parse_sensor_axes(o_.sensor_axes);
+  s.mag_axes = parse_mag_axes(o_.mag_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
     s.calibration = file.calibration;
@@ -253,6 +254,7 @@ nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) co
   nlohmann::json settings = {
       {"input", o_.input},
       {"sensor_axes", settings_.axes.spec},
+      {"mag_axes", settings_.mag_axes.spec},
       {"gyro_unit", gyro_unit_},
       {"accelerometer_unit", acc_unit},
       {"calibration", o_.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o_.calibration)},
@@ -319,6 +321,7 @@ int AhrsRun::run() {
   rc.height_km = o_.height_km;
   rc.calibration_F = calibration_F;
   rc.calibration = calibration;
+  rc.C_s_m = settings_.mag_axes.C_s_m;
   rc.text = out_->enabled();
   rc.batch_rows = in_.live() ? 1 : kBatchRows;  // a live input: each row on its way as it arrives
   AhrsReader reader(in_, L_, rc, *refs_);
@@ -330,7 +333,9 @@ int AhrsRun::run() {
   } catch (const WriteError&) {
     throw;
   } catch (const InputError& e) {
-    if (holding_) throw;  // nothing written: the message is the whole answer
+    if (holding_) throw;                // nothing written: the message is the whole answer
+    if (!out_->enabled() || o_.smooth)  // a summary or a smoothed recording comes only at the end
+      throw InputError(std::string(e.what()) + " (after " + std::to_string(rows_) + " rows; nothing written)");
     out_->flush();
     output.finish();
     throw InputError(std::string(e.what()) + " (after " + std::to_string(rows_) + " rows, whose results were written)");
@@ -373,6 +378,9 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   o->field_norm_opt = c->add_option("--field-norm", o->field_norm, "Reference field norm, data unit (else learned)");
   o->dip_opt = c->add_option("--dip-deg", o->dip_deg, "Reference dip, deg (else the model's, or learned)");
   c->add_option("--sensor-axes", o->sensor_axes, "Sensor axes along body forward,right,down (e.g. x,-y,-z)");
+  c->add_option("--mag-axes", o->mag_axes,
+                "The magnetometer's axes along the sensor's x,y,z, for a magnetometer on its own chip (MPU-9250: "
+                "y,x,-z; ICM-20948: x,-y,-z; default x,y,z)");
   c->add_option("--columns", o->columns,
                 "Column names: gx=..,gy=..,gz=..,ax=..,ay=..,az=..,mx=..,my=..,mz=..,t_s=..,lat_deg=..,lon_deg=..,"
                 "height_km=..,date=..");

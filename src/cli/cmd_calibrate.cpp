@@ -14,6 +14,7 @@
 #include "io.hpp"
 #include "log_input.hpp"
 #include "maghead/attitude.hpp"
+#include "maghead/axes.hpp"
 #include "maghead/calibration.hpp"
 #include "maghead/calibration_json.hpp"
 #include "maghead/conventions.hpp"
@@ -30,7 +31,7 @@ namespace {
 constexpr std::size_t kMaxRowMessages = 10;
 
 struct CalibrateOptions {
-  std::string input, output, columns, model_name, loss = "cauchy", field_ned, date;
+  std::string input, output, columns, model_name, loss = "cauchy", field_ned, date, mag_axes = "x,y,z";
   std::string geomag_model{geomag::kDefaultModel};
   double field_magnitude = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0;
   bool json = false, keep_repeated = false, extrapolate = false, accept_poor = false;
@@ -89,6 +90,9 @@ Recording read_recording(const CalibrateOptions& o, BadRows& bad, LogInput& in) 
   cols.reserve(names.size());
   for (const char* n : names) cols.push_back(in.require(n));
 
+  // --mag-axes: the fit stays in the magnetometer's own axes (a calibration is in the axes of its columns), so the
+  // accelerometer's and the attitude's axes are turned into the magnetometer's, C_m_s = C_s_m^T.
+  const Mat3 C_m_s = parse_mag_axes(o.mag_axes).C_s_m.transpose();
   Recording rec;
   double v[9] = {};
   std::string reason;
@@ -113,9 +117,10 @@ Recording read_recording(const CalibrateOptions& o, BadRows& bad, LogInput& in) 
       continue;
     }
     rec.m_m_b.push_back(m);
-    if (with_attitude) rec.C_b_n.push_back(dcm_body_from_nav({deg_to_rad(v[3]), deg_to_rad(v[4]), deg_to_rad(v[5])}));
+    if (with_attitude)
+      rec.C_b_n.push_back(C_m_s * dcm_body_from_nav({deg_to_rad(v[3]), deg_to_rad(v[4]), deg_to_rad(v[5])}));
     const std::size_t a = with_attitude ? 6 : 3;
-    if (with_accel) rec.down_b.push_back(-Vec3(v[a], v[a + 1], v[a + 2]));  // specific force points up
+    if (with_accel) rec.down_b.push_back(C_m_s * -Vec3(v[a], v[a + 1], v[a + 2]));  // specific force points up
   }
   return rec;
 }
@@ -328,6 +333,9 @@ void register_calibrate_command(CLI::App& app, Context& ctx) {
   c->add_option("--geomag-model", o->geomag_model, "Geomagnetic model name or coefficient file")->capture_default_str();
   c->add_flag("--extrapolate", o->extrapolate, "Allow dates outside the geomagnetic model's validity");
   c->add_option("--columns", o->columns, "Column mapping, e.g. 'mx=Magnetometer X (uT),my=...,mz=...'");
+  c->add_option("--mag-axes", o->mag_axes,
+                "The magnetometer's axes along the accelerometer's (and the attitude's) x,y,z, for a magnetometer on "
+                "its own chip (MPU-9250: y,x,-z); the calibration stays in the magnetometer's axes");
   c->add_option("--robust", o->loss, "Robust loss of the refinement: cauchy | huber | none")->capture_default_str();
   c->add_flag("--keep-repeated", o->keep_repeated, "Keep rows that repeat the previous magnetometer value");
   c->add_flag("--json", o->json, "Print the calibration JSON instead of the table");

@@ -161,6 +161,7 @@ PipelineSettings HeadingRun::make_settings(std::optional<double>& calibration_F)
     calibration_F = file.field_magnitude;
   }
   s.axes = parse_sensor_axes(o_.sensor_axes);
+  s.mag_axes = parse_mag_axes(o_.mag_axes);
   s.thresholds = o_.thresholds;
   s.thresholds.dip_tol_rad = deg_to_rad(o_.dip_tol_deg);
   if (o_.gravity_opt->count()) s.reference.gravity = o_.gravity;

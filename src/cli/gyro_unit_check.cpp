@@ -18,13 +18,37 @@
 #include <fmt/format.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <limits>
+
+#include "maghead/axes.hpp"
 
 #include "maghead/conventions.hpp"
 
 namespace maghead::cli {
 
 namespace {
+
+// The 24 rotations among the signed permutations, the identity first. A and -A fit alike (m0 and b change sign
+// with them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's sign tells them apart.
+std::array<Mat3, GyroUnitCheck::kAxesHypotheses> make_hypotheses() noexcept {
+  constexpr int kPerm[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  std::array<Mat3, GyroUnitCheck::kAxesHypotheses> out;
+  std::size_t n = 0;
+  for (const auto& perm : kPerm)
+    for (int signs = 0; signs < 8; ++signs) {
+      Mat3 A = Mat3::Zero();
+      for (int i = 0; i < 3; ++i) A(i, perm[i]) = (signs >> i) & 1 ? -1.0 : 1.0;
+      if (A.determinant() > 0.0) out[n++] = A;
+    }
+  return out;
+}
+
+const std::array<Mat3, GyroUnitCheck::kAxesHypotheses>& hypotheses() noexcept {
+  static const std::array<Mat3, GyroUnitCheck::kAxesHypotheses> h = make_hypotheses();
+  return h;
+}
 
 // The rotation of the rotation vector v (rad) as a quaternion.
 Quat exp_quat(const Vec3& v) noexcept {
@@ -47,7 +71,7 @@ void GyroUnitCheck::Fit::add(const Mat3& R, const Vec3& v) noexcept {
 // min over v0 [, b] of sum |v - R^T v0 - b|^2 / n. Without the offset: v0 = mean(R v) (R orthogonal). With it,
 // the normal equations [[n I, S_R], [S_R^T, n I]] (v0, b) = (S_Rv, S_v); a rank-deficient system (no rotation:
 // v0 and b not separable) is solved in the least-norm sense, the residual is the same.
-double GyroUnitCheck::Fit::residual(bool offset) const noexcept {
+double GyroUnitCheck::Fit::residual(bool offset, Vec3* v0) const noexcept {
   if (n == 0) return 0.0;
   const double k = double(n);
   if (!offset) return std::max(0.0, sum_vv / k - (sum_Rv / k).squaredNorm());
@@ -56,6 +80,7 @@ double GyroUnitCheck::Fit::residual(bool offset) const noexcept {
   Eigen::Matrix<double, 6, 1> rhs;
   rhs << sum_Rv, sum_v;
   const Eigen::Matrix<double, 6, 1> x = N.completeOrthogonalDecomposition().solve(rhs);
+  if (v0) *v0 = x.head<3>();
   return std::max(0.0, (sum_vv - x.dot(rhs)) / k);
 }
 
@@ -63,7 +88,7 @@ GyroUnitCheck::GyroUnitCheck(bool declared_deg_s, double gravity_m_s2)
     : scale_{1.0, declared_deg_s ? 1.0 / kRadPerDeg : kRadPerDeg}, g_(gravity_m_s2) {}
 
 GyroUnitCheck::Verdict GyroUnitCheck::add(const Vec3& w, const Vec3& f, const Vec3* m, double dt) noexcept {
-  if (verdict_ != Verdict::pending) return verdict_;
+  if (!pending()) return verdict_;
   if (!(dt > 0.0 && std::isfinite(dt))) dt = 0.0;  // the first sample (or a time fault): no rotation
   const bool new_m = m != nullptr && !(has_m_prev_ && *m == m_prev_);
   for (int h = 0; h < 2; ++h) {
@@ -74,6 +99,8 @@ GyroUnitCheck::Verdict GyroUnitCheck::add(const Vec3& w, const Vec3& f, const Ve
     const Mat3 R = q_[h].toRotationMatrix();
     acc_[h].add(R, f);
     if (new_m) mag_[h].add(R, *m);
+    if (new_m && h == 0)
+      for (int k = 0; k < 3; ++k) axes_T_[std::size_t(k)] += (*m)(k)*R;
   }
   if (m) {
     m_prev_ = *m;
@@ -84,8 +111,10 @@ GyroUnitCheck::Verdict GyroUnitCheck::add(const Vec3& w, const Vec3& f, const Ve
   stretch_s_ += dt;
   time_s_ += dt;
   if (stretch_s_ >= kStretch_s) end_stretch();
-  if (verdict_ == Verdict::pending && (time_s_ >= kWindow_s || ++samples_ >= kWindowSamples))
-    verdict_ = Verdict::undecided;
+  if (pending() && (time_s_ >= kWindow_s || ++samples_ >= kWindowSamples)) {
+    if (verdict_ == Verdict::pending) verdict_ = Verdict::undecided;
+    decide_axes(true);
+  }
   return verdict_;
 }
 
@@ -97,6 +126,21 @@ int GyroUnitCheck::vote(const Fit (&fit)[2], bool offset, double floor) const no
 }
 
 void GyroUnitCheck::end_stretch() noexcept {
+  if (axes_verdict_ == AxesVerdict::pending) end_stretch_axes();
+  if (verdict_ == Verdict::pending) vote_unit();
+  for (int h = 0; h < 2; ++h) {
+    q_[h] = Quat::Identity();
+    acc_[h] = Fit{};
+    mag_[h] = Fit{};
+  }
+  norm_sum_ = stretch_s_ = 0.0;
+  n_ = 0;
+  if (votes_[1] >= kVotes && votes_[1] >= 4 * votes_[0]) verdict_ = Verdict::wrong_unit;
+  if (votes_[0] >= kVotes && votes_[0] >= 4 * votes_[1]) verdict_ = Verdict::consistent;
+}
+
+// The unit's vote of the stretch (gyro_unit_check.hpp).
+void GyroUnitCheck::vote_unit() noexcept {
   const double n = double(n_);
   const int va = std::abs(norm_sum_ / n - g_) < kNearG * g_ ? vote(acc_, false, kAccFloor) : -1;
   int vm = -1;
@@ -112,15 +156,127 @@ void GyroUnitCheck::end_stretch() noexcept {
       votes_mag_ += vm == 1;
     }
   }
-  for (int h = 0; h < 2; ++h) {
-    q_[h] = Quat::Identity();
-    acc_[h] = Fit{};
-    mag_[h] = Fit{};
+}
+
+// The magnetometer's axes over one stretch (the declared unit's rotation): each hypothesis's residual from the
+// stretch's sums. The given axes win the stretch below kRatio of every other hypothesis, lose it when another is
+// below kRatio of theirs; 4:1 over kVotes decides, as for the unit. A losing stretch counts for each hypothesis
+// that fits it (within kAxesTie of the best) and records the dip it gives: the field at the stretch's start (m0 of
+// its fit) against the down direction there (the mean of R f, gravity in the start frame, when near 1 g).
+void GyroUnitCheck::end_stretch_axes() noexcept {
+  const Fit& given = mag_[0];
+  const std::array<Mat3, 3> T = axes_T_;
+  for (Mat3& t : axes_T_) t.setZero();
+  if (verdict_ == Verdict::wrong_unit) {  // the rotation is not the gyro's: nothing to test with
+    axes_verdict_ = AxesVerdict::undecided;
+    return;
   }
-  norm_sum_ = stretch_s_ = 0.0;
-  n_ = 0;
-  if (votes_[1] >= kVotes && votes_[1] >= 4 * votes_[0]) verdict_ = Verdict::wrong_unit;
-  if (votes_[0] >= kVotes && votes_[0] >= 4 * votes_[1]) verdict_ = Verdict::consistent;
+  if (4 * votes_[1] > votes_[0] || given.n < kMinMag) return;  // the unit not clearly as declared (yet)
+  std::array<double, kAxesHypotheses> r{};
+  std::array<Vec3, kAxesHypotheses> m0;
+  for (std::size_t h = 0; h < std::size_t(kAxesHypotheses); ++h) {
+    const Mat3& A = hypotheses()[h];
+    Fit f = given;
+    f.sum_v = A * given.sum_v;
+    f.sum_Rv = Vec3::Zero();
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k)
+        if (A(j, k) != 0.0) f.sum_Rv += A(j, k) * T[std::size_t(k)].col(j);
+    r[h] = f.residual(true, &m0[h]);
+  }
+  std::size_t best = 1;  // the best of the other hypotheses
+  for (std::size_t h = 2; h < r.size(); ++h)
+    if (r[h] < r[best]) best = h;
+  double others_min = r[best];
+  if (!(std::max(r[0], others_min) > kAxesFloor * given.sum_vv / double(given.n))) return;  // the field hardly turned
+  if (r[0] < kRatio * others_min) {
+    ++axes_votes_;
+  } else if (others_min < kRatio * r[0]) {
+    // Against the given axes. Every other hypothesis's residual is summed over such stretches: a turn about one
+    // axis leaves several alike, and the answer is the one that fits all of them, the smallest sum.
+    ++axes_against_;
+    for (std::size_t h = 1; h < r.size(); ++h) axes_sum_[h] += r[h];
+    const double n = double(n_);
+    const Vec3 down = -acc_[0].sum_Rv / n;
+    if (std::abs(norm_sum_ / n - g_) < kNearG * g_ && down.norm() > 0.0)
+      for (std::size_t h = 1; h < r.size(); ++h)
+        if (m0[h].norm() > 0.0)
+          axes_dip_sum_[h] += std::asin(std::clamp(m0[h].dot(down) / (m0[h].norm() * down.norm()), -1.0, 1.0));
+    axes_dips_ += std::abs(norm_sum_ / n - g_) < kNearG * g_ && down.norm() > 0.0;
+  } else {
+    return;
+  }
+  decide_axes(false);
+}
+
+// Consistent: 4:1 for the given axes. Wrong: 4:1 against them, once one hypothesis fits those stretches better than
+// any other by kRatio over their sum, or at the end of the check (the input's or the window's) whichever fits best.
+void GyroUnitCheck::decide_axes(bool final) noexcept {
+  if (axes_verdict_ != AxesVerdict::pending) return;
+  if (axes_votes_ >= kVotes && axes_votes_ >= 4 * axes_against_) axes_verdict_ = AxesVerdict::consistent;
+  if (axes_against_ >= kVotes && axes_against_ >= 4 * axes_votes_ &&
+      (final || axes_sum_[axes_top()] < kRatio * axes_runner()))
+    axes_verdict_ = AxesVerdict::wrong_axes;
+  if (final && axes_verdict_ == AxesVerdict::pending) axes_verdict_ = AxesVerdict::undecided;
+}
+
+GyroUnitCheck::AxesVerdict GyroUnitCheck::finish() noexcept {
+  decide_axes(true);
+  if (verdict_ == Verdict::pending) verdict_ = Verdict::undecided;
+  return axes_verdict_;
+}
+
+std::size_t GyroUnitCheck::axes_top() const noexcept {
+  std::size_t top = 1;
+  for (std::size_t h = 2; h < axes_sum_.size(); ++h)
+    if (axes_sum_[h] < axes_sum_[top]) top = h;
+  return top;
+}
+
+double GyroUnitCheck::axes_runner() const noexcept {
+  const std::size_t top = axes_top();
+  double runner = std::numeric_limits<double>::infinity();
+  for (std::size_t h = 1; h < axes_sum_.size(); ++h)
+    if (h != top) runner = std::min(runner, axes_sum_[h]);
+  return runner;
+}
+
+Mat3 GyroUnitCheck::axes_fit() const noexcept { return hypotheses()[axes_top()]; }
+
+std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
+  const std::size_t top = axes_top();
+  Mat3 C = hypotheses()[top] * C_s_m_given;
+  double dip = axes_dips_ > 0 ? axes_dip_sum_[top] / double(axes_dips_) : 0.0;
+  double sign = 1.0;
+  if (dip < 0.0) {  // the mirrored mapping gives the field's dip the sign north of the magnetic equator
+    sign = -1.0;
+    C = -C;
+    dip = -dip;
+  }
+  const std::string spec = axis_mapping_spec(C), mirrored = axis_mapping_spec(-C);
+  const std::string dip_text =
+      axes_dips_ > 0
+          ? fmt::format(
+                "; with it the field dips {:.1f} deg below the horizontal, as north of the magnetic "
+                "equator (south of it: --mag-axes {}, the same axes mirrored)",
+                rad_to_deg(dip), mirrored)
+          : fmt::format("; should the heading then read 180 deg off: --mag-axes {}, the same axes mirrored", mirrored);
+  const double ratio = axes_runner() / std::max(axes_sum_[top], std::numeric_limits<double>::min());
+  std::string tie;
+  if (!(ratio * kRatio > 1.0)) {  // decided at the end of the check: name the runner-up
+    std::size_t runner = top == 1 ? 2 : 1;
+    for (std::size_t h = 1; h < axes_sum_.size(); ++h)
+      if (h != top && axes_sum_[h] < axes_sum_[runner]) runner = h;
+    tie = fmt::format(
+        "; the motion leaves {} close ({:.2g} times the residual of {}): turning about another axis tells them apart",
+        axis_mapping_spec(sign * hypotheses()[runner] * C_s_m_given), ratio, spec);
+  }
+  return fmt::format(
+      "the magnetometer does not turn with the gyro: in {} of {} one-second stretches that tell, the way the field "
+      "turned in sensor axes is not explained with the magnetometer's axes taken as {}; over them the axes taken as "
+      "{} (sensor x, y, z = those magnetometer axes) fit best: is the magnetometer a chip with axes of its own? use "
+      "--mag-axes {}{}{}",
+      axes_against_, axes_against_ + axes_votes_, axis_mapping_spec(C_s_m_given), spec, spec, dip_text, tie);
 }
 
 std::string GyroUnitCheck::explain() const {

@@ -13,6 +13,19 @@
 // quarter of the other's for one vector and the other vector does not vote against it; a clear majority of
 // stretches decides. Rest, rotation that moves neither vector and mixed evidence stay undecided (nothing said).
 // Frame-free: all three sensors in sensor axes.
+//
+// The same stretches answer a second question: are the magnetometer's axes those of the gyro (after --mag-axes)?
+// A magnetometer on its own chip (the AK8963 of the MPU-9250, the AK09916 of the ICM-20948) reports in axes of its
+// own. For the field model above, every rotation A among the signed permutations of the magnetometer's axes (24) is
+// a hypothesis: A m(t) = R(t)^T m0 + b. (A reflection is -A of one of them and fits exactly as well, m0 and b taking
+// the other sign: only the dip's sign tells the two apart, and the message says which dip the suggestion gives.)
+// With the right axes the residual is what it is for the unit; with wrong ones the field turns the wrong way
+// against the gyro and the residual is its motion. A stretch votes for the given axes when their residual is below a
+// quarter of every other hypothesis's, against them when another's is below a quarter of theirs; a clear majority
+// decides, as for the unit. Against: the suggestion is the hypothesis whose residuals, summed over the stretches
+// against, are below a quarter of any other's (a turn about one axis leaves those that differ by a turn about it
+// alike; other turns part them). Only with the gyro's unit as declared (no 1 in 4 votes against it).
+#include <array>
 #include <cstddef>
 #include <string>
 
@@ -30,8 +43,23 @@ class GyroUnitCheck {
   /// One good sample: gyro converted with the declared unit (rad/s), specific force (m/s^2), dt since the
   /// previous sample (s; <= 0 or non-finite for the first). Returns the verdict after it (pending until decided).
   /// mag: the magnetometer triple (any unit), null when the row has none.
+  /// mag: in sensor axes (after --mag-axes). Returns the unit's verdict; the check goes on while either is pending.
   Verdict add(const Vec3& gyr_rad_s, const Vec3& acc_m_s2, const Vec3* mag, double dt_s) noexcept;
   Verdict verdict() const noexcept { return verdict_; }
+  /// The magnetometer's axes: pending, consistent, undecided, or wrong_axes (a hypothesis other than the given axes
+  /// won); undecided when the unit is wrong.
+  enum class AxesVerdict { pending, consistent, undecided, wrong_axes };
+  AxesVerdict axes_verdict() const noexcept { return axes_verdict_; }
+  /// Either question still open.
+  bool pending() const noexcept { return verdict_ == Verdict::pending || axes_verdict_ == AxesVerdict::pending; }
+  /// For a wrong_axes verdict: the mapping that fits, applied to the sensor-axes readings (v = A m_s), and the
+  /// evidence with the option that fixes it; given: the --mag-axes in effect (C_s_m), composed into the suggestion.
+  Mat3 axes_fit() const noexcept;
+  /// The input ended: the verdicts as far as the samples tell (a wrong_axes verdict as at the window's end).
+  AxesVerdict finish() noexcept;
+  /// No magnetometer in the input: the axes question is undecided from the start.
+  void without_magnetometer() noexcept { axes_verdict_ = AxesVerdict::undecided; }
+  std::string explain_axes(const Mat3& C_s_m_given) const;
   /// The stretches that voted each way so far.
   std::size_t votes_declared() const noexcept { return votes_[0]; }
   std::size_t votes_other() const noexcept { return votes_[1]; }
@@ -48,6 +76,8 @@ class GyroUnitCheck {
   static constexpr std::size_t kVotes = 6;              // votes for a verdict, with a 4:1 majority
   static constexpr double kWindow_s = 120.0;            // the check looks at the first two minutes ...
   static constexpr std::size_t kWindowSamples = 65536;  // ... or this many samples, whichever ends first
+  static constexpr double kAxesFloor = 0.025 * 0.025;   // the axes: the larger residual > (2.5 % of |m|)^2
+  static constexpr int kAxesHypotheses = 24;            // rotations among the axes' signed permutations, [0] = given
 
  private:
   // Least-squares sums of v(t) = R(t)^T v0 [+ b] for one vector and one hypothesis.
@@ -57,9 +87,12 @@ class GyroUnitCheck {
     double sum_vv = 0.0;
     std::size_t n = 0;
     void add(const Mat3& R, const Vec3& v) noexcept;
-    double residual(bool offset) const noexcept;  // mean square
+    double residual(bool offset, Vec3* v0 = nullptr) const noexcept;  // mean square; v0: the fitted v0
   };
   void end_stretch() noexcept;
+  void vote_unit() noexcept;
+  void end_stretch_axes() noexcept;
+  void decide_axes(bool final) noexcept;
   int vote(const Fit (&fit)[2], bool offset, double floor) const noexcept;  // -1: none, else the hypothesis
 
   double scale_[2];  // rad/s per declared rad/s: [0] the declared unit (1), [1] the other unit
@@ -76,6 +109,16 @@ class GyroUnitCheck {
   bool has_m_prev_ = false;
   std::size_t votes_[2] = {0, 0};
   std::size_t votes_acc_ = 0, votes_mag_ = 0;  // which sensor cast the votes for the other unit
+  // The magnetometer axes: over the stretch, T[k] = sum R(t) m_k(t) (the declared unit's R), from which every
+  // hypothesis's sum R A m = sum_jk A_jk T[k] e_j follows; the other sums are the declared unit's fit, mag_[0].
+  std::array<Mat3, 3> axes_T_ = {Mat3::Zero(), Mat3::Zero(), Mat3::Zero()};
+  AxesVerdict axes_verdict_ = AxesVerdict::pending;
+  std::size_t axes_votes_ = 0, axes_against_ = 0;       // stretches that the given axes won / lost
+  std::array<double, kAxesHypotheses> axes_sum_{};      // each hypothesis's residuals summed over the lost ones
+  std::array<double, kAxesHypotheses> axes_dip_sum_{};  // and the dips it gave there, rad (where near 1 g)
+  std::size_t axes_dips_ = 0;
+  std::size_t axes_top() const noexcept;  // the other hypothesis with the smallest sum
+  double axes_runner() const noexcept;    // the smallest sum of the rest
 };
 
 }  // namespace maghead::cli

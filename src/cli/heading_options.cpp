@@ -34,6 +34,7 @@ nlohmann::json summary_json(const Summary& s, std::size_t bad_rows, const Headin
   nlohmann::json settings = {
       {"input", input},
       {"sensor_axes", p.settings().axes.spec},
+      {"mag_axes", p.settings().mag_axes.spec},
       {"attitude_source", o.attitude},
       {"calibration", o.calibration.empty() ? nlohmann::json(nullptr) : nlohmann::json(o.calibration)},
       {"declination_source", d.declination},
@@ -98,6 +99,9 @@ CLI::App* add_heading_options(CLI::App& app, HeadingOptions& o) {
   c->add_flag("--extrapolate", o.extrapolate, "Allow dates outside the model's validity");
   c->add_option("--sensor-axes", o.sensor_axes,
                 "Sensor axes along body forward,right,down, e.g. x,-y,-z (default x,y,z)");
+  c->add_option("--mag-axes", o.mag_axes,
+                "The magnetometer's axes along the sensor's x,y,z, for a magnetometer on its own chip (MPU-9250: "
+                "y,x,-z; ICM-20948: x,-y,-z; default x,y,z)");
   c->add_option("--columns", o.columns, "Column roles: role=Header Name,... (e.g. mx=Magnetometer X (uT))");
   c->add_option("--attitude", o.attitude, "Attitude source: auto (accelerometer if present), accel, columns")
       ->check(CLI::IsMember({"auto", "accel", "columns"}));

@@ -17,7 +17,7 @@ namespace maghead::cli {
 
 struct HeadingOptions {
   std::string input, output, calibration, columns, model{geomag::kDefaultModel}, date;
-  std::string sensor_axes = "x,y,z", attitude = "auto";
+  std::string sensor_axes = "x,y,z", mag_axes = "x,y,z", attitude = "auto";
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0;
   bool json_summary = false, extrapolate = false;
   FlagThresholds thresholds;

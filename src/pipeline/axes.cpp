@@ -33,36 +33,74 @@ AxisItem parse_item(std::string_view item, const std::string& where) {
   throw InputError(where + "each item must be x, y or z with an optional sign, got '" + std::string(item) + "'");
 }
 
-}  // namespace
-
-SensorAxes parse_sensor_axes(std::string_view spec) {
-  const std::string where = "sensor axes '" + std::string(spec) + "': ";
+// The three items of a spec: for each target axis, the source axis and sign. Throws InputError prefixed by where.
+Mat3 parse_mapping(std::string_view spec, const std::string& where, const char* order, const char* source) {
   std::string_view items[3];
   std::size_t count = 0, start = 0;
   while (true) {
     const std::size_t comma = spec.find(',', start);
-    if (count == 3) throw InputError(where + "expected 3 comma-separated items (forward, right, down), got more");
+    if (count == 3) throw InputError(where + "expected 3 comma-separated items (" + order + "), got more");
     items[count++] = spec.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
-  if (count != 3) throw InputError(where + "expected 3 comma-separated items (forward, right, down)");
-
-  SensorAxes out;
-  out.C_b_s = Mat3::Zero();
-  out.spec.clear();
+  if (count != 3) throw InputError(where + "expected 3 comma-separated items (" + order + ")");
+  Mat3 C = Mat3::Zero();
   bool used[3] = {false, false, false};
-  for (int body = 0; body < 3; ++body) {
-    const AxisItem a = parse_item(items[body], where);
-    if (used[a.axis]) throw InputError(where + "sensor axis " + std::string(1, char('x' + a.axis)) + " is used twice");
+  for (int target = 0; target < 3; ++target) {
+    const AxisItem a = parse_item(items[target], where);
+    if (used[a.axis])
+      throw InputError(where + source + " axis " + std::string(1, char('x' + a.axis)) + " is used twice");
     used[a.axis] = true;
-    out.C_b_s(body, a.axis) = a.sign;
-    if (body > 0) out.spec += ',';
-    if (a.sign < 0) out.spec += '-';
-    out.spec += char('x' + a.axis);
+    C(target, a.axis) = a.sign;
   }
+  return C;
+}
+
+}  // namespace
+
+std::string axis_mapping_spec(const Mat3& C) {
+  std::string spec;
+  for (int target = 0; target < 3; ++target) {
+    if (target > 0) spec += ',';
+    for (int axis = 0; axis < 3; ++axis)
+      if (C(target, axis) != 0.0) {
+        if (C(target, axis) < 0.0) spec += '-';
+        spec += char('x' + axis);
+      }
+  }
+  return spec;
+}
+
+SensorAxes parse_sensor_axes(std::string_view spec) {
+  const std::string where = "sensor axes '" + std::string(spec) + "': ";
+  SensorAxes out;
+  out.C_b_s = parse_mapping(spec, where, "forward, right, down", "sensor");
+  out.spec = axis_mapping_spec(out.C_b_s);
   if (out.C_b_s.determinant() < 0.0)
     throw InputError(where + "is a reflection (determinant -1), not a rotation: flip the sign of one axis");
+  return out;
+}
+
+bool is_axis_mapping(const Mat3& C) noexcept {
+  for (int i = 0; i < 3; ++i) {
+    int row = 0, col = 0;
+    for (int j = 0; j < 3; ++j) {
+      for (const double v : {C(i, j), C(j, i)})
+        if (!(v == 0.0 || v == 1.0 || v == -1.0)) return false;
+      row += C(i, j) != 0.0;
+      col += C(j, i) != 0.0;
+    }
+    if (row != 1 || col != 1) return false;
+  }
+  return true;
+}
+
+MagAxes parse_mag_axes(std::string_view spec) {
+  const std::string where = "magnetometer axes '" + std::string(spec) + "': ";
+  MagAxes out;
+  out.C_s_m = parse_mapping(spec, where, "the sensor's x, y, z", "magnetometer");
+  out.spec = axis_mapping_spec(out.C_s_m);
   return out;
 }
 

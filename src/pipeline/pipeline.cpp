@@ -274,8 +274,10 @@ HeadingPipeline::HeadingPipeline(const PipelineSettings& settings)
   const Mat3& W = settings.calibration.W;
   if (!W.allFinite() || !settings.calibration.hard_iron_s.allFinite() || std::abs(W.determinant()) < 1e-12)
     throw InputError("pipeline setting calibration: W must be finite and invertible");
+  if (!is_axis_mapping(settings.mag_axes.C_s_m))
+    throw InputError("pipeline setting mag_axes: C_s_m must be a signed permutation");
   const Mat3 C_b_s = settings.axes.C_b_s;
-  const Mat3 A = C_b_s * W.inverse();
+  const Mat3 A = C_b_s * settings.mag_axes.C_s_m * W.inverse();
   detail::PipelineKernel& k = st.kernel;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) {

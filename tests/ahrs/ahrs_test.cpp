@@ -116,6 +116,49 @@ TEST(Ahrs, ConingWithBiasTracksAttitudeAndEstimatesBiasInMotion) {
   EXPECT_LT(max_heading_error_deg(out, d.truth, 3000), 2.0);
 }
 
+// A magnetometer chip with axes of its own (the MPU-9250's, sensor x, y, z = its y, x, -z): with mag_axes the
+// filter gives the sensor-axes run's output exactly (the mapping is folded into the calibration matrix as 0 and
+// +/-1). A calibration stays in the chip's axes: the sensor-axes calibration (b_s, W_s) is (C b_m, C W_m C^T)
+// there, the same correction up to the rounding of W^-1 (1e-15 relative), far below the bound derived from it.
+TEST(Ahrs, MagAxesMapsAChipsReadingsAndItsCalibration) {
+  SimConfig c;
+  c.duration_s = 30.0;
+  const auto d = simulate(c, coning);
+  const MagAxes axes = parse_mag_axes("y,x,-z");
+  const Mat3 C = axes.C_s_m;
+  std::vector<AhrsSample> chip = d.samples;
+  for (auto& s : chip) s.mag_s = C.transpose() * s.mag_s;
+  AhrsSettings mapped;
+  mapped.mag_axes = axes;
+  const auto base = run(AhrsSettings{}, d.samples), got = run(mapped, chip);
+  ASSERT_EQ(base.size(), got.size());
+  for (std::size_t i = 0; i < base.size(); ++i) {
+    ASSERT_EQ(got[i].q_n_b.coeffs(), base[i].q_n_b.coeffs()) << i;
+    ASSERT_EQ(got[i].heading_sigma_rad, base[i].heading_sigma_rad) << i;
+  }
+  // With hard and soft iron: raw chip readings m = b_m + W_m m_true,chip.
+  const Vec3 b_m(4.0, -2.0, 1.5);
+  Mat3 W_m;
+  W_m << 1.03, 0.01, -0.02, 0.01, 0.98, 0.015, -0.02, 0.015, 1.01;
+  std::vector<AhrsSample> raw_chip = chip, raw_s = d.samples;
+  for (std::size_t i = 0; i < chip.size(); ++i) {
+    raw_chip[i].mag_s = b_m + W_m * chip[i].mag_s;
+    raw_s[i].mag_s = C * raw_chip[i].mag_s;
+  }
+  AhrsSettings in_chip = mapped, in_sensor;
+  in_chip.calibration.hard_iron_s = b_m;
+  in_chip.calibration.W = W_m;
+  in_sensor.calibration.hard_iron_s = C * b_m;
+  in_sensor.calibration.W = C * W_m * C.transpose();
+  const auto a = run(in_chip, raw_chip), b = run(in_sensor, raw_s);
+  constexpr double kRoundingTol_rad = 1e-9;  // 1e-15 relative per sample, through a stable filter over 3000 samples
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_LT(a[i].q_n_b.angularDistance(b[i].q_n_b), kRoundingTol_rad) << i;
+  // A mapping that is not one between axes is refused at construction.
+  AhrsSettings bad;
+  bad.mag_axes.C_s_m = 0.5 * Mat3::Identity();
+  EXPECT_THROW(AhrsFilter f(bad), InputError);
+}
+
 // A navigation-grade accelerometer (acc_sigma_rad 1e-5, 10 urad): the low-passed gravity is then trusted almost
 // outright, every epoch. Each bias correction must also be taken out of the low-pass's history (the window was
 // integrated with the old bias): counted again at every epoch, it made the loop unstable (BROAD: heading errors of

@@ -1,6 +1,7 @@
 // `maghead ahrs`: the gyro-unit consistency check (src/cli/gyro_unit_check.hpp) on simulated slow motion with
 // known units, on the 11 shared BROAD trials (rad/s) and the x-io Fusion log (deg/s), each in its right unit
-// (no alarm) and in the wrong one (caught); and the live pipe (each row answered while the input is open).
+// (no alarm) and in the wrong one (caught); the magnetometer-axes check of the same stretches (a magnetometer chip
+// with axes of its own, --mag-axes); and the live pipe (each row answered while the input is open).
 #include <gtest/gtest.h>
 #include <poll.h>
 #include <sys/wait.h>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "ahrs_sim.hpp"
+#include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 #include "test_support.hpp"
 
@@ -39,6 +41,15 @@ std::string make_csv(const test::SimData& d, double gyro_factor, bool mag = true
     csv += "\n";
   }
   return csv;
+}
+
+// The same log with the magnetometer's columns as a chip with axes `mag_axes` reports them: the readings in sensor
+// axes are m_s = C_s_m m_chip, so the chip's columns hold C_s_m^T m_s (a signed permutation: exact).
+std::string with_mag_axes(const test::SimData& d, const std::string& mag_axes) {
+  test::SimData c = d;
+  const Mat3 C_m_s = parse_mag_axes(mag_axes).C_s_m.transpose();
+  for (auto& s : c.samples) s.mag_s = C_m_s * s.mag_s;
+  return make_csv(c, 1.0);
 }
 
 // Slow motion: a tilt swaying by 0.3 rad at 0.5 rad/s (peak rate 0.15 rad/s = 8.6 deg/s) while turning at
@@ -78,6 +89,59 @@ TEST(CliAhrsUnit, RotationAboutTheVerticalWithoutMagnetometerSaysNothing) {
   const auto r = run_cli({"ahrs", "--input", in.path()});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err.find("--gyro-unit"), std::string::npos) << r.err;
+}
+
+// A magnetometer chip whose axes are not the gyro's: the MPU-9250's AK8963 (sensor x, y, z = its y, x, -z), the
+// ICM-20948's AK09916 (x, -y, -z) and a chip that reports its x reversed (-x, y, z: a reflection, told from its
+// mirror x, -y, -z only by the dip, which the simulation puts at +63 deg). The check finds each mapping from how
+// the field turns against the gyro, before any row is written; with it given, the rows are those of the log in
+// sensor axes byte for byte (the mapping moves and negates numbers: exact).
+TEST(CliAhrsUnit, MagnetometerWithAxesOfItsOwnIsCaughtAndMappedByMagAxes) {
+  // A hand turning a board about all its axes (roll and pitch sways of 0.4 and 0.3 rad at unrelated periods, a
+  // turn at 0.2 rad/s): a turn about one axis alone leaves mappings that differ by a half-turn about it alike.
+  test::SimConfig c;
+  c.duration_s = 40.0;
+  c.bias_b = Vec3(0.003, -0.002, 0.001);
+  const auto d = test::simulate(
+      c, [](double t) { return test::quat_from_euler(0.4 * std::sin(0.7 * t), 0.3 * std::sin(0.45 * t), 0.2 * t); });
+  TempFile canonical(make_csv(d, 1.0), "sensor_axes.csv");
+  const auto base = run_cli({"ahrs", "--input", canonical.path()});
+  ASSERT_EQ(base.code, 0) << base.err;
+  EXPECT_EQ(base.err.find("--mag-axes"), std::string::npos) << base.err;
+  for (const std::string spec : {"y,x,-z", "x,-y,-z", "-x,y,z"}) {
+    TempFile chip(with_mag_axes(d, spec), "chip.csv");
+    const auto wrong = run_cli({"ahrs", "--input", chip.path()});
+    EXPECT_EQ(wrong.code, 2) << spec;
+    EXPECT_NE(wrong.err.find("chip.csv:"), std::string::npos) << wrong.err;
+    EXPECT_NE(wrong.err.find("the magnetometer does not turn with the gyro"), std::string::npos) << wrong.err;
+    EXPECT_NE(wrong.err.find("use --mag-axes " + spec + ";"), std::string::npos) << spec << ": " << wrong.err;
+    EXPECT_TRUE(wrong.out.empty()) << spec << ": rows written: " << wrong.out.substr(0, 200);
+    const auto mapped = run_cli({"ahrs", "--input", chip.path(), "--mag-axes", spec});
+    EXPECT_EQ(mapped.code, 0) << spec << ": " << mapped.err;
+    EXPECT_EQ(mapped.out, base.out) << spec;
+  }
+  // A --mag-axes the data do not need is caught the same way, the suggestion composed with it.
+  const auto needless = run_cli({"ahrs", "--input", canonical.path(), "--mag-axes", "y,x,-z"});
+  EXPECT_EQ(needless.code, 2);
+  EXPECT_NE(needless.err.find("use --mag-axes x,y,z;"), std::string::npos) << needless.err;
+  // The summary says which mapping was used.
+  TempFile chip(with_mag_axes(d, "y,x,-z"), "chip.csv");
+  const auto summary = run_cli({"ahrs", "--input", chip.path(), "--mag-axes", "y , x, -Z", "--json-summary"});
+  EXPECT_EQ(summary.code, 0) << summary.err;
+  EXPECT_NE(summary.out.find("\"mag_axes\": \"y,x,-z\""), std::string::npos) << summary.out;
+}
+
+TEST(CliAhrsUnit, BadMagAxesAreRejectedNamingTheSpec) {
+  TempFile in("t_s,gx,gy,gz,ax,ay,az,mx,my,mz\n0,0,0,0,0,0,-9.81,20,0,40\n", "one.csv");
+  for (const auto& [spec, part] : std::vector<std::pair<std::string, std::string>>{
+           {"x,x,z", "magnetometer axes 'x,x,z': magnetometer axis x is used twice"},
+           {"x,y", "magnetometer axes 'x,y': expected 3 comma-separated items (the sensor's x, y, z)"},
+           {"x,y,w", "each item must be x, y or z"}}) {
+    const auto r = run_cli({"ahrs", "--input", in.path(), "--mag-axes", spec});
+    EXPECT_EQ(r.code, 2) << spec;
+    EXPECT_NE(r.err.find(part), std::string::npos) << spec << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << spec;
+  }
 }
 
 // A shared file's first `rows` data rows with the gyro columns (1..3) multiplied by `factor`.
@@ -132,6 +196,34 @@ TEST(CliAhrsUnit, BroadTrialsPassInRadiansAndAreCaughtInTheWrongUnit) {
       EXPECT_EQ(as_deg.code, 2) << name;
       EXPECT_NE(as_deg.err.find("use --gyro-unit rad/s"), std::string::npos) << name << ": " << as_deg.err;
     }
+  }
+}
+
+// BROAD 02 and 36 (the attached magnet) with their magnetometer columns as the MPU-9250's chip would report them
+// (its x = the IMU's y, its y = the IMU's x, its z = the IMU's -z): caught, and the suggestion is the chip's axes.
+TEST(CliAhrsUnit, BroadWithTheMagnetometerOfAnMpu9250IsCaught) {
+  const std::string dir = std::string(MAGHEAD_SHARED_DIR) + "/data/broad";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << dir << " absent";
+  for (const char* name : {"02_undisturbed_slow_rotation_B.csv", "36_disturbed_attached_magnet_5cm.csv"}) {
+    std::ifstream f(dir + "/" + name);
+    std::string line, csv;
+    std::getline(f, line);
+    csv = line + "\n";
+    for (std::size_t i = 0; i < 40000 && std::getline(f, line); ++i) {
+      auto v = test::split_csv_line(line);
+      const std::string mx = v[7], my = v[8], mz = v[9];  // mag_x_uT, mag_y_uT, mag_z_uT
+      v[7] = my;
+      v[8] = mx;
+      v[9] = num(-std::stod(mz));
+      for (std::size_t k = 0; k < v.size(); ++k) csv += (k ? "," : "") + v[k];
+      csv += "\n";
+    }
+    TempFile chip(csv, std::string("mpu_") + name);
+    const auto r = run_cli({"ahrs", "--input", chip.path(), "--json-summary"});
+    EXPECT_EQ(r.code, 2) << name;
+    EXPECT_NE(r.err.find("use --mag-axes y,x,-z;"), std::string::npos) << name << ": " << r.err;
+    const auto ok = run_cli({"ahrs", "--input", chip.path(), "--json-summary", "--mag-axes", "y,x,-z"});
+    EXPECT_EQ(ok.code, 0) << name << ": " << ok.err;
   }
 }
 

@@ -353,6 +353,57 @@ TEST(CliCalibrate, LevelSwingOfAZUpBoardFitsTheSameHardIron) {
   EXPECT_NEAR(j["hard_iron"][2].get<double>(), 0.0, 0.02);  // unobservable, kept 0 along the mean vertical
 }
 
+// The level swing logged by a magnetometer chip with axes of its own (sensor x, y, z = its y, x, -z). The horizontal
+// fit needs the accelerometer's down direction, which --mag-axes turns into the chip's axes: the fit is the same
+// problem in permuted coordinates, so its hard iron is the sensor-axes fit's, permuted (to the solver's rounding),
+// in the chip's axes as the file's columns are; and heading with that calibration and the same --mag-axes gives the
+// sensor-axes run's headings.
+TEST(CliCalibrate, MagAxesFitsInTheMagnetometersOwnAxes) {
+  const Vec3 b(6.0, -4.5, 3.0);
+  Mat3 M = Mat3::Zero();
+  M(0, 0) = 0.04, M(1, 1) = -0.02, M(0, 1) = M(1, 0) = 0.015;
+  const LevelSwing s = simulate_level_swing(3000, kField_n, b, M, 0.1, deg_to_rad(2.0), 77);
+  TempFile in(level_swing_csv(s), "swing.csv");
+  TempFile chip(test::with_mag_axes_columns(level_swing_csv(s), "y,x,-z"), "chip.csv");
+  const std::string cal_s = in.dir() + "/cal_s.json", cal_m = chip.dir() + "/cal_m.json";
+  const auto rs = run_cli({"calibrate", "--input", in.path(), "--json", "--output", cal_s});
+  const auto rm = run_cli({"calibrate", "--input", chip.path(), "--json", "--output", cal_m, "--mag-axes", "y,x,-z"});
+  ASSERT_EQ(rs.code, 0) << rs.err;
+  ASSERT_EQ(rm.code, 0) << rm.err;
+  const auto js = nlohmann::json::parse(rs.out), jm = nlohmann::json::parse(rm.out);
+  EXPECT_EQ(jm["method"], js["method"]);
+  const Mat3 C_m_s = parse_mag_axes("y,x,-z").C_s_m.transpose();
+  const Vec3 b_s(js["hard_iron"][0].get<double>(), js["hard_iron"][1].get<double>(), js["hard_iron"][2].get<double>());
+  const Vec3 b_m = C_m_s * b_s;
+  constexpr double kSameFitTol_uT = 1e-6;  // one problem in permuted coordinates: the solvers' rounding only
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(jm["hard_iron"][std::size_t(k)].get<double>(), b_m(k), kSameFitTol_uT) << k;
+  const auto hs = run_cli({"heading", "--input", in.path(), "--calibration", cal_s});
+  const auto hm = run_cli({"heading", "--input", chip.path(), "--calibration", cal_m, "--mag-axes", "y,x,-z"});
+  ASSERT_EQ(hs.code, 0) << hs.err;
+  ASSERT_EQ(hm.code, 0) << hm.err;
+  std::istringstream ls(hs.out), lm(hm.out);
+  std::string a, c;
+  std::getline(ls, a);
+  std::getline(lm, c);
+  ASSERT_EQ(a, c);
+  const std::vector<std::string> header = test::split_csv_line(a);
+  const auto col =
+      static_cast<std::size_t>(std::find(header.begin(), header.end(), "true_heading_deg") - header.begin());
+  ASSERT_LT(col, header.size());
+  constexpr double kSameHeadingTol_deg = 1e-6;  // kSameFitTol_uT in a 20 uT horizontal field: 3e-6 rad at most
+  std::size_t rows = 0;
+  while (std::getline(ls, a) && std::getline(lm, c)) {
+    EXPECT_NEAR(std::stod(test::split_csv_line(a)[col]), std::stod(test::split_csv_line(c)[col]), kSameHeadingTol_deg);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 3000u);
+  // Without --mag-axes the swing's tilts (2 deg) level the wrong axes of the readings: the calibrated dip spread
+  // stays at the tilts' scale instead of the noise's (0.17 deg with the mapping).
+  const auto unmapped = nlohmann::json::parse(run_cli({"calibrate", "--input", chip.path(), "--json"}).out);
+  const double mapped_spread = jm["consistency"]["dip_spread_after_deg"].get<double>();
+  EXPECT_GT(unmapped["consistency"]["dip_spread_after_deg"].get<double>(), 3.0 * mapped_spread);
+}
+
 TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {
   TempFile in("mx,my,mz\n1,2,3\n", "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "horizontal"});

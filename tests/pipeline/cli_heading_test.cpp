@@ -74,6 +74,28 @@ Table parse(const std::string& text) {
 const std::string kCalibrationJson = R"({"hard_iron": [12.0, -7.5, 4.0],
   "soft_iron": [[1.04, 0.02, -0.01], [0.02, 0.97, 0.015], [-0.01, 0.015, 1.01]]})";
 
+// A magnetometer chip with axes of its own (the MPU-9250's: sensor x, y, z = its y, x, -z): --mag-axes gives the
+// rows of the log in sensor axes byte for byte (the mapping moves and negates numbers: exact), and the summary says
+// the mapping.
+TEST(CliHeading, MagAxesMapsAMagnetometerChipIntoSensorAxes) {
+  SyntheticTruth t;
+  TempFile in(make_csv(test::make_samples(t, 200, 5), true), "log.csv");
+  TempFile chip(test::with_mag_axes_columns(test::read_file(in.path()), "y,x,-z"), "chip.csv");
+  const auto base = run_cli({"heading", "--input", in.path(), "--declination-deg", "2"});
+  const auto mapped = run_cli({"heading", "--input", chip.path(), "--declination-deg", "2", "--mag-axes", "y,x,-z"});
+  ASSERT_EQ(base.code, 0) << base.err;
+  ASSERT_EQ(mapped.code, 0) << mapped.err;
+  EXPECT_EQ(mapped.out, base.out);
+  const auto unmapped = run_cli({"heading", "--input", chip.path(), "--declination-deg", "2"});
+  EXPECT_NE(unmapped.out, base.out);
+  const auto j =
+      nlohmann::json::parse(run_cli({"heading", "--input", chip.path(), "--mag-axes", "y,x,-z", "--json-summary"}).out);
+  EXPECT_EQ(j["settings"]["mag_axes"], "y,x,-z");
+  const auto bad = run_cli({"heading", "--input", chip.path(), "--mag-axes", "y,y,z"});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("magnetometer axes 'y,y,z': magnetometer axis y is used twice"), std::string::npos) << bad.err;
+}
+
 TEST(CliHeading, RecoversTruthForMappingsAndBothAttitudeSources) {
   for (const char* axes : {"x,y,z", "x,-y,-z", "y,x,-z"}) {
     for (bool acc : {true, false}) {

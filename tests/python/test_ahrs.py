@@ -420,3 +420,28 @@ def test_route_same_numbers_as_the_cli(tmp_path, smooth):
         assert np.abs(angle_diff_deg(c[key], p[key])).max() <= kDegPrint, key
     for k, key in enumerate(("q_w", "q_x", "q_y", "q_z")):
         assert np.abs(c[key] - p["q"][:, k]).max() <= kQPrint, key
+
+
+def test_mag_axes_maps_a_magnetometer_chip(turning):
+    # A magnetometer on its own chip (the MPU-9250's AK8963: sensor x, y, z = its y, x, -z) reports
+    # chip = C_s_m^T m_s; mag_axes maps it back, exactly (a signed permutation), so the output equals the
+    # sensor-axes run's, batch, smoothed and streamed; the calibration is in the chip's axes.
+    gyr, acc, mag, t, yaw, o = turning
+    C_s_m = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    chip = mag @ C_s_m  # rows: (C_s_m^T m)^T = m^T C_s_m
+    for smooth in (False, True):
+        a = maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg, smooth=smooth)
+        b = maghead.ahrs(gyr, acc, chip, t_s=t, declination_deg=D_deg, smooth=smooth, mag_axes="y,x,-z")
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    s = maghead.Ahrs(rate_hz=RATE_HZ, declination_deg=D_deg, mag_axes="y,x,-z").update_batch(gyr, acc, chip, t_s=t)
+    np.testing.assert_array_equal(s["q"], maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg)["q"])
+    # Hard iron in the chip's axes: raw chip readings b + chip, calibration (b, I).
+    b_chip = np.array([3.0, -1.0, 2.0])
+    c = maghead.ahrs(gyr, acc, chip + b_chip, t_s=t, declination_deg=D_deg, mag_axes="y,x,-z",
+                     calibration=maghead.Calibration(b_chip, np.eye(3)))
+    np.testing.assert_allclose(c["q"], maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg)["q"], atol=1e-12)
+    with pytest.raises(maghead.InputError, match="magnetometer axes 'x,x,z': magnetometer axis x is used twice"):
+        maghead.ahrs(gyr, acc, chip, t_s=t, mag_axes="x,x,z")
+    with pytest.raises(maghead.InputError, match="mag_axes: expected a string"):
+        maghead.ahrs(gyr, acc, chip, t_s=t, mag_axes=3)

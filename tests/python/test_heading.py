@@ -192,3 +192,21 @@ def test_streaming_pipeline_equals_the_batch(level_data):
         q.update([1.0, 2.0], f_b[0])
     with pytest.raises(maghead.InputError, match="mag"):
         q.update([np.nan, 2.0, 3.0], f_b[0])
+
+
+def test_mag_axes_maps_a_magnetometer_chip(level_data):
+    # The ICM-20948's AK09916 (sensor x, y, z = its x, -y, -z) reports chip = C_s_m^T m_s; mag_axes maps it back
+    # exactly (a signed permutation): the result equals the sensor-axes run's, batch and streamed.
+    roll, pitch, yaw, m_b, f_b = level_data
+    C_s_m = np.diag([1.0, -1.0, -1.0])
+    chip = m_b @ C_s_m
+    a = maghead.heading(m_b, f_b, declination_deg=D_deg)
+    b = maghead.heading(chip, f_b, declination_deg=D_deg, mag_axes="x,-y,-z")
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    p = maghead.HeadingPipeline(declination_deg=D_deg, mag_axes="x,-y,-z")
+    np.testing.assert_array_equal(p.update_batch(chip, f_b)["true_heading_deg"], a["true_heading_deg"])
+    with pytest.raises(maghead.InputError, match="magnetometer axes 'x,y': expected 3 comma-separated items"):
+        maghead.heading(chip, f_b, mag_axes="x,y")
+    with pytest.raises(maghead.InputError, match="mag_axes: expected a string"):
+        maghead.HeadingPipeline(mag_axes=None)

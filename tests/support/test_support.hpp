@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
-
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "maghead/axes.hpp"
 
 namespace maghead::test {
 
@@ -34,6 +35,33 @@ inline std::string num(double x) {
   s.precision(17);
   s << x;
   return s.str();
+}
+
+/// The CSV with its magnetometer columns (named `names`, in sensor axes) as a magnetometer chip with axes `mag_axes`
+/// (the --mag-axes spec) reports them: chip = C_s_m^T m_s, a signed permutation (exact). Empty cells stay empty.
+inline std::string with_mag_axes_columns(const std::string& csv, const std::string& mag_axes,
+                                         const std::array<std::string, 3>& names = {"mx", "my", "mz"}) {
+  const Mat3 C_m_s = parse_mag_axes(mag_axes).C_s_m.transpose();
+  std::istringstream in(csv);
+  std::string line, out;
+  std::getline(in, line);
+  const std::vector<std::string> header = split_csv_line(line);
+  std::array<std::size_t, 3> col{};
+  for (int k = 0; k < 3; ++k)
+    col[std::size_t(k)] = std::size_t(std::find(header.begin(), header.end(), names[std::size_t(k)]) - header.begin());
+  out = line + "\n";
+  while (std::getline(in, line)) {
+    std::vector<std::string> f = split_csv_line(line);
+    if (!f[col[0]].empty()) {
+      Vec3 m_s;
+      for (int k = 0; k < 3; ++k) m_s(k) = std::stod(f[col[std::size_t(k)]]);
+      const Vec3 chip = C_m_s * m_s;
+      for (int k = 0; k < 3; ++k) f[col[std::size_t(k)]] = num(chip(k));
+    }
+    for (std::size_t k = 0; k < f.size(); ++k) out += (k ? "," : "") + f[k];
+    out += "\n";
+  }
+  return out;
 }
 
 struct CliResult {
