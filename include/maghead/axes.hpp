@@ -19,6 +19,7 @@
 /// A z-up board lying flat has its accelerometer reading +g on z at rest (specific force points up); after the
 /// mapping the body z axis points down and f_b = C_b_n (0, 0, -g) as levelling expects (heading.hpp).
 /// Whichever sensor axis is mapped to body x is the axis whose heading is reported.
+#include <array>
 #include <string>
 #include <string_view>
 
@@ -56,6 +57,10 @@ MagAxes parse_mag_axes(std::string_view spec);
 
 /// The spec of a signed permutation C ("x,-y,-z": for each row, the column's axis with its sign).
 std::string axis_mapping_spec(const Mat3& C);
+
+/// The 24 rotations among the signed permutations (the rotation group of the cube), the identity first: the
+/// mappings between axes that keep a frame right-handed. The other 24 signed permutations are their negatives.
+const std::array<Mat3, 24>& axis_rotations() noexcept;
 
 /// True when C is a signed permutation (each row and column one entry +/-1, the others 0): what the parsers make.
 bool is_axis_mapping(const Mat3& C) noexcept;

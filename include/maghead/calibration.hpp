@@ -136,6 +136,14 @@ struct ConsistencyCheck {
   double norm_spread_after_percent = 0.0;
   bool dip_worse = false;   ///< after > kWorseFactor before + kDipWorseMargin_deg
   bool norm_worse = false;  ///< after > kWorseFactor before + kNormWorseMargin_percent
+  /// The magnetometer's axes against the accelerometer's: the field keeps its angle to gravity in every
+  /// orientation, so with the right axes the calibrated dip is steady. When another rotation A among the axes'
+  /// signed permutations (axis_rotations()), applied to the calibrated readings, spreads the dip less than
+  /// kAxesFitRatio times the given axes' spread, and theirs is above kAxesFitMinSpread_deg: that A (v_acc = A v_mag
+  /// in the magnetometer's frame as given), its dip spread and its mean dip (the mapping -A gives the opposite dip).
+  std::optional<Mat3> axes_fit;
+  double axes_fit_dip_spread_deg = 0.0;
+  double axes_fit_mean_dip_deg = 0.0;
 };
 inline constexpr int kConsistencySectors = 12;
 /// Worse means more than 10 % and a margin above the raw spread (the margins are about the spread that the
@@ -143,6 +151,10 @@ inline constexpr int kConsistencySectors = 12;
 inline constexpr double kWorseFactor = 1.1;
 inline constexpr double kDipWorseMargin_deg = 0.5;
 inline constexpr double kNormWorseMargin_percent = 0.5;
+/// Another mapping of the magnetometer's axes fits when it keeps the dip 4 times steadier than the given one, and
+/// the given one spreads it over more than 5 deg (a calibrated sensor with its right axes: 1 to 4 deg on BROAD).
+inline constexpr double kAxesFitRatio = 0.25;
+inline constexpr double kAxesFitMinSpread_deg = 5.0;
 
 struct CalibrationResult {
   CalibrationStatus status = CalibrationStatus::refused;

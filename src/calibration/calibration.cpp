@@ -1,5 +1,6 @@
 // Magnetometer-only calibration (sphere, diagonal, ellipsoid), coverage, names and the result JSON.
 #include "maghead/calibration.hpp"
+#include "maghead/axes.hpp"
 #include "maghead/calibration_json.hpp"
 
 #include <fmt/format.h>
@@ -283,6 +284,10 @@ nlohmann::json calibration_result_json(const CalibrationResult& r) {
                         {"norm_spread_after_percent", k.norm_spread_after_percent},
                         {"dip_worse", k.dip_worse},
                         {"norm_worse", k.norm_worse}};
+    if (k.axes_fit)
+      j["consistency"]["axes_fit"] = {{"mapping", axis_mapping_spec(*k.axes_fit)},
+                                      {"dip_spread_deg", k.axes_fit_dip_spread_deg},
+                                      {"mean_dip_deg", k.axes_fit_mean_dip_deg}};
   }
   if (r.deviation_before && r.deviation_after) {
     j["deviation"] = {{"reference", r.deviation_against_truth ? "attitude yaw minus declination"

@@ -8,6 +8,7 @@
 
 #include "checks.hpp"
 #include "level.hpp"
+#include "maghead/axes.hpp"
 #include "maghead/calibration.hpp"
 #include "maghead/conventions.hpp"
 #include "robust.hpp"
@@ -170,6 +171,24 @@ std::optional<ConsistencyCheck> consistency_check(std::span<const Vec3> m_m_b, s
   k.norm_spread_after_percent = sector_spread(norm_a, sector, hit);
   k.dip_worse = k.dip_spread_after_deg > kWorseFactor * k.dip_spread_before_deg + kDipWorseMargin_deg;
   k.norm_worse = k.norm_spread_after_percent > kWorseFactor * k.norm_spread_before_percent + kNormWorseMargin_percent;
+  if (k.dip_spread_after_deg > kAxesFitMinSpread_deg) {
+    // The other axis mappings on the calibrated readings (the same sectors: only the spreads are compared).
+    std::vector<double> dip_h(n);
+    for (std::size_t h = 1; h < axis_rotations().size(); ++h) {
+      const Mat3& A = axis_rotations()[h];
+      double sum = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        dip_h[i] = rad_to_deg(std::asin(std::clamp((A * c[i]).dot(d[i]) / c[i].norm(), -1.0, 1.0)));
+        sum += dip_h[i];
+      }
+      const double spread = sector_spread(dip_h, sector, hit);
+      if (spread < kAxesFitRatio * k.dip_spread_after_deg && (!k.axes_fit || spread < k.axes_fit_dip_spread_deg)) {
+        k.axes_fit = A;
+        k.axes_fit_dip_spread_deg = spread;
+        k.axes_fit_mean_dip_deg = sum / static_cast<double>(n);
+      }
+    }
+  }
   return k;
 }
 

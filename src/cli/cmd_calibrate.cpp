@@ -243,6 +243,33 @@ void unit_hint(std::ostream& err, const Reference& ref, const std::vector<Vec3>&
       *mid, ratio, *ref.magnitude, ref.source, guess);
 }
 
+// The consistency check found the dip steadier with another mapping of the magnetometer's axes: the --mag-axes that
+// gives it (composed with the one given: the fit is in the magnetometer's frame, C_s_m' = C_s_m A), the variant whose
+// dip is positive (north of the magnetic equator) first. Returns that spec for the JSON.
+std::string mag_axes_hint(std::ostream& err, const CalibrateOptions& o, const CalibrationResult& r) {
+  const ConsistencyCheck& k = *r.consistency;
+  Mat3 C = parse_mag_axes(o.mag_axes).C_s_m * *k.axes_fit;
+  double dip = k.axes_fit_mean_dip_deg;
+  if (dip < 0.0) {
+    C = -C;
+    dip = -dip;
+  }
+  std::string spec = axis_mapping_spec(C);
+  const bool magnitude_only = r.model == CalibrationModel::sphere || r.model == CalibrationModel::diagonal ||
+                              r.model == CalibrationModel::ellipsoid;
+  err << fmt::format(
+      "maghead: hint: the calibrated field's angle to gravity (the dip) spreads over {:.1f} deg between "
+      "orientations, {:.1f} deg with the magnetometer's axes taken as {} (sensor x, y, z = those magnetometer "
+      "axes; mean dip {:.1f} deg, north of the magnetic equator; south of it {}): is the magnetometer a chip with "
+      "axes of its own? give --mag-axes {} to {}heading and ahrs{}\n",
+      k.dip_spread_after_deg, k.axes_fit_dip_spread_deg, spec, dip, axis_mapping_spec(-C), spec,
+      magnitude_only ? "" : "calibrate, ",
+      magnitude_only ? " (this fit holds as it is: a fit of the field's magnitude is the same in any axes, and the "
+                       "calibration is in the magnetometer's own)"
+                     : " (this fit used the accelerometer or the attitudes)");
+  return spec;
+}
+
 int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   const Reference ref = reference_field(o);
   const bool forced = o.model_opt->count() > 0;
@@ -283,6 +310,7 @@ int run_calibrate(Context& ctx, const CalibrateOptions& o) {
   if (forced) r.model_choice = fmt::format("--model {} given", calibration_model_name(opt.model));
   nlohmann::json j = calibration_result_json(r);
   j["repeated_rows_removed"] = rec.repeated_rows;
+  if (r.consistency && r.consistency->axes_fit) j["mag_axes_fit"] = mag_axes_hint(ctx.err, o, r);
   if (r.status == CalibrationStatus::refused) {
     if (o.json) write_json(ctx.out, j);
     ctx.err << "maghead: calibration refused: " << r.message;

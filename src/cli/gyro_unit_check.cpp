@@ -30,25 +30,10 @@ namespace maghead::cli {
 
 namespace {
 
-// The 24 rotations among the signed permutations, the identity first. A and -A fit alike (m0 and b change sign
-// with them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's sign tells them apart.
-std::array<Mat3, GyroUnitCheck::kAxesHypotheses> make_hypotheses() noexcept {
-  constexpr int kPerm[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-  std::array<Mat3, GyroUnitCheck::kAxesHypotheses> out;
-  std::size_t n = 0;
-  for (const auto& perm : kPerm)
-    for (int signs = 0; signs < 8; ++signs) {
-      Mat3 A = Mat3::Zero();
-      for (int i = 0; i < 3; ++i) A(i, perm[i]) = (signs >> i) & 1 ? -1.0 : 1.0;
-      if (A.determinant() > 0.0) out[n++] = A;
-    }
-  return out;
-}
-
-const std::array<Mat3, GyroUnitCheck::kAxesHypotheses>& hypotheses() noexcept {
-  static const std::array<Mat3, GyroUnitCheck::kAxesHypotheses> h = make_hypotheses();
-  return h;
-}
+// The hypotheses: the 24 rotations among the signed permutations, the identity first (axes.hpp). A and -A fit alike
+// (m0 and b change sign with them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's
+// sign tells them apart.
+const std::array<Mat3, GyroUnitCheck::kAxesHypotheses>& hypotheses() noexcept { return axis_rotations(); }
 
 // The rotation of the rotation vector v (rad) as a quaternion.
 Quat exp_quat(const Vec3& v) noexcept {

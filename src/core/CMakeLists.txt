@@ -1,8 +1,10 @@
-# core: conventions, attitude, field, sensor model, heading, scenario chain, calibration file, JSON and CSV input.
+# core: conventions, axis mappings, attitude, field, sensor model, heading, scenario chain, calibration file, JSON and
+# CSV input.
 # Uses no other layer.
 maghead_layer(core
   SOURCES
     conventions.cpp
+    axes.cpp
     attitude.cpp
     field.cpp
     sensor_model.cpp
@@ -16,6 +18,7 @@ maghead_layer(core
     types.hpp
     error.hpp
     conventions.hpp
+    axes.hpp
     attitude.hpp
     field.hpp
     sensor_model.hpp

@@ -1,14 +1,12 @@
-# pipeline: the per-sample heading pipeline (axis mapping, calibration, levelling, tilt compensation, declination,
-# flags) and the reference policy. Uses core, geomag and calibration.
+# pipeline: the per-sample heading pipeline (axis mapping with core's axes.hpp, calibration, levelling, tilt
+# compensation, declination, flags) and the reference policy. Uses core, geomag and calibration.
 maghead_layer(pipeline
   SOURCES
-    axes.cpp
     pipeline.cpp
     geometry.cpp
     heading_stats.cpp
     reference_policy.cpp
   HEADERS
-    axes.hpp
     pipeline.hpp
     heading_stats.hpp
     reference_policy.hpp

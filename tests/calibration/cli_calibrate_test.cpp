@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "level_swing.hpp"
+#include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/field.hpp"
@@ -402,6 +403,41 @@ TEST(CliCalibrate, MagAxesFitsInTheMagnetometersOwnAxes) {
   const auto unmapped = nlohmann::json::parse(run_cli({"calibrate", "--input", chip.path(), "--json"}).out);
   const double mapped_spread = jm["consistency"]["dip_spread_after_deg"].get<double>();
   EXPECT_GT(unmapped["consistency"]["dip_spread_after_deg"].get<double>(), 3.0 * mapped_spread);
+}
+
+// A hand-turned recording with the accelerometer (the down direction of each attitude) and the magnetometer of a
+// chip with axes of its own (the MPU-9250's: sensor x, y, z = its y, x, -z). The ellipsoid fit does not depend on
+// the axes, but the calibrated field's angle to gravity does: it spreads over tens of degrees with the axes as
+// given and stays at the noise's level (0.1 uT in 48: a tenth of a degree) with the right ones, which the hint
+// names; with --mag-axes given, no hint and the same fit.
+TEST(CliCalibrate, AMagnetometerChipsAxesAreNamedByTheDipsSteadiness) {
+  const Recording rec = uniform_recording();
+  const Mat3 C_m_s = parse_mag_axes("y,x,-z").C_s_m.transpose();
+  std::string csv = "mx,my,mz,ax,ay,az\n";
+  for (std::size_t i = 0; i < rec.m_m_b.size(); ++i) {
+    const Vec3 m = C_m_s * rec.m_m_b[i], f = -(rec.C_b_n[i] * Vec3(0.0, 0.0, 1.0));  // f_b = C_b_n (0, 0, -1 g)
+    csv += fmt::format("{},{},{},{},{},{}\n", m.x(), m.y(), m.z(), f.x(), f.y(), f.z());
+  }
+  TempFile in(csv, "chip.csv");
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "ellipsoid", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("hint: the calibrated field's angle to gravity"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("give --mag-axes y,x,-z to heading and ahrs (this fit holds as it is"), std::string::npos)
+      << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["mag_axes_fit"], "y,x,-z");
+  EXPECT_GT(j["consistency"]["dip_spread_after_deg"].get<double>(), 4.0 * maghead::kAxesFitMinSpread_deg);
+  constexpr double kNoiseDip_deg = 0.5;  // 0.1 uT across 48 uT is 0.12 deg; levelling is exact here
+  EXPECT_LT(j["consistency"]["axes_fit"]["dip_spread_deg"].get<double>(), kNoiseDip_deg);
+  EXPECT_NEAR(j["consistency"]["axes_fit"]["mean_dip_deg"].get<double>(), 65.0, 1.0);  // kField_n's dip
+  const auto mapped =
+      run_cli({"calibrate", "--input", in.path(), "--model", "ellipsoid", "--json", "--mag-axes", "y,x,-z"});
+  ASSERT_EQ(mapped.code, 0) << mapped.err;
+  EXPECT_EQ(mapped.err.find("hint: the calibrated field's angle"), std::string::npos) << mapped.err;
+  const auto jm = nlohmann::json::parse(mapped.out);
+  EXPECT_FALSE(jm.contains("mag_axes_fit"));
+  EXPECT_LT(jm["consistency"]["dip_spread_after_deg"].get<double>(), kNoiseDip_deg);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(jm["hard_iron"][std::size_t(k)], j["hard_iron"][std::size_t(k)]) << k;
 }
 
 TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {

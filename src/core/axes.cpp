@@ -82,6 +82,22 @@ SensorAxes parse_sensor_axes(std::string_view spec) {
   return out;
 }
 
+const std::array<Mat3, 24>& axis_rotations() noexcept {
+  static const std::array<Mat3, 24> rotations = [] {
+    constexpr int kPerm[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+    std::array<Mat3, 24> out;
+    std::size_t n = 0;
+    for (const auto& perm : kPerm)
+      for (int signs = 0; signs < 8; ++signs) {
+        Mat3 A = Mat3::Zero();
+        for (int i = 0; i < 3; ++i) A(i, perm[i]) = (signs >> i) & 1 ? -1.0 : 1.0;
+        if (A.determinant() > 0.0) out[n++] = A;
+      }
+    return out;
+  }();
+  return rotations;
+}
+
 bool is_axis_mapping(const Mat3& C) noexcept {
   for (int i = 0; i < 3; ++i) {
     int row = 0, col = 0;
