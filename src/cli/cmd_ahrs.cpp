@@ -44,7 +44,7 @@ struct AhrsOptions {
   std::vector<std::string> params;  // --param NAME=VALUE
   double declination_deg = 0.0, lat_deg = 0.0, lon_deg = 0.0, height_km = 0.0, rate_hz = 0.0;
   double field_norm = 0.0, dip_deg = 0.0;
-  bool smooth = false, json_summary = false, extrapolate = false;
+  bool smooth = false, json_summary = false, extrapolate = false, no_sensor_checks = false;
   int threads = 2;
   std::size_t max_messages = 20;
   CLI::Option *declination_opt = nullptr, *lat_opt = nullptr, *lon_opt = nullptr, *date_opt = nullptr,
@@ -322,6 +322,7 @@ int AhrsRun::run() {
   rc.calibration_F = calibration_F;
   rc.calibration = calibration;
   rc.C_s_m = settings_.mag_axes.C_s_m;
+  rc.unit_check = !o_.no_sensor_checks;
   rc.text = out_->enabled();
   rc.batch_rows = in_.live() ? 1 : kBatchRows;  // a live input: each row on its way as it arrives
   AhrsReader reader(in_, L_, rc, *refs_);
@@ -387,6 +388,8 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   o->gyro_unit_opt =
       c->add_option("--gyro-unit", o->gyro_unit, "rad/s (default, unless the gyro columns' names say deg/s) or deg/s");
   o->rate_opt = c->add_option("--rate-hz", o->rate_hz, "Sample rate when there is no t_s column, Hz");
+  c->add_flag("--no-sensor-checks", o->no_sensor_checks,
+              "Skip the gyro-unit and magnetometer-axes checks (the units and axes as given are used as they are)");
   c->add_flag("--smooth", o->smooth, "Offline: forward filter and backward pass over the whole recording");
   c->add_flag("--json-summary", o->json_summary, "Print a JSON summary instead of the rows (unless --output)");
   c->add_option("--param", o->params,

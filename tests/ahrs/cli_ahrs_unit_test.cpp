@@ -69,6 +69,10 @@ TEST(CliAhrsUnit, SlowMotionInDegreesDeclaredRadiansIsCaughtBeforeAnyRow) {
   EXPECT_NE(wrong.err.find("deg.csv:"), std::string::npos) << wrong.err;
   EXPECT_NE(wrong.err.find("use --gyro-unit deg/s"), std::string::npos) << wrong.err;
   EXPECT_TRUE(wrong.out.empty()) << "a gyro in the wrong unit writes no row: " << wrong.out.substr(0, 300);
+  // --no-sensor-checks: the unit as declared, used as it is.
+  const auto unchecked = run_cli({"ahrs", "--input", deg.path(), "--no-sensor-checks"});
+  EXPECT_EQ(unchecked.code, 0) << unchecked.err;
+  EXPECT_EQ(std::count(unchecked.out.begin(), unchecked.out.end(), '\n'), std::ptrdiff_t(d.samples.size() + 1));
   const auto reverse = run_cli({"ahrs", "--input", rad.path(), "--gyro-unit", "deg/s"});
   EXPECT_EQ(reverse.code, 2);
   EXPECT_NE(reverse.err.find("use --gyro-unit rad/s"), std::string::npos) << reverse.err;
@@ -120,12 +124,17 @@ TEST(CliAhrsUnit, MagnetometerWithAxesOfItsOwnIsCaughtAndMappedByMagAxes) {
     EXPECT_EQ(mapped.code, 0) << spec << ": " << mapped.err;
     EXPECT_EQ(mapped.out, base.out) << spec;
   }
+  // --no-sensor-checks: the axes as given, used as they are (the escape from a check that would be wrong).
+  TempFile chip(with_mag_axes(d, "y,x,-z"), "chip.csv");
+  const auto unchecked = run_cli({"ahrs", "--input", chip.path(), "--no-sensor-checks"});
+  EXPECT_EQ(unchecked.code, 0) << unchecked.err;
+  EXPECT_EQ(std::count(unchecked.out.begin(), unchecked.out.end(), '\n'), std::ptrdiff_t(d.samples.size() + 1));
+  EXPECT_NE(unchecked.out, base.out);
   // A --mag-axes the data do not need is caught the same way, the suggestion composed with it.
   const auto needless = run_cli({"ahrs", "--input", canonical.path(), "--mag-axes", "y,x,-z"});
   EXPECT_EQ(needless.code, 2);
   EXPECT_NE(needless.err.find("use --mag-axes x,y,z;"), std::string::npos) << needless.err;
   // The summary says which mapping was used.
-  TempFile chip(with_mag_axes(d, "y,x,-z"), "chip.csv");
   const auto summary = run_cli({"ahrs", "--input", chip.path(), "--mag-axes", "y , x, -Z", "--json-summary"});
   EXPECT_EQ(summary.code, 0) << summary.err;
   EXPECT_NE(summary.out.find("\"mag_axes\": \"y,x,-z\""), std::string::npos) << summary.out;
