@@ -359,8 +359,6 @@ void bind_heading(py::module_& m) {
         py::arg("weak_h"));
   m.def(
       "parse_sensor_axes", [](const std::string& spec) { return parse_sensor_axes(spec).spec; }, py::arg("spec"));
-  m.def(
-      "parse_mag_axes", [](const std::string& spec) { return parse_mag_axes(spec).spec; }, py::arg("spec"));
   py::class_<Streaming>(m, "Pipeline")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, std::optional<double>,
                     std::optional<double>, std::optional<double>, std::optional<double>,

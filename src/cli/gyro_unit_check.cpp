@@ -19,21 +19,21 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "maghead/axes.hpp"
-
 #include "maghead/conventions.hpp"
 
 namespace maghead::cli {
 
 namespace {
 
-// The hypotheses: the 24 rotations among the signed permutations, the identity first (axes.hpp). A and -A fit alike
-// (m0 and b change sign with them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's
-// sign tells them apart.
-const std::array<Mat3, GyroUnitCheck::kAxesHypotheses>& hypotheses() noexcept { return axis_rotations(); }
+// The hypotheses are axis_rotations() (axes.hpp), the identity first. A and -A fit alike (m0 and b change sign with
+// them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's sign tells them apart.
+static_assert(GyroUnitCheck::kAxesHypotheses == std::tuple_size_v<std::remove_cvref_t<decltype(axis_rotations())>>);
 
 // The rotation of the rotation vector v (rad) as a quaternion.
 Quat exp_quat(const Vec3& v) noexcept {
@@ -145,9 +145,9 @@ void GyroUnitCheck::vote_unit() noexcept {
 
 // The magnetometer's axes over one stretch (the declared unit's rotation): each hypothesis's residual from the
 // stretch's sums. The given axes win the stretch below kRatio of every other hypothesis, lose it when another is
-// below kRatio of theirs; 4:1 over kVotes decides, as for the unit. A losing stretch counts for each hypothesis
-// that fits it (within kAxesTie of the best) and records the dip it gives: the field at the stretch's start (m0 of
-// its fit) against the down direction there (the mean of R f, gravity in the start frame, when near 1 g).
+// below kRatio of theirs; 4:1 over kVotes decides, as for the unit. A losing stretch adds each other hypothesis's
+// residual to its sum and records the dip it gives: the field at the stretch's start (m0 of its fit) against the
+// down direction there (the mean of R f, gravity in the start frame, when near 1 g).
 void GyroUnitCheck::end_stretch_axes() noexcept {
   const Fit& given = mag_[0];
   const std::array<Mat3, 3> T = axes_T_;
@@ -160,7 +160,7 @@ void GyroUnitCheck::end_stretch_axes() noexcept {
   std::array<double, kAxesHypotheses> r{};
   std::array<Vec3, kAxesHypotheses> m0;
   for (std::size_t h = 0; h < std::size_t(kAxesHypotheses); ++h) {
-    const Mat3& A = hypotheses()[h];
+    const Mat3& A = axis_rotations()[h];
     Fit f = given;
     f.sum_v = A * given.sum_v;
     f.sum_Rv = Vec3::Zero();
@@ -183,11 +183,12 @@ void GyroUnitCheck::end_stretch_axes() noexcept {
     for (std::size_t h = 1; h < r.size(); ++h) axes_sum_[h] += r[h];
     const double n = double(n_);
     const Vec3 down = -acc_[0].sum_Rv / n;
-    if (std::abs(norm_sum_ / n - g_) < kNearG * g_ && down.norm() > 0.0)
+    if (std::abs(norm_sum_ / n - g_) < kNearG * g_ && down.norm() > 0.0) {
+      ++axes_dips_;
       for (std::size_t h = 1; h < r.size(); ++h)
         if (m0[h].norm() > 0.0)
           axes_dip_sum_[h] += std::asin(std::clamp(m0[h].dot(down) / (m0[h].norm() * down.norm()), -1.0, 1.0));
-    axes_dips_ += std::abs(norm_sum_ / n - g_) < kNearG * g_ && down.norm() > 0.0;
+    }
   } else {
     return;
   }
@@ -200,7 +201,7 @@ void GyroUnitCheck::decide_axes(bool final) noexcept {
   if (axes_verdict_ != AxesVerdict::pending) return;
   if (axes_votes_ >= kVotes && axes_votes_ >= 4 * axes_against_) axes_verdict_ = AxesVerdict::consistent;
   if (axes_against_ >= kVotes && axes_against_ >= 4 * axes_votes_ &&
-      (final || axes_sum_[axes_top()] < kRatio * axes_runner()))
+      (final || axes_sum_[axes_top()] < kRatio * axes_sum_[axes_runner_up()]))
     axes_verdict_ = AxesVerdict::wrong_axes;
   if (final && axes_verdict_ == AxesVerdict::pending) axes_verdict_ = AxesVerdict::undecided;
 }
@@ -218,19 +219,17 @@ std::size_t GyroUnitCheck::axes_top() const noexcept {
   return top;
 }
 
-double GyroUnitCheck::axes_runner() const noexcept {
+std::size_t GyroUnitCheck::axes_runner_up() const noexcept {
   const std::size_t top = axes_top();
-  double runner = std::numeric_limits<double>::infinity();
+  std::size_t runner = top == 1 ? 2 : 1;
   for (std::size_t h = 1; h < axes_sum_.size(); ++h)
-    if (h != top) runner = std::min(runner, axes_sum_[h]);
+    if (h != top && axes_sum_[h] < axes_sum_[runner]) runner = h;
   return runner;
 }
 
-Mat3 GyroUnitCheck::axes_fit() const noexcept { return hypotheses()[axes_top()]; }
-
 std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
   const std::size_t top = axes_top();
-  Mat3 C = hypotheses()[top] * C_s_m_given;
+  Mat3 C = axis_rotations()[top] * C_s_m_given;
   double dip = axes_dips_ > 0 ? axes_dip_sum_[top] / double(axes_dips_) : 0.0;
   double sign = 1.0;
   if (dip < 0.0) {  // the mirrored mapping gives the field's dip the sign north of the magnetic equator
@@ -246,16 +245,13 @@ std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
                 "equator (south of it: --mag-axes {}, the same axes mirrored)",
                 rad_to_deg(dip), mirrored)
           : fmt::format("; should the heading then read 180 deg off: --mag-axes {}, the same axes mirrored", mirrored);
-  const double ratio = axes_runner() / std::max(axes_sum_[top], std::numeric_limits<double>::min());
+  const std::size_t runner = axes_runner_up();
+  const double ratio = axes_sum_[runner] / std::max(axes_sum_[top], std::numeric_limits<double>::min());
   std::string tie;
-  if (!(ratio * kRatio > 1.0)) {  // decided at the end of the check: name the runner-up
-    std::size_t runner = top == 1 ? 2 : 1;
-    for (std::size_t h = 1; h < axes_sum_.size(); ++h)
-      if (h != top && axes_sum_[h] < axes_sum_[runner]) runner = h;
+  if (!(ratio * kRatio > 1.0))  // decided at the end of the check: name the runner-up
     tie = fmt::format(
         "; the motion leaves {} close ({:.2g} times the residual of {}): turning about another axis tells them apart",
-        axis_mapping_spec(sign * hypotheses()[runner] * C_s_m_given), ratio, spec);
-  }
+        axis_mapping_spec(sign * axis_rotations()[runner] * C_s_m_given), ratio, spec);
   return fmt::format(
       "the magnetometer does not turn with the gyro: in {} of {} one-second stretches that tell, the way the field "
       "turned in sensor axes is not explained with the magnetometer's axes taken as {}; over them the axes taken as "

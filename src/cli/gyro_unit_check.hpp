@@ -42,8 +42,8 @@ class GyroUnitCheck {
 
   /// One good sample: gyro converted with the declared unit (rad/s), specific force (m/s^2), dt since the
   /// previous sample (s; <= 0 or non-finite for the first). Returns the verdict after it (pending until decided).
-  /// mag: the magnetometer triple (any unit), null when the row has none.
-  /// mag: in sensor axes (after --mag-axes). Returns the unit's verdict; the check goes on while either is pending.
+  /// mag: the magnetometer triple (any unit, in sensor axes: after --mag-axes), null when the row has none. The
+  /// check goes on while either question is pending.
   Verdict add(const Vec3& gyr_rad_s, const Vec3& acc_m_s2, const Vec3* mag, double dt_s) noexcept;
   Verdict verdict() const noexcept { return verdict_; }
   /// The magnetometer's axes: pending, consistent, undecided, or wrong_axes (a hypothesis other than the given axes
@@ -52,13 +52,12 @@ class GyroUnitCheck {
   AxesVerdict axes_verdict() const noexcept { return axes_verdict_; }
   /// Either question still open.
   bool pending() const noexcept { return verdict_ == Verdict::pending || axes_verdict_ == AxesVerdict::pending; }
-  /// For a wrong_axes verdict: the mapping that fits, applied to the sensor-axes readings (v = A m_s), and the
-  /// evidence with the option that fixes it; given: the --mag-axes in effect (C_s_m), composed into the suggestion.
-  Mat3 axes_fit() const noexcept;
   /// The input ended: the verdicts as far as the samples tell (a wrong_axes verdict as at the window's end).
   AxesVerdict finish() noexcept;
   /// No magnetometer in the input: the axes question is undecided from the start.
   void without_magnetometer() noexcept { axes_verdict_ = AxesVerdict::undecided; }
+  /// For a wrong_axes verdict: the evidence and the --mag-axes that fixes it (the hypothesis that fits, applied to
+  /// the sensor-axes readings, composed with C_s_m_given, the --mag-axes in effect).
   std::string explain_axes(const Mat3& C_s_m_given) const;
   /// The stretches that voted each way so far.
   std::size_t votes_declared() const noexcept { return votes_[0]; }
@@ -117,8 +116,8 @@ class GyroUnitCheck {
   std::array<double, kAxesHypotheses> axes_sum_{};      // each hypothesis's residuals summed over the lost ones
   std::array<double, kAxesHypotheses> axes_dip_sum_{};  // and the dips it gave there, rad (where near 1 g)
   std::size_t axes_dips_ = 0;
-  std::size_t axes_top() const noexcept;  // the other hypothesis with the smallest sum
-  double axes_runner() const noexcept;    // the smallest sum of the rest
+  std::size_t axes_top() const noexcept;        // the other hypothesis with the smallest sum
+  std::size_t axes_runner_up() const noexcept;  // the one with the next smallest
 };
 
 }  // namespace maghead::cli

@@ -61,17 +61,25 @@ def test_sphere_and_field_ned(recording):
     assert cal.field_magnitude == pytest.approx(np.linalg.norm([20.0, 1.0, 45.0]), rel=1e-12)
 
 
-def test_attitude_aided_recovers_the_full_W():
+ATTITUDE_AIDED_W = np.array([[1.02, 0.05, 0.0], [-0.03, 0.98, 0.02], [0.01, -0.02, 1.01]])  # not symmetric
+
+
+def attitude_aided_recording(C_s_m=np.eye(3)):
+    """Random attitudes (deg), the field m_n and raw readings b + W C_s_m^T C_b_n m_n of a magnetometer whose axes
+    are C_s_m from the attitudes' (the identity: the same axes)."""
     rng = np.random.default_rng(9)
     n = 2000
     roll, pitch, yaw = (np.radians(rng.uniform(-60, 60, n)), np.radians(rng.uniform(-60, 60, n)),
                         np.radians(rng.uniform(0, 360, n)))
     m_n = field_ned(F_uT, 3.0, 60.0)
-    W = np.array([[1.02, 0.05, 0.0], [-0.03, 0.98, 0.02], [0.01, -0.02, 1.01]])  # not symmetric
-    raw = (dcm_body_from_nav(roll, pitch, yaw) @ m_n) @ W.T + B_TRUE
-    att = np.degrees(np.column_stack([roll, pitch, yaw]))
+    raw = ((dcm_body_from_nav(roll, pitch, yaw) @ m_n) @ C_s_m) @ ATTITUDE_AIDED_W.T + B_TRUE
+    return raw, np.degrees(np.column_stack([roll, pitch, yaw])), m_n
+
+
+def test_attitude_aided_recovers_the_full_W():
+    raw, att, m_n = attitude_aided_recording()
     cal = maghead.calibrate(raw, model="attitude-aided", attitude_deg=att, field_ned=m_n)
-    assert cal.soft_iron == pytest.approx(W, abs=1e-9)
+    assert cal.soft_iron == pytest.approx(ATTITUDE_AIDED_W, abs=1e-9)
     assert cal.hard_iron == pytest.approx(B_TRUE, abs=1e-8)
 
 
@@ -79,17 +87,9 @@ def test_attitude_aided_in_the_axes_of_a_magnetometer_chip():
     # The MPU-9250's magnetometer (sensor x, y, z = its y, x, -z): its readings are chip = C_s_m^T m_s, the
     # attitudes are the sensor's. With mag_axes the fit is made in the chip's axes: b and W of the chip's own model
     # chip_raw = b_m + W_m C_s_m^T C_b_n m_n, recovered as in the sensor-axes test above.
-    rng = np.random.default_rng(9)
-    n = 2000
-    roll, pitch, yaw = (np.radians(rng.uniform(-60, 60, n)), np.radians(rng.uniform(-60, 60, n)),
-                        np.radians(rng.uniform(0, 360, n)))
-    m_n = field_ned(F_uT, 3.0, 60.0)
-    C_s_m = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-    W = np.array([[1.02, 0.05, 0.0], [-0.03, 0.98, 0.02], [0.01, -0.02, 1.01]])
-    raw = ((dcm_body_from_nav(roll, pitch, yaw) @ m_n) @ C_s_m) @ W.T + B_TRUE
-    att = np.degrees(np.column_stack([roll, pitch, yaw]))
+    raw, att, m_n = attitude_aided_recording(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]))
     cal = maghead.calibrate(raw, model="attitude-aided", attitude_deg=att, field_ned=m_n, mag_axes="y,x,-z")
-    assert cal.soft_iron == pytest.approx(W, abs=1e-9)
+    assert cal.soft_iron == pytest.approx(ATTITUDE_AIDED_W, abs=1e-9)
     assert cal.hard_iron == pytest.approx(B_TRUE, abs=1e-8)
     with pytest.raises(maghead.InputError, match="magnetometer axes"):
         maghead.calibrate(raw, model="attitude-aided", attitude_deg=att, field_ned=m_n, mag_axes="x,z")
