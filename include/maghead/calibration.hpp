@@ -254,6 +254,18 @@ ModelChoice choose_calibration_model(const CalibrationInput& in);
 std::optional<ConsistencyCheck> consistency_check(std::span<const Vec3> m_m_b, std::span<const Vec3> down_b,
                                                   const MagCalibration& cal);
 
+/// The magnetometer axes a consistency check's axes_fit names, as a --mag-axes / mag_axes spec: axes_fit composed
+/// with the mapping the calibration was made with (C_s_m' = C_s_m A: the fit is in the magnetometer's frame as
+/// given), the variant whose mean dip is positive (north of the magnetic equator) in `spec`, its mirror image (for a
+/// site south of it) in `mirror_spec`. nullopt when the check found no better mapping.
+struct MagAxesSuggestion {
+  std::string spec;
+  std::string mirror_spec;
+  double dip_deg = 0.0;         ///< mean calibrated dip with `spec` (>= 0)
+  double dip_spread_deg = 0.0;  ///< with `spec` (the mirror's is the same)
+};
+std::optional<MagAxesSuggestion> suggested_mag_axes(const ConsistencyCheck& check, const Mat3& C_s_m);
+
 /// The whole calibration of a recording: the model (options.model, or chosen from the input when choose_model),
 /// the fit, and with down directions the consistency check; a fit that makes the spreads worse is poor.
 CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions& options, bool choose_model);

@@ -24,6 +24,9 @@ namespace maghead {
 struct CalibrationFile {
   MagCalibration calibration;
   std::optional<double> field_magnitude;  ///< norm of the calibrated field, data unit
+  /// The magnetometer axes `calibrate` found the dip steadiest with (its hint, key mag_axes_fit), as a canonical
+  /// --mag-axes spec; nullopt when the file has none. Informative: the caller's mapping is used as given.
+  std::optional<std::string> mag_axes_fit;
 };
 
 /// Reads a calibration file with its field magnitude. Throws InputError naming the file and key.

@@ -192,6 +192,17 @@ std::optional<ConsistencyCheck> consistency_check(std::span<const Vec3> m_m_b, s
   return k;
 }
 
+std::optional<MagAxesSuggestion> suggested_mag_axes(const ConsistencyCheck& check, const Mat3& C_s_m) {
+  if (!check.axes_fit) return std::nullopt;
+  Mat3 C = C_s_m * *check.axes_fit;
+  double dip = check.axes_fit_mean_dip_deg;
+  if (dip < 0.0) {  // the reflection -C fits as well and turns the dip's sign
+    C = -C;
+    dip = -dip;
+  }
+  return MagAxesSuggestion{axis_mapping_spec(C), axis_mapping_spec(-C), dip, check.axes_fit_dip_spread_deg};
+}
+
 CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions& options, bool choose_model) {
   CalibrationOptions o = options;
   std::string choice;

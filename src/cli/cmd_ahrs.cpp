@@ -21,6 +21,7 @@
 #include "ahrs_input.hpp"
 #include "commands.hpp"
 #include "csv_writer.hpp"
+#include "hints.hpp"
 #include "io.hpp"
 #include "log_input.hpp"
 #include "maghead/ahrs.hpp"
@@ -166,6 +167,7 @@ AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCal
   s.mag_axes = parse_mag_axes(o_.mag_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
+    if (const auto h = calibration_axes_hint(o_.calibration, file, s.mag_axes)) write_hints(ctx_.err, {*h});
     s.calibration = file.calibration;
     calibration = file.calibration;
     calibration_F = file.field_magnitude;

@@ -248,13 +248,7 @@ void unit_hint(std::ostream& err, const Reference& ref, const std::vector<Vec3>&
 // dip is positive (north of the magnetic equator) first. Returns that spec for the JSON.
 std::string mag_axes_hint(std::ostream& err, const CalibrateOptions& o, const CalibrationResult& r) {
   const ConsistencyCheck& k = *r.consistency;
-  Mat3 C = parse_mag_axes(o.mag_axes).C_s_m * *k.axes_fit;
-  double dip = k.axes_fit_mean_dip_deg;
-  if (dip < 0.0) {
-    C = -C;
-    dip = -dip;
-  }
-  std::string spec = axis_mapping_spec(C);
+  const MagAxesSuggestion s = *suggested_mag_axes(k, parse_mag_axes(o.mag_axes).C_s_m);
   const bool magnitude_only = r.model == CalibrationModel::sphere || r.model == CalibrationModel::diagonal ||
                               r.model == CalibrationModel::ellipsoid;
   err << fmt::format(
@@ -262,12 +256,12 @@ std::string mag_axes_hint(std::ostream& err, const CalibrateOptions& o, const Ca
       "orientations, {:.1f} deg with the magnetometer's axes taken as {} (sensor x, y, z = those magnetometer "
       "axes; mean dip {:.1f} deg, north of the magnetic equator; south of it {}): is the magnetometer a chip with "
       "axes of its own? give --mag-axes {} to {}heading and ahrs{}\n",
-      k.dip_spread_after_deg, k.axes_fit_dip_spread_deg, spec, dip, axis_mapping_spec(-C), spec,
+      k.dip_spread_after_deg, s.dip_spread_deg, s.spec, s.dip_deg, s.mirror_spec, s.spec,
       magnitude_only ? "" : "calibrate, ",
       magnitude_only ? " (this fit holds as it is: a fit of the field's magnitude is the same in any axes, and the "
                        "calibration is in the magnetometer's own)"
                      : " (this fit used the accelerometer or the attitudes)");
-  return spec;
+  return s.spec;
 }
 
 int run_calibrate(Context& ctx, const CalibrateOptions& o) {

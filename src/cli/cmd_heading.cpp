@@ -155,13 +155,14 @@ class HeadingRun {
 
 PipelineSettings HeadingRun::make_settings(std::optional<double>& calibration_F) const {
   PipelineSettings s;
+  s.axes = parse_sensor_axes(o_.sensor_axes);
+  s.mag_axes = parse_mag_axes(o_.mag_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
+    if (const auto h = calibration_axes_hint(o_.calibration, file, s.mag_axes)) write_hints(ctx_.err, {*h});
     s.calibration = file.calibration;
     calibration_F = file.field_magnitude;
   }
-  s.axes = parse_sensor_axes(o_.sensor_axes);
-  s.mag_axes = parse_mag_axes(o_.mag_axes);
   s.thresholds = o_.thresholds;
   s.thresholds.dip_tol_rad = deg_to_rad(o_.dip_tol_deg);
   if (o_.gravity_opt->count()) s.reference.gravity = o_.gravity;

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "maghead/axes.hpp"
+#include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 
 namespace maghead::cli {
@@ -117,6 +119,18 @@ std::vector<std::string> PlausibilityEvidence::hints(const HintContext& c) const
         "{} (from the roll_deg column): attitudes of a z-up frame need converting to forward-right-down", upside));
   }
   return out;
+}
+
+std::optional<std::string> calibration_axes_hint(const std::string& path, const CalibrationFile& file,
+                                                 const MagAxes& given) {
+  if (!file.mag_axes_fit) return std::nullopt;
+  const Mat3 fit = parse_mag_axes(*file.mag_axes_fit).C_s_m;
+  if (given.C_s_m == fit || given.C_s_m == -fit) return std::nullopt;
+  return fmt::format(
+      "{}: calibrate found the dip steadiest with the magnetometer's axes taken as {} (mag_axes_fit; "
+      "south of the magnetic equator {}), and this run's --mag-axes is {}: is the magnetometer a chip with axes of "
+      "its own? give --mag-axes {}",
+      path, *file.mag_axes_fit, axis_mapping_spec(-fit), given.spec, *file.mag_axes_fit);
 }
 
 void write_hints(std::ostream& err, const std::vector<std::string>& hints) {

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "maghead/axes.hpp"
+#include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/pipeline.hpp"
 
@@ -65,6 +67,12 @@ class PlausibilityEvidence {
 /// The --sensor-axes value for the same sensor mounted upside down about its x axis (y and z reversed): "x,y,z"
 /// gives "x,-y,-z", "y,x,-z" gives "y,-x,z". Tokens it does not understand are returned unchanged.
 std::string flipped_about_x(const std::string& axes);
+
+/// The calibration file records the magnetometer axes `calibrate` found the dip steadiest with (mag_axes_fit) and
+/// the run's --mag-axes is neither that mapping nor its mirror image: the hint line (naming the file), else
+/// nullopt.
+std::optional<std::string> calibration_axes_hint(const std::string& path, const CalibrationFile& file,
+                                                 const MagAxes& given);
 
 /// Writes each hint as "maghead: hint: TEXT" on `err`.
 void write_hints(std::ostream& err, const std::vector<std::string>& hints);

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include "maghead/axes.hpp"
 #include "maghead/error.hpp"
 #include "maghead/json_input.hpp"
 
@@ -78,6 +79,13 @@ CalibrationFile calibration_file_from_json(const nlohmann::json& j, const std::s
     const double F = o.number("field_magnitude");
     if (!(F > 0.0)) o.fail("field_magnitude", "must be positive");
     file.field_magnitude = F;
+  }
+  if (o.has("mag_axes_fit")) {
+    try {
+      file.mag_axes_fit = parse_mag_axes(o.string("mag_axes_fit")).spec;
+    } catch (const InputError& e) {
+      o.fail("mag_axes_fit", e.what());
+    }
   }
   // Informative keys: checked for type so a corrupted file is noticed, values not used.
   for (const char* k : {"residual_rms", "fit_error_percent", "coverage", "condition_number", "samples_used",

@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
+#include <string>
 
 #include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/calibration_json.hpp"
+#include "maghead/error.hpp"
 #include "maghead/field.hpp"
 #include "maghead/scenario.hpp"
 #include "simulate.hpp"
@@ -345,6 +348,37 @@ TEST(CalibrationJson, IsALoadableCalibrationFile) {
   const MagCalibration back = calibration_from_json(j, "test");
   EXPECT_LT((back.W - r.calibration.W).norm(), 1e-15);
   EXPECT_LT((back.hard_iron_s - r.calibration.hard_iron_s).norm(), 1e-15);
+}
+
+// Every key calibration_result_json can write, and the ones maghead calibrate adds (repeated_rows_removed,
+// mag_axes_fit), are read back by the calibration file's reader: a file `calibrate` writes is one `heading` reads.
+TEST(CalibrationJson, EveryKeyWrittenIsRead) {
+  const auto rec = simulate_uniform(1000, example_field_n(), kHardIron, symmetric_M(), 0.1, 8);
+  CalibrationResult r = calibrate_magnetometer(rec.m_m_b, CalibrationOptions{});
+  expect_ok(r);
+  r.status = CalibrationStatus::poor;  // adds `reason`
+  r.message = "a reason";
+  r.model_choice = "a choice";
+  ConsistencyCheck k;
+  k.axes_fit = Mat3::Identity();
+  r.consistency = k;
+  r.deviation_before = r.deviation_after = DeviationCurve{};
+  r.horizontal_field_given = false;  // a note more
+  nlohmann::json j = calibration_result_json(r);
+  for (const char* key : {"reason", "model_selection", "consistency", "deviation", "notes"})
+    ASSERT_TRUE(j.contains(key)) << key;
+  j["repeated_rows_removed"] = 3;
+  j["mag_axes_fit"] = "y,x,-z";
+  const CalibrationFile f = calibration_file_from_json(j, "test");
+  EXPECT_EQ(f.mag_axes_fit, std::optional<std::string>("y,x,-z"));
+  j["mag_axes_fit"] = "x,x,z";
+  try {
+    (void)calibration_file_from_json(j, "cal.json");
+    ADD_FAILURE() << "a malformed mag_axes_fit was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cal.json: key 'mag_axes_fit': magnetometer axes 'x,x,z'"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(CalibrationNames, RoundTrip) {

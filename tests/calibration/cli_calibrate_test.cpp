@@ -440,6 +440,42 @@ TEST(CliCalibrate, AMagnetometerChipsAxesAreNamedByTheDipsSteadiness) {
   for (int k = 0; k < 3; ++k) EXPECT_EQ(jm["hard_iron"][std::size_t(k)], j["hard_iron"][std::size_t(k)]) << k;
 }
 
+// The calibration file carries the hint (mag_axes_fit): heading and ahrs read it (an unknown key was refused
+// before) and repeat the hint while --mag-axes is neither that mapping nor its mirror image.
+TEST(CliCalibrate, TheFileOfAChipsCalibrationNamesItsAxesToHeadingAndAhrs) {
+  const Recording rec = uniform_recording();
+  const Mat3 C_m_s = parse_mag_axes("y,x,-z").C_s_m.transpose();
+  std::string csv = "mx,my,mz,ax,ay,az\n";
+  for (std::size_t i = 0; i < rec.m_m_b.size(); ++i) {
+    const Vec3 m = C_m_s * rec.m_m_b[i], f = -(rec.C_b_n[i] * Vec3(0.0, 0.0, 1.0));
+    csv += fmt::format("{},{},{},{},{},{}\n", m.x(), m.y(), m.z(), f.x(), f.y(), f.z());
+  }
+  TempFile in(csv, "chip.csv");
+  const std::string cal = in.dir() + "/cal.json";
+  const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "ellipsoid", "--output", cal});
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(read_calibration_file(cal).mag_axes_fit, std::optional<std::string>("y,x,-z"));
+  const std::string hint = "calibrate found the dip steadiest with the magnetometer's axes taken as y,x,-z";
+  const auto h = run_cli({"heading", "--input", in.path(), "--calibration", cal});
+  ASSERT_EQ(h.code, 0) << h.err;
+  EXPECT_NE(h.err.find(hint), std::string::npos) << h.err;
+  EXPECT_NE(h.err.find("give --mag-axes y,x,-z"), std::string::npos) << h.err;
+  for (const char* axes : {"y,x,-z", "-y,-x,z"}) {  // the mapping, and its mirror (the dip's sign)
+    const auto m = run_cli({"heading", "--input", in.path(), "--calibration", cal, "--mag-axes", axes});
+    ASSERT_EQ(m.code, 0) << m.err;
+    EXPECT_EQ(m.err.find(hint), std::string::npos) << axes << ": " << m.err;
+  }
+  // ahrs reads the same file (its rate and gyro columns given: the hint comes before any row is read).
+  std::string ahrs_csv = "gx,gy,gz,ax,ay,az,mx,my,mz\n";
+  const Vec3 f0 = -(rec.C_b_n[0] * Vec3(0.0, 0.0, 1.0)), m0 = C_m_s * rec.m_m_b[0];
+  for (int i = 0; i < 200; ++i)
+    ahrs_csv += fmt::format("0,0,0,{},{},{},{},{},{}\n", f0.x(), f0.y(), f0.z(), m0.x(), m0.y(), m0.z());
+  TempFile still(ahrs_csv, "still.csv");
+  const auto a = run_cli({"ahrs", "--input", still.path(), "--rate-hz", "100", "--calibration", cal});
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_NE(a.err.find(hint), std::string::npos) << a.err;
+}
+
 TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {
   TempFile in("mx,my,mz\n1,2,3\n", "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "horizontal"});
