@@ -12,4 +12,7 @@ namespace maghead {
 /// informative keys (method, status, quality figures, notes; reason and suggested_model when refused).
 nlohmann::json calibration_result_json(const CalibrationResult& r);
 
+/// A consistency check as the calibration file's `consistency` object.
+nlohmann::json consistency_json(const ConsistencyCheck& k);
+
 }  // namespace maghead

@@ -14,13 +14,14 @@ from __future__ import annotations
 import datetime as _dt
 import json as _json
 import os as _os
+import warnings as _warnings
 
 import numpy as _np
 
 from . import _maghead as _core
 
 __all__ = [
-    "__version__", "InputError", "CalibrationRefused", "HeadingUndefined", "FLAGS", "flag_names",
+    "__version__", "InputError", "CalibrationRefused", "CalibrationPoor", "MagAxesWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
     "ahrs_flag_names",
@@ -55,6 +56,21 @@ class CalibrationRefused(Exception):
         self.reason_code = reason_code
         self.suggested_model = suggested_model
         self.result = result
+
+
+class CalibrationPoor(CalibrationRefused):
+    """The fit makes the dip or the field norm less consistent between orientations, or the hard iron is barely
+    determined (the CLI's status "poor", exit 3 without --accept-poor). ``calibration`` is the Calibration
+    (``status`` "poor"); ``maghead.calibrate(..., accept_poor=True)`` returns it instead of raising."""
+
+    def __init__(self, reason: str, calibration):
+        super().__init__(reason, "poor", None, calibration.to_dict())
+        self.args = ("calibration poor: " + reason + "; accept_poor=True to use it anyway",)
+        self.calibration = calibration
+
+
+class MagAxesWarning(UserWarning):
+    """The dip is steadier with another mapping of the magnetometer's axes: the message names the ``mag_axes``."""
 
 
 class HeadingUndefined(ArithmeticError):
@@ -295,7 +311,8 @@ def field(lat_deg, lon_deg, height_km=0.0, date=None, model="wmm2025", extrapola
 
 _CAL_FIGURES = ("residual_rms", "raw_residual_rms", "fit_error_percent", "coverage", "condition_number",
                 "heading_error_deg", "samples_used", "outliers", "repeated_rows_removed",
-                "heading_error_residual_deg", "heading_error_parameters_deg", "model_selection", "reason")
+                "heading_error_residual_deg", "heading_error_parameters_deg", "model_selection", "reason",
+                "mag_axes_fit")
 
 
 class Calibration:
@@ -380,7 +397,8 @@ class Calibration:
 
     @property
     def model(self):
-        """The fitted model ("sphere", "diagonal", "ellipsoid", "attitude-aided"), or None."""
+        """The fitted model ("sphere", "diagonal", "ellipsoid", "attitude-aided", "horizontal"), or None;
+        ``model_selection`` says why it was chosen."""
         return self._info.get("method")
 
     @property
@@ -401,6 +419,15 @@ class Calibration:
         """1-sigma of each element of soft_iron (3, 3), or None when unknown."""
         v = self._info.get("soft_iron_sigma")
         return None if v is None else _np.asarray(v, dtype=_np.float64)
+
+    @property
+    def consistency(self):
+        """With the down direction of each sample (acc or attitudes): the dip and field-norm spread over heading
+        sectors before and after the correction (dict: dip_spread_before_deg, dip_spread_after_deg,
+        norm_spread_before_percent, norm_spread_after_percent, dip_worse, norm_worse, samples, sectors, and
+        axes_fit when another mapping of the magnetometer's axes steadies the dip), or None."""
+        v = self._info.get("consistency")
+        return None if v is None else _json.loads(_json.dumps(v))
 
     @property
     def notes(self) -> list:
@@ -425,26 +452,37 @@ def _drop_repeated(m: _np.ndarray):
     return keep
 
 
-def calibrate(mag, *, model="ellipsoid", field_magnitude=None, field_ned=None, attitude_deg=None, lat_deg=None,
+def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None, attitude_deg=None, lat_deg=None,
               lon_deg=None, height_km=0.0, date=None, robust="cauchy", geomag_model="wmm2025",
-              drop_repeated=True, mag_axes="x,y,z", **unknown) -> Calibration:
+              drop_repeated=True, mag_axes="x,y,z", accept_poor=False, **unknown) -> Calibration:
     """Hard and soft iron from a recording ``mag`` (N, 3), any one unit (as ``maghead calibrate``).
 
-    model: "sphere", "diagonal", "ellipsoid" (default) or "attitude-aided" (needs attitude_deg (N, 3) roll, pitch,
-    yaw in deg and field_ned or a position). Reference field: field_magnitude (data unit), field_ned (N, E, D, data
-    unit) or lat_deg/lon_deg/date (the geomagnetic model, data assumed in uT); without one W has det 1 and F is
-    fitted. robust: "cauchy", "huber" or "none". drop_repeated: drop rows that repeat the previous sample (the CLI's
+    acc: the accelerometer's specific force (N, 3), sensor axes, any unit (optional, as the CLI's ax, ay, az
+    columns): the down direction of each sample, for the level-swing (horizontal) model and the consistency check
+    (the dip and norm spread before and after, ``Calibration.consistency``). model: None (default: chosen from the
+    input as the CLI does, and ``model_selection`` says why: attitudes and a nav-frame field -> "attitude-aided", a
+    level swing -> "horizontal", else "ellipsoid"), "sphere", "diagonal", "ellipsoid", "attitude-aided" (needs
+    attitude_deg (N, 3) roll, pitch, yaw in deg and field_ned or a position) or "horizontal" (needs acc or
+    attitude_deg). Reference field: field_magnitude (data unit), field_ned (N, E, D, data unit) or
+    lat_deg/lon_deg/date (the geomagnetic model, data assumed in uT); without one W has det 1 and F is fitted.
+    robust: "cauchy", "huber" or "none". drop_repeated: drop rows that repeat the previous sample (the CLI's
     default). mag_axes: for a magnetometer on its own chip, the magnetometer axis along the sensor's x, y, z (the
-    attitudes' frame; MPU-9250: "y,x,-z"): the attitudes are turned into the magnetometer's axes and the result is
-    in them, as the data are. Raises CalibrationRefused when the data cannot determine the model (with the simpler model they
-    support), InputError for bad arguments.
+    accelerometer's and the attitudes' frame; MPU-9250: "y,x,-z"): acc and the attitudes are turned into the
+    magnetometer's axes and the result is in them, as the data are. With acc or attitudes, a dip that another
+    mapping of the magnetometer's axes keeps four times steadier gives a warning naming it (``mag_axes_fit``).
+
+    Raises CalibrationRefused when the data cannot determine the model (with the simpler model they support),
+    CalibrationPoor (a CalibrationRefused) when the fit makes the dip or norm less consistent or the hard iron is
+    barely determined, unless accept_poor (the Calibration is then returned, ``status`` "poor"; the CLI's
+    --accept-poor), InputError for bad arguments.
     """
     if unknown:
-        _check_kwargs("calibrate", unknown, ("model", "field_magnitude", "field_ned", "attitude_deg", "lat_deg",
+        _check_kwargs("calibrate", unknown, ("acc", "model", "field_magnitude", "field_ned", "attitude_deg", "lat_deg",
                                              "lon_deg", "height_km", "date", "robust", "geomag_model",
-                                             "drop_repeated", "mag_axes"))
+                                             "drop_repeated", "mag_axes", "accept_poor"))
     m = _array("mag", mag, 2, 3)
     att = None if attitude_deg is None else _array("attitude_deg", attitude_deg, 2, 3)
+    f = None if acc is None else _array("acc", acc, 2, 3)
     point = lat_deg is not None or lon_deg is not None or date is not None
     if (field_magnitude is not None) + (field_ned is not None) + point > 1:
         raise InputError("give only one of field_magnitude, field_ned and lat_deg/lon_deg/date")
@@ -468,24 +506,40 @@ def calibrate(mag, *, model="ellipsoid", field_magnitude=None, field_ned=None, a
         F = float(p["F_nT"]) / 1000.0
     if ned is not None:
         H = float(_np.hypot(ned[0], ned[1]))
-    if att is not None and len(att) != len(m):
-        raise InputError(f"attitude_deg: {len(att)} rows, mag has {len(m)}")
+    for name, x in (("attitude_deg", att), ("acc", f)):
+        if x is not None and len(x) != len(m):
+            raise InputError(f"{name}: {len(x)} rows, mag has {len(m)}")
     repeated = 0
     if drop_repeated:
         keep = _drop_repeated(m)
         repeated = int(len(m) - keep.sum())
         if repeated:
             m = _np.ascontiguousarray(m[keep])
-            if att is not None:
-                att = _np.ascontiguousarray(att[keep])
-    if not isinstance(model, str):
-        raise InputError(f"model: expected a model name, got {model!r}")
+            att = None if att is None else _np.ascontiguousarray(att[keep])
+            f = None if f is None else _np.ascontiguousarray(f[keep])
+    if model is not None and not (isinstance(model, str) and model):
+        raise InputError(f"model: expected a model name or None, got {model!r}")
     _check_axes("x,y,z", mag_axes)
-    result, status, reason_code, suggested = _core.calibrate(m, model, F, H, att, ned, str(robust), mag_axes)
+    result, status, reason_code, suggested, axes = _core.calibrate(m, model or "", F, H, att, f, ned, str(robust),
+                                                                   mag_axes)
     result["repeated_rows_removed"] = repeated
-    if status != "ok":
+    if axes is not None:
+        spec, mirror, dip, spread = axes
+        c = result.get("consistency", {})
+        magnitude_only = result.get("method") in ("sphere", "diagonal", "ellipsoid")
+        _warnings.warn(
+            f"the calibrated field's angle to gravity (the dip) spreads over {c.get('dip_spread_after_deg', 0):.1f} "
+            f"deg between orientations, {spread:.1f} deg with the magnetometer's axes taken as {spec} (mean dip "
+            f"{dip:.1f} deg, north of the magnetic equator; south of it {mirror}): is the magnetometer a chip with "
+            f"axes of its own? give mag_axes={spec!r} to " + ("" if magnitude_only else "calibrate, ") +
+            "heading and ahrs" + (" (this fit holds as it is: a fit of the field's magnitude is the same in any "
+                                  "axes)" if magnitude_only else ""), MagAxesWarning, stacklevel=2)
+    if status == "refused":
         raise CalibrationRefused(result.get("reason", reason_code), reason_code, suggested, result)
-    return Calibration.from_dict(result, "calibration")
+    cal = Calibration.from_dict(result, "calibration")
+    if status == "poor" and not accept_poor:
+        raise CalibrationPoor(result.get("reason", reason_code), cal)
+    return cal
 
 
 def _calibration_of(c):
@@ -525,6 +579,19 @@ def _check_axes(sensor_axes, mag_axes):
     for name, v, example in (("sensor_axes", sensor_axes, "x,-y,-z"), ("mag_axes", mag_axes, "y,x,-z")):
         if not isinstance(v, str):
             raise InputError(f"{name}: expected a string such as '{example}', got {v!r}")
+
+
+def _warn_calibration_axes(cal, mag_axes, stacklevel):
+    """MagAxesWarning when the calibration records the axes calibrate found the dip steadiest with (mag_axes_fit)
+    and mag_axes is neither that mapping nor its mirror (as the CLI's hint)."""
+    fit = None if cal is None else cal.mag_axes_fit
+    if not isinstance(fit, str):
+        return
+    A, B = _core.mag_axes_matrix(fit), _core.mag_axes_matrix(mag_axes)
+    if not (_np.array_equal(A, B) or _np.array_equal(A, -B)):
+        _warnings.warn(f"the calibration was found to fit the dip steadiest with the magnetometer's axes taken as "
+                       f"{fit} (mag_axes_fit), and mag_axes is {mag_axes!r}: is the magnetometer a chip with axes of "
+                       f"its own? give mag_axes={fit!r}", MagAxesWarning, stacklevel=stacklevel + 1)
 
 
 _EYE3 = _np.eye(3)
@@ -593,6 +660,7 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
         raise InputError(f"model: expected a model name or a file path, got {model!r}")
     out = HeadingResult()
     _check_axes(sensor_axes, mag_axes)
+    _warn_calibration_axes(cal, mag_axes, 2)
     args = (r, p, b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
             None if cal is None else cal.field_magnitude, lat, lon, hgt, yr, _os.fspath(model),
             bool(thresholds.get("extrapolate", False)) if thresholds else False, gravity) + opt
@@ -662,6 +730,7 @@ class HeadingPipeline:
                 raise InputError("date: HeadingPipeline takes one date")
             point = (float(lat[0]), float(lon[0]), float(hgt[0]), float(yr[0]))
         _check_axes(sensor_axes, mag_axes)
+        _warn_calibration_axes(cal, mag_axes, 2)
         self._p = _core.Pipeline(b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
                                  None if cal is None else cal.field_magnitude, point, _os.fspath(model),
                                  bool(thresholds.get("extrapolate", False)), gravity, o["norm_tol"],
@@ -777,6 +846,7 @@ class _AhrsConfig:
         if dip_deg is not None:
             self.dip_rad = _scalar("dip_deg", dip_deg) * _DEG
         _check_axes(sensor_axes, mag_axes)
+        _warn_calibration_axes(cal, mag_axes, 3)
         self.sensor_axes = sensor_axes
         self.mag_axes = mag_axes
         self.acc_scale = None  # m/s^2 (1) or g (9.80665), detected on the first sample as the CLI does

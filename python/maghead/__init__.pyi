@@ -27,6 +27,12 @@ class CalibrationRefused(Exception):
     result: dict
     def __init__(self, reason: str, reason_code: str, suggested_model: Optional[str], result: dict) -> None: ...
 
+class CalibrationPoor(CalibrationRefused):
+    calibration: "Calibration"
+    def __init__(self, reason: str, calibration: "Calibration") -> None: ...
+
+class MagAxesWarning(UserWarning): ...
+
 class HeadingUndefined(ArithmeticError): ...
 
 FLAGS: dict[str, int]
@@ -57,6 +63,8 @@ class Calibration:
     samples_used: Optional[int]
     outliers: Optional[int]
     repeated_rows_removed: Optional[int]
+    model_selection: Optional[str]
+    mag_axes_fit: Optional[str]
     def __init__(self, hard_iron: ArrayLike, soft_iron: Optional[ArrayLike] = ...,
                  field_magnitude: Optional[float] = ..., *, correction: Optional[ArrayLike] = ...,
                  info: Optional[dict] = ...) -> None: ...
@@ -72,14 +80,17 @@ class Calibration:
     @property
     def status(self) -> Optional[str]: ...
     @property
+    def consistency(self) -> Optional[dict[str, Any]]: ...
+    @property
     def notes(self) -> list[str]: ...
 
-def calibrate(mag: ArrayLike, *, model: Literal["sphere", "diagonal", "ellipsoid", "attitude-aided"] = ...,
+def calibrate(mag: ArrayLike, acc: Optional[ArrayLike] = ..., *,
+              model: Optional[Literal["sphere", "diagonal", "ellipsoid", "attitude-aided", "horizontal"]] = ...,
               field_magnitude: Optional[float] = ..., field_ned: Optional[ArrayLike] = ...,
               attitude_deg: Optional[ArrayLike] = ..., lat_deg: Optional[float] = ..., lon_deg: Optional[float] = ...,
               height_km: float = ..., date: Optional[DateLike] = ...,
               robust: Literal["cauchy", "huber", "none"] = ..., geomag_model: str = ...,
-              drop_repeated: bool = ..., mag_axes: str = ...) -> Calibration: ...
+              drop_repeated: bool = ..., mag_axes: str = ..., accept_poor: bool = ...) -> Calibration: ...
 
 class HeadingResult(dict[str, np.ndarray]):
     references: dict[str, Any]

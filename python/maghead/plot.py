@@ -144,24 +144,84 @@ def _sphere_cells(v):
     return cells
 
 
-def calibration(mag, cal=None, *, unit="uT", title=None, **calibrate_options) -> Figure:
+def _dip_and_heading_deg(m, f, C_s_m):
+    """Per sample: the angle of m (magnetometer axes) below the level plane that the specific force f (sensor axes)
+    defines, and the heading of the sensor's x axis from the field's horizontal direction (deg, [-180, 180))."""
+    ms = m @ C_s_m.T
+    d = -f / np.linalg.norm(f, axis=1, keepdims=True)
+    dip = np.degrees(np.arcsin(np.clip(np.sum(ms * d, axis=1) / np.linalg.norm(ms, axis=1), -1, 1)))
+    x = np.array([1.0, 0.0, 0.0]) - d[:, :1] * d                # the x axis projected on the level plane
+    y = np.cross(d, x)                                          # level, 90 deg clockwise of x seen from above
+    h = ms - np.sum(ms * d, axis=1, keepdims=True) * d
+    psi = np.degrees(np.arctan2(-np.sum(h * y, axis=1), np.sum(h * x, axis=1)))
+    return dip, psi
+
+
+def _dip_panel(ax, m, corrected, f, mag_axes, cal, step):
+    """Dip against heading, raw and corrected, over the quasi-static samples (|f| within 5 % of its median, as the
+    library's consistency check)."""
+    C_s_m = maghead._core.mag_axes_matrix(mag_axes)
+    fn = np.linalg.norm(f, axis=1)
+    ok = np.isfinite(fn) & (np.abs(fn - np.nanmedian(fn)) <= 0.05 * np.nanmedian(fn))
+    ok &= np.all(np.isfinite(m), axis=1)
+    dip_raw, _ = _dip_and_heading_deg(m[ok], f[ok], C_s_m)
+    k = None
+    if corrected is not None:
+        dip_cal, psi = _dip_and_heading_deg(corrected[ok], f[ok], C_s_m)
+        k = maghead._core.consistency(m, f, cal.hard_iron, cal.soft_iron, mag_axes)
+    else:
+        _, psi = _dip_and_heading_deg(m[ok], f[ok], C_s_m)
+    s = max(1, step)
+    lab_raw, lab_cal = "raw", "corrected"
+    if k is not None:
+        lab_raw += f" (spread {k['dip_spread_before_deg']:.2f} deg)"
+        lab_cal += f" (spread {k['dip_spread_after_deg']:.2f} deg)"
+    ax.plot(psi[::s], dip_raw[::s], ".", ms=2, color="tab:gray", alpha=0.6, label=lab_raw)
+    if corrected is not None:
+        ax.plot(psi[::s], dip_cal[::s], ".", ms=2, color="tab:blue", alpha=0.6, label=lab_cal)
+    ax.set_xlim(-180, 180)
+    ax.set_xticks(np.linspace(-180, 180, 7))
+    ax.set_xlabel("heading of the sensor's x axis (deg, from the corrected field)")
+    ax.set_ylabel("dip: field below the level plane (deg)")
+    title = f"dip against heading, {ok.sum()} quasi-static samples"
+    if k is not None and "axes_fit" in k:
+        title += f"\nspread {k['axes_fit']['dip_spread_deg']:.2f} deg with mag_axes='{k['mag_axes_fit']}'"
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, markerscale=4)
+    ax.grid(alpha=0.3)
+
+
+def calibration(mag, cal=None, *, acc=None, unit="uT", title=None, **calibrate_options) -> Figure:
     """Raw and corrected magnetometer samples in the three orthogonal projections (sensor axes) with the fitted
     sphere's circle, the histogram of |corrected| - F in the data's unit, and the coverage of the sphere of
-    directions (filled cells: hit).
+    directions (filled cells: hit). With the accelerometer, also the dip against heading, raw and corrected: the
+    field keeps its angle to gravity in every orientation, so a good calibration makes it a flat line (its spread
+    over heading sectors is the library's consistency check).
 
-    mag: (N, 3) array or a CSV file with mx,my,mz columns; cal: a Calibration, a calibration dict or file, or None
-    to fit one here (maghead.calibrate with calibrate_options). A refusal is drawn with its reason in the title.
+    mag: (N, 3) array or a CSV file with mx,my,mz columns (and ax,ay,az, used as acc when present); acc: (N, 3)
+    specific force, sensor axes, any unit; cal: a Calibration, a calibration dict or file, or None to fit one here
+    (maghead.calibrate with acc and calibrate_options). A refusal is drawn with its reason in the title.
     """
     if isinstance(mag, (str, os.PathLike)):
-        c = read_csv(mag, required=("mx", "my", "mz"))
+        c = read_csv(mag, required=("mx", "my", "mz"), optional=("ax", "ay", "az"))
         mag = np.column_stack([c["mx"], c["my"], c["mz"]])
+        if acc is None and all(k in c for k in ("ax", "ay", "az")):
+            acc = np.column_stack([c["ax"], c["ay"], c["az"]])
     m = np.asarray(mag, dtype=float)
     if m.ndim != 2 or m.shape[1] != 3:
         raise InputError(f"mag: expected an array of shape (N, 3), got shape {m.shape}")
+    f = None
+    if acc is not None:
+        f = np.asarray(acc, dtype=float)
+        if f.shape != m.shape:
+            raise InputError(f"acc: expected an array of shape {m.shape} (as mag), got shape {f.shape}")
+    mag_axes = calibrate_options.get("mag_axes", "x,y,z")
     refused = None
     if cal is None:
         try:
-            cal = maghead.calibrate(m, **calibrate_options)
+            cal = maghead.calibrate(m, f, **calibrate_options)
+        except maghead.CalibrationPoor as e:
+            cal = e.calibration  # drawn, and the title says why it is poor
         except maghead.CalibrationRefused as e:
             refused = e
     elif not isinstance(cal, maghead.Calibration):
@@ -186,7 +246,9 @@ def calibration(mag, cal=None, *, unit="uT", title=None, **calibrate_options) ->
         ax.grid(alpha=0.3)
         if k == 0:
             ax.legend(loc="upper right", fontsize=8, markerscale=4)
-    ax = fig.add_subplot(gs[1, 0:2])
+    if f is not None:
+        _dip_panel(fig.add_subplot(gs[1, 1]), m, corrected, f, mag_axes, cal, step)
+    ax = fig.add_subplot(gs[1, 0] if f is not None else gs[1, 0:2])
     raw_norm = np.linalg.norm(m, axis=1)
     if corrected is not None:
         res = np.linalg.norm(corrected, axis=1) - F
@@ -224,6 +286,8 @@ def calibration(mag, cal=None, *, unit="uT", title=None, **calibrate_options) ->
                     q.append(fmt.format(v))
             b = ", ".join(f"{x:.3g}" for x in cal.hard_iron)
             title = f"calibration ({cal.model or 'given'}): hard iron ({b}) {unit}; " + ", ".join(q)
+            if cal.status == "poor":
+                title = f"POOR {title}; {cal.reason}"
     fig.suptitle("\n".join(textwrap.wrap(title, 140)), fontsize=11)
     return fig
 
@@ -660,12 +724,13 @@ def _columns_option(text):
     return out
 
 
-def _renamed_csv(path, mapping, required):
+def _renamed_csv(path, mapping, required, optional=()):
     """read_csv with the --columns mapping applied (file header name -> canonical name)."""
     if not mapping:
-        return read_csv(path, required=required)
+        return read_csv(path, required=required, optional=optional)
     inv = {v: k for k, v in mapping.items()}
-    c = read_csv(path, required=[mapping.get(r, r) for r in required])
+    c = read_csv(path, required=[mapping.get(r, r) for r in required],
+                 optional=[mapping.get(r, r) for r in optional])
     return {inv.get(k, k): v for k, v in c.items()}
 
 
@@ -679,10 +744,15 @@ def main(argv=None) -> int:
         p.add_argument("--title", help="figure title")
 
     p = sub.add_parser("calibration", help="raw vs corrected samples, residuals, coverage")
-    p.add_argument("--input", required=True, help="CSV with mx,my,mz (as maghead calibrate)")
+    p.add_argument("--input", required=True,
+                   help="CSV with mx,my,mz and optionally ax,ay,az (as maghead calibrate): with the accelerometer, "
+                        "the dip against heading is drawn too")
     p.add_argument("--calibration", help="calibration JSON (default: fit one here)")
-    p.add_argument("--model", default="ellipsoid", help="model to fit when no --calibration is given")
+    p.add_argument("--model", help="model to fit when no --calibration is given (default: chosen from the input, "
+                                   "as maghead calibrate)")
     p.add_argument("--field-magnitude", type=float, help="reference F for the fit, unit of the data")
+    p.add_argument("--mag-axes", default="x,y,z",
+                   help="the magnetometer's axes along the accelerometer's x,y,z (MPU-9250: y,x,-z)")
     p.add_argument("--columns", help="column mapping, e.g. 'mx=Magnetometer X (uT),my=...,mz=...'")
     p.add_argument("--unit", default="uT", help="unit of the data for the labels (default uT)")
     common(p)
@@ -716,12 +786,14 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         if a.kind == "calibration":
-            cols = _renamed_csv(a.input, _columns_option(a.columns), ("mx", "my", "mz"))
+            cols = _renamed_csv(a.input, _columns_option(a.columns), ("mx", "my", "mz"), ("ax", "ay", "az"))
             mag = np.column_stack([cols["mx"], cols["my"], cols["mz"]])
-            opts = {"model": a.model}
+            acc = np.column_stack([cols["ax"], cols["ay"], cols["az"]]) if "az" in cols and "ax" in cols and \
+                "ay" in cols else None
+            opts = {"model": a.model, "mag_axes": a.mag_axes}
             if a.field_magnitude is not None:
                 opts["field_magnitude"] = a.field_magnitude
-            fig = calibration(mag, a.calibration, unit=a.unit, title=a.title, **opts)
+            fig = calibration(mag, a.calibration, acc=acc, unit=a.unit, title=a.title, **opts)
         elif a.kind == "heading":
             ref = None
             if a.reference:

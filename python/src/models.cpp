@@ -184,54 +184,119 @@ RobustLoss loss_of(const std::string& name) {
   throw InputError("robust: '" + name + "' is not one of cauchy, huber, none");
 }
 
-// Returns (result dict as calibration_result_json, status, refusal reason name, suggested model or None).
+// Returns (result dict as calibration_result_json, status, refusal reason name, suggested model or None, the
+// magnetometer axes the dip's steadiness suggests as (spec, mirror spec, mean dip deg, dip spread deg) or None).
+// An empty model_name: the model chosen from the input (maghead calibrate without --model).
 py::tuple calibrate_samples(const F64Array& mag, const std::string& model_name, std::optional<double> field_magnitude,
                             std::optional<double> horizontal_field, const std::optional<F64Array>& attitude_deg,
-                            const std::optional<F64Array>& field_ned, const std::string& loss,
-                            const std::string& mag_axes) {
+                            const std::optional<F64Array>& acc, const std::optional<F64Array>& field_ned,
+                            const std::string& loss, const std::string& mag_axes) {
   const std::size_t n = rows_of_n3(mag, "mag");
-  // The attitudes turned into the magnetometer's axes (C_m_s = C_s_m^T): the fit stays in the axes of its data.
-  const Mat3 C_m_s = parse_mag_axes(mag_axes).C_s_m.transpose();
-  const auto model = parse_calibration_model(model_name);
-  if (!model) throw InputError("model: '" + model_name + "' is not one of sphere, diagonal, ellipsoid, attitude-aided");
-  const bool aided = *model == CalibrationModel::attitude_aided;
+  // The attitudes and the accelerometer turned into the magnetometer's axes (C_m_s = C_s_m^T): the fit stays in
+  // the axes of its data.
+  const Mat3 C_s_m = parse_mag_axes(mag_axes).C_s_m;
+  const Mat3 C_m_s = C_s_m.transpose();
+  const bool choose = model_name.empty();
   CalibrationOptions opt;
-  opt.model = *model;
+  if (!choose) {
+    const auto model = parse_calibration_model(model_name);
+    if (!model)
+      throw InputError("model: '" + model_name +
+                       "' is not one of sphere, diagonal, ellipsoid, attitude-aided, horizontal (or None: chosen "
+                       "from the input)");
+    opt.model = *model;
+  }
   opt.loss = loss_of(loss);
   opt.field_magnitude = field_magnitude;
   opt.horizontal_field = horizontal_field;
-  Vec3 m_n = Vec3::Zero();
-  if (aided) {
-    if (!field_ned) throw InputError("model 'attitude-aided' needs field_ned (N, E, D) or lat_deg/lon_deg/date");
-    if (!attitude_deg) throw InputError("model 'attitude-aided' needs attitude_deg (N, 3): roll, pitch, yaw in deg");
+  std::optional<Vec3> m_n;
+  if (field_ned) {
     if (field_ned->ndim() != 1 || field_ned->shape(0) != 3) throw InputError("field_ned: expected 3 values (N, E, D)");
     m_n = Vec3(field_ned->data()[0], field_ned->data()[1], field_ned->data()[2]);
-    if (!(m_n.allFinite() && m_n.norm() > 0.0)) throw InputError("field_ned: must be finite and non-zero");
-    if (rows_of_n3(*attitude_deg, "attitude_deg") != n)
-      throw InputError(fmt::format("attitude_deg: {} rows, mag has {}", attitude_deg->shape(0), n));
+    if (!(m_n->allFinite() && m_n->norm() > 0.0)) throw InputError("field_ned: must be finite and non-zero");
   }
+  if (!choose && opt.model == CalibrationModel::attitude_aided) {
+    if (!m_n) throw InputError("model 'attitude-aided' needs field_ned (N, E, D) or lat_deg/lon_deg/date");
+    if (!attitude_deg) throw InputError("model 'attitude-aided' needs attitude_deg (N, 3): roll, pitch, yaw in deg");
+  }
+  if (!choose && opt.model == CalibrationModel::horizontal && !acc && !attitude_deg)
+    throw InputError("model 'horizontal' needs acc (N, 3) or attitude_deg (N, 3): the down direction of each sample");
+  if (attitude_deg && rows_of_n3(*attitude_deg, "attitude_deg") != n)
+    throw InputError(fmt::format("attitude_deg: {} rows, mag has {}", attitude_deg->shape(0), n));
+  if (acc && rows_of_n3(*acc, "acc") != n) throw InputError(fmt::format("acc: {} rows, mag has {}", acc->shape(0), n));
   CalibrationResult r;
   {
     py::gil_scoped_release release;
     const Vec3* m = as_vec3(mag);
     for (std::size_t i = 0; i < n; ++i)
       if (!m[i].allFinite()) throw InputError(fmt::format("mag: row {} is not finite", i));
-    if (aided) {
-      std::vector<Mat3> C(n);
+    std::vector<Mat3> C;
+    if (attitude_deg) {
+      C.resize(n);
       const double* a = attitude_deg->data();
       for (std::size_t i = 0; i < n; ++i) {
         if (!(std::isfinite(a[3 * i]) && std::isfinite(a[3 * i + 1]) && std::isfinite(a[3 * i + 2])))
           throw InputError(fmt::format("attitude_deg: row {} is not finite", i));
         C[i] = C_m_s * dcm_body_from_nav({deg_to_rad(a[3 * i]), deg_to_rad(a[3 * i + 1]), deg_to_rad(a[3 * i + 2])});
       }
-      r = calibrate_with_attitude(std::span<const Vec3>(m, n), C, m_n, opt);
-    } else {
-      r = calibrate_magnetometer(std::span<const Vec3>(m, n), opt);
     }
+    std::vector<Vec3> down;
+    if (acc) {
+      down.resize(n);
+      const Vec3* f = as_vec3(*acc);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!(f[i].allFinite() && f[i].norm() > 0.0))
+          throw InputError(fmt::format("acc: row {} is not finite and non-zero", i));
+        down[i] = C_m_s * -f[i];  // the specific force points up
+      }
+    }
+    CalibrationInput in;
+    in.m_m_b = std::span<const Vec3>(m, n);
+    in.C_b_n = C;
+    in.down_b = down;
+    in.m_n = m_n;
+    r = calibrate(in, opt, choose);
   }
+  const auto sug = r.consistency ? suggested_mag_axes(*r.consistency, C_s_m) : std::nullopt;
+  nlohmann::json j = calibration_result_json(r);
+  if (sug) j["mag_axes_fit"] = sug->spec;  // as maghead calibrate's JSON
   return py::make_tuple(
-      to_python(calibration_result_json(r)), calibration_status_name(r.status), refusal_reason_name(r.reason),
-      r.suggested_model ? py::object(py::str(calibration_model_name(*r.suggested_model))) : py::object(py::none()));
+      to_python(j), calibration_status_name(r.status), refusal_reason_name(r.reason),
+      r.suggested_model ? py::object(py::str(calibration_model_name(*r.suggested_model))) : py::object(py::none()),
+      sug ? py::object(py::make_tuple(sug->spec, sug->mirror_spec, sug->dip_deg, sug->dip_spread_deg))
+          : py::object(py::none()));
+}
+
+// The consistency check (dip and norm spread per heading sector, before and after) of the calibration b, W on mag
+// (N, 3) with the accelerometer acc (N, 3, sensor axes, turned into the magnetometer's by mag_axes), as the
+// calibration file's `consistency` object (with `mag_axes_fit`, the spec suggested_mag_axes gives, when another
+// mapping steadies the dip), or None when too few samples or sectors are usable.
+py::object consistency_of(const F64Array& mag, const F64Array& acc, const F64Array& hard_iron,
+                          const F64Array& soft_iron, const std::string& mag_axes) {
+  const std::size_t n = rows_of_n3(mag, "mag");
+  if (rows_of_n3(acc, "acc") != n) throw InputError(fmt::format("acc: {} rows, mag has {}", acc.shape(0), n));
+  if (hard_iron.ndim() != 1 || hard_iron.shape(0) != 3) throw InputError("hard_iron: expected shape (3,)");
+  if (soft_iron.ndim() != 2 || soft_iron.shape(0) != 3 || soft_iron.shape(1) != 3)
+    throw InputError("soft_iron: expected shape (3, 3)");
+  const Mat3 C_s_m = parse_mag_axes(mag_axes).C_s_m;
+  const Mat3 C_m_s = C_s_m.transpose();
+  MagCalibration cal;
+  for (int i = 0; i < 3; ++i) {
+    cal.hard_iron_s(i) = hard_iron.data()[i];
+    for (int k = 0; k < 3; ++k) cal.W(i, k) = soft_iron.data()[3 * i + k];
+  }
+  std::optional<ConsistencyCheck> k;
+  {
+    py::gil_scoped_release release;
+    std::vector<Vec3> down(n);
+    const Vec3* f = as_vec3(acc);
+    for (std::size_t i = 0; i < n; ++i) down[i] = C_m_s * -f[i];  // non-finite rows are skipped by the check
+    k = consistency_check(std::span<const Vec3>(as_vec3(mag), n), down, cal);
+  }
+  if (!k) return py::none();
+  nlohmann::json j = consistency_json(*k);
+  if (const auto s = suggested_mag_axes(*k, C_s_m)) j["mag_axes_fit"] = s->spec;
+  return to_python(j);
 }
 
 // (hard_iron (3,), W (3, 3), field_magnitude or None) of a calibration file, or of JSON text naming `source`.
@@ -267,7 +332,7 @@ void bind_models(py::module_& m) {
       },
       py::arg("text"), py::arg("source"), py::arg("n"), py::arg("seed"));
   m.def("calibrate", &calibrate_samples, py::arg("mag"), py::arg("model"), py::arg("field_magnitude"),
-        py::arg("horizontal_field"), py::arg("attitude_deg"), py::arg("field_ned"), py::arg("robust"),
+        py::arg("horizontal_field"), py::arg("attitude_deg"), py::arg("acc"), py::arg("field_ned"), py::arg("robust"),
         py::arg("mag_axes"));
   m.def(
       "read_calibration_file", [](const std::string& path) { return calibration_parts(read_calibration_file(path)); },
@@ -278,6 +343,18 @@ void bind_models(py::module_& m) {
         return calibration_parts(calibration_file_from_json(parse_json_text(text, source), source));
       },
       py::arg("text"), py::arg("source"));
+  m.def("consistency", &consistency_of, py::arg("mag"), py::arg("acc"), py::arg("hard_iron"), py::arg("soft_iron"),
+        py::arg("mag_axes"));
+  m.def(
+      "mag_axes_matrix",
+      [](const std::string& spec) {
+        const Mat3 C = parse_mag_axes(spec).C_s_m;
+        py::array_t<double> a({3, 3});
+        for (int i = 0; i < 3; ++i)
+          for (int k = 0; k < 3; ++k) a.mutable_data()[3 * i + k] = C(i, k);
+        return a;
+      },
+      py::arg("spec"));
   m.def(
       "direction_coverage",
       [](const F64Array& v) {

@@ -246,6 +246,22 @@ nlohmann::json mat_rows_json(const Mat3& m) {
 }
 }  // namespace
 
+nlohmann::json consistency_json(const ConsistencyCheck& k) {
+  nlohmann::json j = {{"samples", k.samples},
+                      {"sectors", k.sectors},
+                      {"dip_spread_before_deg", k.dip_spread_before_deg},
+                      {"dip_spread_after_deg", k.dip_spread_after_deg},
+                      {"norm_spread_before_percent", k.norm_spread_before_percent},
+                      {"norm_spread_after_percent", k.norm_spread_after_percent},
+                      {"dip_worse", k.dip_worse},
+                      {"norm_worse", k.norm_worse}};
+  if (k.axes_fit)
+    j["axes_fit"] = {{"mapping", axis_mapping_spec(*k.axes_fit)},
+                     {"dip_spread_deg", k.axes_fit_dip_spread_deg},
+                     {"mean_dip_deg", k.axes_fit_mean_dip_deg}};
+  return j;
+}
+
 nlohmann::json calibration_result_json(const CalibrationResult& r) {
   nlohmann::json j =
       r.status != CalibrationStatus::refused ? calibration_core_json(r.calibration) : nlohmann::json::object();
@@ -274,21 +290,7 @@ nlohmann::json calibration_result_json(const CalibrationResult& r) {
   j["covariance_blocks"] = r.covariance_blocks;
   j["samples_used"] = r.samples_used;
   j["outliers"] = r.outliers;
-  if (r.consistency) {
-    const ConsistencyCheck& k = *r.consistency;
-    j["consistency"] = {{"samples", k.samples},
-                        {"sectors", k.sectors},
-                        {"dip_spread_before_deg", k.dip_spread_before_deg},
-                        {"dip_spread_after_deg", k.dip_spread_after_deg},
-                        {"norm_spread_before_percent", k.norm_spread_before_percent},
-                        {"norm_spread_after_percent", k.norm_spread_after_percent},
-                        {"dip_worse", k.dip_worse},
-                        {"norm_worse", k.norm_worse}};
-    if (k.axes_fit)
-      j["consistency"]["axes_fit"] = {{"mapping", axis_mapping_spec(*k.axes_fit)},
-                                      {"dip_spread_deg", k.axes_fit_dip_spread_deg},
-                                      {"mean_dip_deg", k.axes_fit_mean_dip_deg}};
-  }
+  if (r.consistency) j["consistency"] = consistency_json(*r.consistency);
   if (r.deviation_before && r.deviation_after) {
     j["deviation"] = {{"reference", r.deviation_against_truth ? "attitude yaw minus declination"
                                                               : "calibrated heading (after: 1-sigma left by the "
@@ -303,8 +305,8 @@ nlohmann::json calibration_result_json(const CalibrationResult& r) {
       break;
     case CalibrationModel::horizontal:
       notes.push_back(
-          "level swing: the vertical hard iron is not observable and is kept 0 (hard_iron z, "
-          "hard_iron_sigma z = 0)");
+          "level swing: the vertical hard iron is not observable and is kept 0 (the component of hard_iron along "
+          "the mean down direction: hard_iron z for a board swung level)");
       notes.push_back(
           "W acts on the levelled horizontal plane only (2x2 symmetric soft iron; vertical row and column "
           "are those of I); good for headings near level");

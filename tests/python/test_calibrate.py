@@ -1,12 +1,13 @@
 """maghead.calibrate on data simulated from a known hard and soft iron; the Calibration object and its file; the
 refusals (CalibrationRefused with .reason and .suggested_model)."""
 import json
+import warnings
 
 import numpy as np
 import pytest
 
 import maghead
-from simulate import dcm_body_from_nav, field_ned
+from simulate import body_readings, dcm_body_from_nav, field_ned, random_attitudes
 
 F_uT = 50.0
 NOISE_uT = 0.05
@@ -194,3 +195,134 @@ def test_parameter_sigmas_cover_the_truth_and_scale_with_the_noise(recording):
     assert np.all(np.abs(cal.hard_iron - B_TRUE) <= 5.0 * sigma)
     assert cal.soft_iron_sigma.shape == (3, 3)
     assert cal.status == "ok"
+
+
+# ---- the accelerometer: level swings, the consistency check, a chip's axes, poor fits ----
+
+MPU9250 = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # sensor x, y, z = the chip's y, x, -z
+
+
+def tumbling(n=3000, C_s_m=np.eye(3), seed=12):
+    """A hand turned every way (tilts to 80 deg, all headings) with the accelerometer: raw readings of a
+    magnetometer whose axes are C_s_m from the accelerometer's, b + W C_s_m^T m_b, and f_b (the sensor's axes)."""
+    rng = np.random.default_rng(seed)
+    roll, pitch, yaw = random_attitudes(n, rng, 80.0)
+    m_b, f_b = body_readings(roll, pitch, yaw, field_ned(F_uT, 3.0, 65.0))
+    raw = (m_b @ C_s_m) @ W_TRUE.T + B_TRUE + rng.normal(0, NOISE_uT, m_b.shape)
+    return raw, f_b
+
+
+def test_the_accelerometer_gives_the_consistency_check():
+    raw, f = tumbling()
+    cal = maghead.calibrate(raw, f, field_magnitude=F_uT)
+    assert cal.model == "ellipsoid" and cal.status == "ok"
+    assert "not a level swing" in cal.model_selection
+    k = cal.consistency
+    assert k["sectors"] == 12 and k["samples"] == len(raw)
+    # Raw: a 13 uT hard iron in a 50 uT field swings the dip by up to asin(13 / 50) = 15 deg with orientation.
+    assert k["dip_spread_before_deg"] > 5.0
+    # Calibrated: what the noise leaves, NOISE_uT / F = 1e-3 rad = 0.06 deg per sample (and the fit's own error,
+    # smaller); 0.3 deg is five times that.
+    assert k["dip_spread_after_deg"] < 0.3
+    assert not (k["dip_worse"] or k["norm_worse"]) and "axes_fit" not in k
+    assert cal.mag_axes_fit is None
+    # Without the accelerometer: the same fit, no check.
+    plain = maghead.calibrate(raw, field_magnitude=F_uT)
+    assert np.array_equal(plain.hard_iron, cal.hard_iron) and plain.consistency is None
+
+
+def level_swing(n=3600, seed=13, z_up=False):
+    """A z-down (or z-up) board swung once around, level within 1 deg, with a horizontal hard iron and a 2x2 soft
+    iron in the level plane (no vertical hard iron: a swing cannot see it)."""
+    rng = np.random.default_rng(seed)
+    roll, pitch = np.radians(rng.normal(0, 0.5, n)), np.radians(rng.normal(0, 0.5, n))
+    yaw = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    m_b, f_b = body_readings(roll, pitch, yaw, field_ned(F_uT, 3.0, 65.0))
+    flip = np.diag([1.0, -1.0, -1.0]) if z_up else np.eye(3)  # z-up: the sensor's y and z are the body's -y, -z
+    W = np.array([[1.06, 0.02, 0.0], [0.02, 0.95, 0.0], [0.0, 0.0, 1.0]])
+    b = np.array([6.0, -4.5, 0.0])
+    raw = ((m_b @ flip) @ W.T) + b + rng.normal(0, NOISE_uT, m_b.shape)
+    return raw, f_b @ flip, b, W
+
+
+@pytest.mark.parametrize("z_up", [False, True])
+def test_a_level_swing_with_the_accelerometer_is_calibrated_horizontally(z_up):
+    raw, f, b, W = level_swing(z_up=z_up)
+    cal = maghead.calibrate(raw, f)
+    assert cal.model == "horizontal" and cal.status == "ok"
+    assert cal.model_selection.startswith("level swing")
+    # The 0.5 deg tilts turn the 45 uT vertical field into the level plane by 0.4 uT with W - I (6 % at most):
+    # 0.03 uT of model error, and the noise averages to 0.05 / sqrt(3600 / 5) = 0.002 uT; 0.1 uT bounds both.
+    assert cal.hard_iron[:2] == pytest.approx(b[:2], abs=0.1)
+    # Kept 0 along the mean down direction (the board's z to the tilts' mean, 0.01 deg here: 1e-3 uT of z).
+    d = -f / np.linalg.norm(f, axis=1, keepdims=True)
+    assert abs(cal.hard_iron @ d.mean(axis=0)) < 1e-12
+    assert abs(cal.hard_iron[2]) < 0.01
+    assert any("vertical hard iron is not observable" in n for n in cal.notes)
+    forced = maghead.calibrate(raw, f, model="horizontal")
+    assert np.array_equal(forced.hard_iron, cal.hard_iron)
+    # A level swing without the accelerometer: its directions lie on a cone, which an ellipsoid cannot fit.
+    with pytest.raises(maghead.CalibrationRefused):
+        maghead.calibrate(raw)
+
+
+def test_a_chips_axes_are_named_by_the_dips_steadiness(tmp_path):
+    raw, f = tumbling(C_s_m=MPU9250)
+    with pytest.warns(maghead.MagAxesWarning, match=r"mag_axes='y,x,-z'.*\(this fit holds as it is") as w:
+        cal = maghead.calibrate(raw, f, field_magnitude=F_uT)
+    assert len(w) == 1 and "south of it -y,-x,z" in str(w[0].message)
+    assert cal.mag_axes_fit == "y,x,-z"
+    # The field's dip at the simulated site is 65 deg; the right axes keep it to the noise (0.06 deg).
+    assert cal.consistency["axes_fit"]["mean_dip_deg"] == pytest.approx(65.0, abs=0.5)
+    assert cal.consistency["axes_fit"]["dip_spread_deg"] < 0.3
+    # With the mapping: no warning, the same fit (a magnitude fit holds in any axes), the dip steady.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mapped = maghead.calibrate(raw, f, field_magnitude=F_uT, mag_axes="y,x,-z")
+    assert mapped.mag_axes_fit is None and mapped.consistency["dip_spread_after_deg"] < 0.3
+    assert np.array_equal(mapped.hard_iron, cal.hard_iron)
+    # The file keeps the finding, and heading and the AHRS repeat it until mag_axes is given (or its mirror).
+    path = tmp_path / "cal.json"
+    cal.save(path)
+    assert maghead.Calibration.load(path).mag_axes_fit == "y,x,-z"
+    with pytest.warns(maghead.MagAxesWarning, match=r"give mag_axes='y,x,-z'"):
+        maghead.heading(raw, f, calibration=path)
+    with pytest.warns(maghead.MagAxesWarning, match=r"give mag_axes='y,x,-z'"):
+        maghead.Ahrs(rate_hz=100, calibration=path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for axes in ("y,x,-z", "-y,-x,z"):
+            maghead.heading(raw, f, calibration=path, mag_axes=axes)
+            maghead.HeadingPipeline(calibration=path, mag_axes=axes)
+
+
+def test_a_poor_fit_raises_unless_accepted():
+    # Well-spread directions but 10 uT of noise on 100 samples: the hard iron's sigma (about 10 / sqrt(100 / 3)
+    # = 1.7 uT per axis) is far above 5 % of H = 20 uT (as the CLI's test).
+    rng = np.random.default_rng(3)
+    m_n = np.array([20.0, 0.0, 46.0])
+    raw = np.linalg.norm(m_n) * sphere_directions(100, rng) + [1.0, 2.0, 3.0] + rng.normal(0, 10.0, (100, 3))
+    with pytest.raises(maghead.CalibrationPoor) as e:
+        maghead.calibrate(raw, model="sphere", field_ned=m_n)
+    assert isinstance(e.value, maghead.CalibrationRefused)
+    assert "calibration poor" in str(e.value) and "accept_poor=True" in str(e.value)
+    assert "poorly determined" in e.value.reason
+    assert e.value.calibration.status == "poor"
+    cal = maghead.calibrate(raw, model="sphere", field_ned=m_n, accept_poor=True)
+    assert cal.status == "poor" and np.array_equal(cal.hard_iron, e.value.calibration.hard_iron)
+
+
+def test_bad_accelerometer_arguments():
+    raw, f = tumbling(300)
+    with pytest.raises(maghead.InputError, match=r"acc: 299 rows, mag has 300"):
+        maghead.calibrate(raw, f[:-1])
+    bad = f.copy()
+    bad[7] = np.nan
+    with pytest.raises(maghead.InputError, match=r"acc: row 7 is not finite"):
+        maghead.calibrate(raw, bad)
+    with pytest.raises(maghead.InputError, match=r"acc"):
+        maghead.calibrate(raw, f[:, :2])
+    with pytest.raises(maghead.InputError, match=r"model 'horizontal' needs acc"):
+        maghead.calibrate(raw, model="horizontal")
+    with pytest.raises(maghead.InputError, match=r"model: expected a model name or None"):
+        maghead.calibrate(raw, f, model=3)

@@ -74,6 +74,35 @@ def test_calibration(tmp_path, recording):
     render(fig, tmp_path, "refused", ["refused"])
 
 
+def test_calibration_with_the_accelerometer(tmp_path):
+    # A hand-turned magnetometer of a chip whose axes are the MPU-9250's (sensor x, y, z = its y, x, -z), with the
+    # accelerometer: the dip against heading is drawn, raw and corrected, with the library's spreads; the wrong
+    # axes spread the dip over tens of degrees and the panel names the mapping that keeps it steady.
+    rng = np.random.default_rng(4)
+    roll, pitch, yaw = random_attitudes(2000, rng, 80)
+    m, f = body_readings(roll, pitch, yaw, field_ned(48, 2, 64))
+    chip = m[:, [1, 0, 2]] * [1, 1, -1] + [9, -4, 2.5] + rng.normal(0, 0.1, m.shape)
+    with pytest.warns(maghead.MagAxesWarning):
+        fig = mp.calibration(chip, acc=f)
+    dip = [ax for ax in fig.axes if ax.get_ylabel().startswith("dip")]
+    assert len(dip) == 1 and "mag_axes='y,x,-z'" in dip[0].get_title()
+    assert "spread" in dip[0].get_legend().get_texts()[1].get_text()
+    render(fig, tmp_path, "cal_acc", ["dip", "(deg)", "uT"])
+    fig = mp.calibration(chip, acc=f, mag_axes="y,x,-z")
+    dip = [ax for ax in fig.axes if ax.get_ylabel().startswith("dip")][0]
+    corrected = dip.lines[1].get_ydata()
+    assert np.ptp(corrected) < 2.0 and np.median(corrected) == pytest.approx(64, abs=0.5)  # the field's dip
+    assert "mag_axes" not in dip.get_title()
+    with pytest.raises(maghead.InputError, match="acc: expected an array of shape"):
+        mp.calibration(chip, acc=f[:10])
+    # From a CSV with ax, ay, az (the command line too).
+    rec = tmp_path / "chip.csv"
+    np.savetxt(rec, np.column_stack([chip, f]), delimiter=",", header="mx,my,mz,ax,ay,az", comments="")
+    r = run_cli("calibration", "--input", rec, "--mag-axes", "y,x,-z", "-o", tmp_path / "c.svg")
+    assert r.returncode == 0, r.stderr
+    assert "dip: field below the level plane" in (tmp_path / "c.svg").read_text()
+
+
 def test_heading(tmp_path):
     rng = np.random.default_rng(1)
     roll, pitch, yaw = random_attitudes(3000, rng, 20)

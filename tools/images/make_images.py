@@ -2,7 +2,8 @@
 """Regenerates the pictures of docs/images/ (`make images`) from the shared recordings and the examples.
 
   calibration_fusion.png     the x-io Fusion log (../shared/data/fusion_sensor_data.csv): its ellipsoid fit is
-                             refused, the sphere the data support is drawn
+                             refused, the sphere the data support is drawn with the dip against heading (the
+                             log's accelerometer), which shows the sphere poor
   heading_broad_magnet.png   BROAD trial 30 (a magnet near the course) with its flags and the optical reference
   ahrs_broad_magnet.png      BROAD trial 36 (a magnet attached to the board from ~40 s to ~100 s) through the
                              AHRS in real time, its heading error against the optical reference and its sigma
@@ -41,20 +42,24 @@ def fusion():
     if not os.path.exists(path):
         print(f"skipped calibration_fusion.png: {path} not found")
         return
-    c = mp.read_csv(path, required=("Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)"))
-    mag = np.column_stack([c["Magnetometer X (uT)"], c["Magnetometer Y (uT)"], c["Magnetometer Z (uT)"]])
-    model, title = "ellipsoid", None
+    names = ("Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)", "Accelerometer X (g)",
+             "Accelerometer Y (g)", "Accelerometer Z (g)")
+    c = mp.read_csv(path, required=names)
+    mag = np.column_stack([c[n] for n in names[:3]])
+    acc = np.column_stack([c[n] for n in names[3:]])
+    model, title = None, None
     try:
-        maghead.calibrate(mag)
+        maghead.calibrate(mag, acc)
     except maghead.CalibrationRefused as e:
         model = e.suggested_model or "sphere"
-        cal = maghead.calibrate(mag, model=model)
+        cal = maghead.calibrate(mag, acc, model=model, accept_poor=True)
         title = (f"x-io Fusion log: ellipsoid refused ({e.reason}); {model} fit: hard iron "
                  f"({', '.join(f'{x:.2f}' for x in cal.hard_iron)}) uT, F {cal.field_magnitude:.1f} uT, residual RMS "
-                 f"{cal.residual_rms:.2f} uT")
+                 f"{cal.residual_rms:.2f} uT" + (f"; POOR: {cal.reason}" if cal.status == "poor" else ""))
     keep = np.ones(len(mag), bool)
     keep[1:] = np.any(mag[1:] != mag[:-1], axis=1)  # the held 20 Hz values, as calibrate drops them
-    save(mp.calibration(mag[keep], model=model, title=title), "calibration_fusion.png")
+    save(mp.calibration(mag[keep], acc=acc[keep], model=model, accept_poor=True, title=title),
+         "calibration_fusion.png")
 
 
 def broad():
