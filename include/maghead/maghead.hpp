@@ -21,5 +21,6 @@
 #include "maghead/pipeline.hpp"
 #include "maghead/scenario.hpp"
 #include "maghead/scenario_io.hpp"
+#include "maghead/sensor_check.hpp"
 #include "maghead/sensor_model.hpp"
 #include "maghead/types.hpp"

@@ -920,7 +920,8 @@ _AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_
 
 def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None,
          lon_deg=None, height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
-         mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, smooth=False, **params) -> dict:
+         mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, smooth=False, sensor_checks=True,
+         **params) -> dict:
     """Attitude and heading through motion (the ``maghead ahrs`` filter) for every sample of a recording.
 
     gyr: (N, 3) angular rate, sensor axes, rad/s (or gyro_unit="deg/s"); acc: (N, 3) specific force, sensor axes,
@@ -935,8 +936,12 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     changes), which also gives the dip reference; the field-norm reference is the calibration's field_magnitude,
     scaled by the model's F along a route (field_norm, dip_deg override both; otherwise they are learned over the
     first seconds). smooth: offline forward filter and backward pass over the
-    whole recording; else causal (row i depends on rows <= i only). Further keyword arguments: the filter's
-    parameters, by the names of :data:`AHRS_PARAMS`.
+    whole recording; else causal (row i depends on rows <= i only). sensor_checks: before the filter, the CLI's
+    checks over the first two minutes: whether the gyro fits the accelerometer and magnetometer in gyro_unit (a
+    deg/s gyro declared as rad/s moves slowly enough to pass the 2000 deg/s test) and the magnetometer turns with
+    the gyro (a chip with axes of its own needs mag_axes); InputError names the row and the argument that fixes it.
+    sensor_checks=False skips them (the CLI's --no-sensor-checks; the 2000 deg/s test stays). Further keyword
+    arguments: the filter's parameters, by the names of :data:`AHRS_PARAMS`.
 
     Returns a dict of arrays (the CLI's output columns): """
     cfg = _AhrsConfig("ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model, extrapolate,
@@ -952,7 +957,7 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     _core.ahrs_samples(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
                        cfg.mag_axes, cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
                        None if cfg.cal is None else cfg.cal.field_magnitude, lat, lon, hgt, yr, cfg.model,
-                       cfg.extrapolate, cfg.params, bool(smooth))
+                       cfg.extrapolate, cfg.params, bool(smooth), bool(sensor_checks))
     return out
 
 
@@ -968,7 +973,8 @@ class Ahrs:
     (3 values each; mag None or three NaN = no magnetometer sample), the time as t_s (s, increasing), dt_s (s since
     the previous sample) or 1 / rate_hz; returns a dict of floats (q a (4,) array, flags an int).
     ``update_batch(gyr, acc, mag=None, *, t_s=None)``: (N, 3) arrays, returns the dict of arrays of :func:`ahrs`.
-    ``set_declination_deg(d)`` changes the declination from the next sample; ``reset()`` re-initialises.
+    ``set_declination_deg(d)`` changes the declination from the next sample; ``reset()`` re-initialises. The sensor
+    checks of :func:`ahrs` (gyro unit, magnetometer axes) are not run on a stream: check a recording with it first.
     """
 
     def __init__(self, *, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None,

@@ -131,7 +131,7 @@ def ahrs(gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s:
          lon_deg: Optional[ArrayLike] = ..., height_km: ArrayLike = ..., date: Optional[DateLike] = ...,
          model: str = ..., extrapolate: bool = ..., sensor_axes: str = ..., mag_axes: str = ..., gyro_unit: Literal["rad/s", "deg/s"] = ...,
          field_norm: Optional[float] = ..., dip_deg: Optional[float] = ..., smooth: bool = ...,
-         **params: float) -> dict[str, np.ndarray]:
+         sensor_checks: bool = ..., **params: float) -> dict[str, np.ndarray]:
     """gyr (N, 3) rad/s (or deg/s), acc (N, 3) m/s^2 or g, mag (N, 3) any unit (NaN row = no sample), sensor axes;
     t_s (N,) s or rate_hz; declination_deg, lat_deg/lon_deg/height_km/date one value or (N,) along a route. Returns (N,) roll_deg, pitch_deg, magnetic_heading_deg, true_heading_deg,
     declination_deg, heading_sigma_deg, inclination_sigma_deg, gyro_bias_{x,y,z}_rad_s (body), flags (uint32, bits

@@ -20,6 +20,7 @@
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/reference_policy.hpp"
+#include "maghead/sensor_check.hpp"
 #include "per_sample.hpp"
 
 namespace maghead::python {
@@ -284,6 +285,32 @@ class Streaming {
   AhrsFilter filter_;
 };
 
+// The CLI's sensor checks over the recording's first two minutes (maghead/sensor_check.hpp): is the gyro in the
+// declared unit, and the magnetometer (after mag_axes: C_s_m) in the gyro's axes? Throws InputError naming the row
+// where the verdict came and the keyword argument that fixes it.
+void check_sensors(const Inputs& in, bool declared_deg_s, const Mat3& C_s_m) {
+  SensorCheck check(declared_deg_s);
+  if (in.m == nullptr) check.without_magnetometer();
+  std::string problem;
+  {
+    const py::gil_scoped_release release;
+    for (std::size_t i = 0; i < in.n && check.pending(); ++i) {
+      const AhrsSample s = in.sample(i);
+      const Vec3 m_s = C_s_m * s.mag_s;
+      if (check.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, i == 0 ? 0.0 : s.dt_s) ==
+          SensorCheck::Verdict::wrong_unit) {
+        problem = fmt::format("gyr: row {}: {}", i, check.explain(OptionStyle::python));
+      } else if (check.axes_verdict() == SensorCheck::AxesVerdict::wrong_axes) {
+        problem = fmt::format("mag: row {}: {}", i, check.explain_axes(C_s_m, OptionStyle::python));
+      }
+      if (!problem.empty()) break;
+    }
+    if (problem.empty() && check.pending() && check.finish() == SensorCheck::AxesVerdict::wrong_axes)
+      problem = "mag: " + check.explain_axes(C_s_m, OptionStyle::python);  // decided at the recording's end
+  }
+  if (!problem.empty()) throw InputError(problem + " (sensor_checks=False skips this check)");
+}
+
 // maghead.ahrs: the whole recording, causal (row i from rows <= i) or smoothed (forward filter and backward pass),
 // its references from the library's policy as the CLI's (maghead/reference_policy.hpp): given, the calibration's
 // field_magnitude, the geomagnetic model at one point or along per-sample points (a new point changes the
@@ -297,9 +324,10 @@ void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array&
                   std::optional<double> calibration_field_magnitude, const std::optional<F64Array>& lat_deg,
                   const std::optional<F64Array>& lon_deg, const std::optional<F64Array>& height_km,
                   const std::optional<F64Array>& decimal_year, const std::string& model, bool extrapolate,
-                  const py::dict& params, bool smooth) {
+                  const py::dict& params, bool smooth, bool sensor_checks) {
   AhrsSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, 0.0, field_norm, dip_rad, params);
   const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
+  if (sensor_checks) check_sensors(in, gyro_scale != 1.0, s.mag_axes.C_s_m);
   const std::size_t n = in.n;
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
   const Points points = points_of(lat_deg, lon_deg, height_km, decimal_year, n);
@@ -365,7 +393,8 @@ void bind_ahrs(py::module_& m) {
         py::arg("gyro_scale"), py::arg("acc_scale"), py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"),
         py::arg("mag_axes"), py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"),
         py::arg("calibration_field_magnitude"), py::arg("lat_deg"), py::arg("lon_deg"), py::arg("height_km"),
-        py::arg("decimal_year"), py::arg("model"), py::arg("extrapolate"), py::arg("params"), py::arg("smooth"));
+        py::arg("decimal_year"), py::arg("model"), py::arg("extrapolate"), py::arg("params"), py::arg("smooth"),
+        py::arg("sensor_checks"));
   py::class_<Streaming>(m, "Ahrs")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, double,
                     std::optional<double>, std::optional<double>, const py::dict&>(),

@@ -7,9 +7,11 @@ maghead_layer(ahrs
     ahrs_setup.cpp
     smoother.cpp
     orientation_error.cpp
+    sensor_check.cpp
   HEADERS
     ahrs.hpp
     orientation_error.hpp
+    sensor_check.hpp
   USES core pipeline
 )
 # The pipeline layer's internal fast atan2 (src/pipeline/fast_trig.hpp, header-only, 1e-11 rad): the AHRS output

@@ -129,9 +129,9 @@ void AhrsReader::checks(const AhrsRow& r) {
         c_.gyro_deg_s ? "check the gyro columns and unit" : "is the gyro in deg/s? use --gyro-unit deg/s"));
   if (c_.unit_check && check_.pending()) {
     const Vec3 m_s = c_.C_s_m * s.mag_s;  // the magnetometer in sensor axes (--mag-axes)
-    if (check_.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, s.dt_s) == GyroUnitCheck::Verdict::wrong_unit)
+    if (check_.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, s.dt_s) == SensorCheck::Verdict::wrong_unit)
       throw InputError(where() + check_.explain());
-    if (check_.axes_verdict() == GyroUnitCheck::AxesVerdict::wrong_axes)
+    if (check_.axes_verdict() == SensorCheck::AxesVerdict::wrong_axes)
       throw InputError(where() + check_.explain_axes(c_.C_s_m));
   }
   if (!calibration_checked_ && s.has_mag && c_.calibration_F) {
@@ -180,7 +180,7 @@ bool AhrsReader::fill(AhrsBatch& b) {
     }
   }
   if (b.rows.size() < c_.batch_rows && c_.unit_check && check_.pending() &&
-      check_.finish() == GyroUnitCheck::AxesVerdict::wrong_axes)  // the input ended: what its samples tell
+      check_.finish() == SensorCheck::AxesVerdict::wrong_axes)  // the input ended: what its samples tell
     throw InputError(fmt::format("{}: ", in_.name()) + check_.explain_axes(c_.C_s_m));
   b.unit_pending = c_.unit_check && check_.pending();
   return !b.rows.empty();

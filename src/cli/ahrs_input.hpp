@@ -9,11 +9,11 @@
 #include <string_view>
 #include <vector>
 
-#include "gyro_unit_check.hpp"
 #include "log_input.hpp"
 #include "maghead/ahrs.hpp"
 #include "maghead/calibration.hpp"
 #include "maghead/reference_policy.hpp"
+#include "maghead/sensor_check.hpp"
 
 namespace maghead::cli {
 
@@ -74,7 +74,7 @@ class AhrsReader {
   bool fill(AhrsBatch& b);
   /// The accelerometer unit detected from the first good row: "m/s^2" or "g" ("" before).
   const char* acc_unit() const;
-  GyroUnitCheck::Verdict unit_verdict() const { return check_.verdict(); }
+  SensorCheck::Verdict unit_verdict() const { return check_.verdict(); }
 
  private:
   bool read_row(AhrsRow& r);
@@ -84,7 +84,7 @@ class AhrsReader {
   const AhrsLayout& L_;
   Config c_;
   ReferencePolicy& refs_;
-  GyroUnitCheck check_;
+  SensorCheck check_;
   std::string reason_;
   double gyro_scale_ = 1.0, acc_scale_ = 0.0;  // acc_scale_ 0: not yet detected
   std::optional<double> t_prev_;

@@ -6,7 +6,7 @@
 //
 // Causality and live input: rows are computed in input order by one filter; a live input (a pipe) is read one
 // row per batch and each result row written as soon as it is computed. For a file, the rows are held back while
-// the gyro-unit check (gyro_unit_check.hpp) has no verdict, so that a gyro in the wrong unit writes nothing.
+// the gyro-unit check (sensor_check.hpp) has no verdict, so that a gyro in the wrong unit writes nothing.
 #include <fmt/format.h>
 
 #include <array>

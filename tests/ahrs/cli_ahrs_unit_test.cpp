@@ -1,4 +1,4 @@
-// `maghead ahrs`: the gyro-unit consistency check (src/cli/gyro_unit_check.hpp) on simulated slow motion with
+// `maghead ahrs`: the gyro-unit consistency check (src/cli/sensor_check.hpp) on simulated slow motion with
 // known units, on the 11 shared BROAD trials (rad/s) and the x-io Fusion log (deg/s), each in its right unit
 // (no alarm) and in the wrong one (caught); the magnetometer-axes check of the same stretches (a magnetometer chip
 // with axes of its own, --mag-axes); and the live pipe (each row answered while the input is open).

@@ -445,3 +445,43 @@ def test_mag_axes_maps_a_magnetometer_chip(turning):
         maghead.ahrs(gyr, acc, chip, t_s=t, mag_axes="x,x,z")
     with pytest.raises(maghead.InputError, match="mag_axes: expected a string"):
         maghead.ahrs(gyr, acc, chip, t_s=t, mag_axes=3)
+
+
+def hand_turned(seconds=40.0):
+    """A hand turning a board about all its axes (roll and pitch sways of 0.4 and 0.3 rad at unrelated periods, a
+    turn at 0.2 rad/s, as the CLI's test): gyro (body rates of the Euler-angle rates, with BIAS), f_b, m_b, t."""
+    t = np.arange(int(seconds * RATE_HZ)) / RATE_HZ
+    r, p, y = 0.4 * np.sin(0.7 * t), 0.3 * np.sin(0.45 * t), 0.2 * t
+    rd, pd, yd = 0.28 * np.cos(0.7 * t), 0.135 * np.cos(0.45 * t), 0.2
+    gyr = np.column_stack([rd - yd * np.sin(p), pd * np.cos(r) + yd * np.sin(r) * np.cos(p),
+                           -pd * np.sin(r) + yd * np.cos(r) * np.cos(p)]) + BIAS  # Euler rates in body axes
+    C = dcm_body_from_nav(r, p, y)
+    return gyr, C @ [0.0, 0.0, -G], C @ M_N, t
+
+
+def test_sensor_checks_find_the_gyro_unit_and_a_chips_axes():
+    # The CLI's checks (maghead/sensor_check.hpp) before the filter: a gyro in deg/s declared as rad/s turns at most
+    # 20 "rad/s" here, under the 2000 deg/s (34.9 rad/s) test, and is caught by how gravity and the field turn; a
+    # magnetometer in an MPU-9250's axes (sensor x, y, z = its y, x, -z) by the field turning the wrong way.
+    gyr, acc, mag, t = hand_turned()
+    maghead.ahrs(gyr, acc, mag, t_s=t)  # as simulated: no complaint
+    with pytest.raises(maghead.InputError, match=r"gyr: row \d+: the gyro does not fit .* use gyro_unit='deg/s'"):
+        maghead.ahrs(np.degrees(gyr), acc, mag, t_s=t)
+    with pytest.raises(maghead.InputError, match=r"use gyro_unit='rad/s'"):
+        maghead.ahrs(gyr, acc, mag, t_s=t, gyro_unit="deg/s")
+    chip = mag @ np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    with pytest.raises(maghead.InputError, match=r"mag: row \d+: the magnetometer does not turn with the gyro.*"
+                                                 r"use mag_axes='y,x,-z'.*sensor_checks=False skips this check"):
+        maghead.ahrs(gyr, acc, chip, t_s=t)
+    a = maghead.ahrs(gyr, acc, mag, t_s=t)
+    b = maghead.ahrs(gyr, acc, chip, t_s=t, mag_axes="y,x,-z")
+    np.testing.assert_array_equal(a["q"], b["q"])
+    # sensor_checks=False: the axes and unit as given, used as they are (the 2000 deg/s test stays).
+    wrong = maghead.ahrs(gyr, acc, chip, t_s=t, sensor_checks=False)
+    assert np.all(np.isfinite(wrong["q"])) and not np.array_equal(wrong["q"], a["q"])
+    maghead.ahrs(np.degrees(gyr), acc, mag, t_s=t, sensor_checks=False)
+    with pytest.raises(maghead.InputError, match="2000 deg/s"):
+        maghead.ahrs(np.degrees(gyr) * 3, acc, mag, t_s=t, sensor_checks=False)
+    # Without a magnetometer only the unit is checked.
+    with pytest.raises(maghead.InputError, match=r"use gyro_unit='deg/s'"):
+        maghead.ahrs(np.degrees(gyr), acc, None, t_s=t)

@@ -1,4 +1,4 @@
-// The gyro-unit consistency check (gyro_unit_check.hpp).
+// The gyro-unit and magnetometer-axes consistency check (maghead/sensor_check.hpp).
 //
 // Why the constants hold (R(t): the gyro integrated over the stretch; residuals as mean squares per sample):
 // - Right unit, accelerometer: the residual of f(t) = R(t)^T g is the spread of the linear acceleration, the same
@@ -13,7 +13,7 @@
 //   the field is not moved by rotation about itself: with neither moved, nothing is said.
 // - Stretches whose mean |f| is off g by more than 15 % (free fall, hard acceleration) give no accelerometer vote.
 // - Held magnetometer values (a slower magnetometer repeated in the stream) enter once.
-#include "gyro_unit_check.hpp"
+#include "maghead/sensor_check.hpp"
 
 #include <fmt/format.h>
 
@@ -22,18 +22,20 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <string_view>
 #include <type_traits>
 
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 
-namespace maghead::cli {
+namespace maghead {
 
 namespace {
 
 // The hypotheses are axis_rotations() (axes.hpp), the identity first. A and -A fit alike (m0 and b change sign with
 // them), so the reflections, -A of a rotation A, are not separate hypotheses: the dip's sign tells them apart.
-static_assert(GyroUnitCheck::kAxesHypotheses == std::tuple_size_v<std::remove_cvref_t<decltype(axis_rotations())>>);
+static_assert(SensorCheck::kAxesHypotheses == std::tuple_size_v<std::remove_cvref_t<decltype(axis_rotations())>>);
 
 // The rotation of the rotation vector v (rad) as a quaternion.
 Quat exp_quat(const Vec3& v) noexcept {
@@ -45,7 +47,7 @@ Quat exp_quat(const Vec3& v) noexcept {
 
 }  // namespace
 
-void GyroUnitCheck::Fit::add(const Mat3& R, const Vec3& v) noexcept {
+void SensorCheck::Fit::add(const Mat3& R, const Vec3& v) noexcept {
   sum_R += R;
   sum_Rv += R * v;
   sum_v += v;
@@ -56,7 +58,7 @@ void GyroUnitCheck::Fit::add(const Mat3& R, const Vec3& v) noexcept {
 // min over v0 [, b] of sum |v - R^T v0 - b|^2 / n. Without the offset: v0 = mean(R v) (R orthogonal). With it,
 // the normal equations [[n I, S_R], [S_R^T, n I]] (v0, b) = (S_Rv, S_v); a rank-deficient system (no rotation:
 // v0 and b not separable) is solved in the least-norm sense, the residual is the same.
-double GyroUnitCheck::Fit::residual(bool offset, Vec3* v0) const noexcept {
+double SensorCheck::Fit::residual(bool offset, Vec3* v0) const noexcept {
   if (n == 0) return 0.0;
   const double k = double(n);
   if (!offset) return std::max(0.0, sum_vv / k - (sum_Rv / k).squaredNorm());
@@ -69,10 +71,10 @@ double GyroUnitCheck::Fit::residual(bool offset, Vec3* v0) const noexcept {
   return std::max(0.0, (sum_vv - x.dot(rhs)) / k);
 }
 
-GyroUnitCheck::GyroUnitCheck(bool declared_deg_s, double gravity_m_s2)
+SensorCheck::SensorCheck(bool declared_deg_s, double gravity_m_s2)
     : scale_{1.0, declared_deg_s ? 1.0 / kRadPerDeg : kRadPerDeg}, g_(gravity_m_s2) {}
 
-GyroUnitCheck::Verdict GyroUnitCheck::add(const Vec3& w, const Vec3& f, const Vec3* m, double dt) noexcept {
+SensorCheck::Verdict SensorCheck::add(const Vec3& w, const Vec3& f, const Vec3* m, double dt) noexcept {
   if (!pending()) return verdict_;
   if (!(dt > 0.0 && std::isfinite(dt))) dt = 0.0;  // the first sample (or a time fault): no rotation
   const bool new_m = m != nullptr && !(has_m_prev_ && *m == m_prev_);
@@ -103,14 +105,14 @@ GyroUnitCheck::Verdict GyroUnitCheck::add(const Vec3& w, const Vec3& f, const Ve
   return verdict_;
 }
 
-int GyroUnitCheck::vote(const Fit (&fit)[2], bool offset, double floor) const noexcept {
+int SensorCheck::vote(const Fit (&fit)[2], bool offset, double floor) const noexcept {
   const double r[2] = {fit[0].residual(offset), fit[1].residual(offset)};
   for (int h = 0; h < 2; ++h)
     if (r[1 - h] > floor && r[h] < kRatio * r[1 - h]) return h;
   return -1;
 }
 
-void GyroUnitCheck::end_stretch() noexcept {
+void SensorCheck::end_stretch() noexcept {
   if (axes_verdict_ == AxesVerdict::pending) end_stretch_axes();
   if (verdict_ == Verdict::pending) vote_unit();
   for (int h = 0; h < 2; ++h) {
@@ -124,8 +126,8 @@ void GyroUnitCheck::end_stretch() noexcept {
   if (votes_[0] >= kVotes && votes_[0] >= 4 * votes_[1]) verdict_ = Verdict::consistent;
 }
 
-// The unit's vote of the stretch (gyro_unit_check.hpp).
-void GyroUnitCheck::vote_unit() noexcept {
+// The unit's vote of the stretch (sensor_check.hpp).
+void SensorCheck::vote_unit() noexcept {
   const double n = double(n_);
   const int va = std::abs(norm_sum_ / n - g_) < kNearG * g_ ? vote(acc_, false, kAccFloor) : -1;
   int vm = -1;
@@ -148,7 +150,7 @@ void GyroUnitCheck::vote_unit() noexcept {
 // below kRatio of theirs; 4:1 over kVotes decides, as for the unit. A losing stretch adds each other hypothesis's
 // residual to its sum and records the dip it gives: the field at the stretch's start (m0 of its fit) against the
 // down direction there (the mean of R f, gravity in the start frame, when near 1 g).
-void GyroUnitCheck::end_stretch_axes() noexcept {
+void SensorCheck::end_stretch_axes() noexcept {
   const Fit& given = mag_[0];
   const std::array<Mat3, 3> T = axes_T_;
   for (Mat3& t : axes_T_) t.setZero();
@@ -197,7 +199,7 @@ void GyroUnitCheck::end_stretch_axes() noexcept {
 
 // Consistent: 4:1 for the given axes. Wrong: 4:1 against them, once one hypothesis fits those stretches better than
 // any other by kRatio over their sum, or at the end of the check (the input's or the window's) whichever fits best.
-void GyroUnitCheck::decide_axes(bool final) noexcept {
+void SensorCheck::decide_axes(bool final) noexcept {
   if (axes_verdict_ != AxesVerdict::pending) return;
   if (axes_votes_ >= kVotes && axes_votes_ >= 4 * axes_against_) axes_verdict_ = AxesVerdict::consistent;
   if (axes_against_ >= kVotes && axes_against_ >= 4 * axes_votes_ &&
@@ -206,20 +208,20 @@ void GyroUnitCheck::decide_axes(bool final) noexcept {
   if (final && axes_verdict_ == AxesVerdict::pending) axes_verdict_ = AxesVerdict::undecided;
 }
 
-GyroUnitCheck::AxesVerdict GyroUnitCheck::finish() noexcept {
+SensorCheck::AxesVerdict SensorCheck::finish() noexcept {
   decide_axes(true);
   if (verdict_ == Verdict::pending) verdict_ = Verdict::undecided;
   return axes_verdict_;
 }
 
-std::size_t GyroUnitCheck::axes_top() const noexcept {
+std::size_t SensorCheck::axes_top() const noexcept {
   std::size_t top = 1;
   for (std::size_t h = 2; h < axes_sum_.size(); ++h)
     if (axes_sum_[h] < axes_sum_[top]) top = h;
   return top;
 }
 
-std::size_t GyroUnitCheck::axes_runner_up() const noexcept {
+std::size_t SensorCheck::axes_runner_up() const noexcept {
   const std::size_t top = axes_top();
   std::size_t runner = top == 1 ? 2 : 1;
   for (std::size_t h = 1; h < axes_sum_.size(); ++h)
@@ -227,7 +229,19 @@ std::size_t GyroUnitCheck::axes_runner_up() const noexcept {
   return runner;
 }
 
-std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
+namespace {
+// The option that sets `name` to `value`, as the CLI or Python spells it ("--mag-axes y,x,-z", "mag_axes='y,x,-z'").
+std::string option(OptionStyle style, std::string_view name, std::string_view value) {
+  if (style == OptionStyle::cli) {
+    std::string dashed(name);
+    std::replace(dashed.begin(), dashed.end(), '_', '-');
+    return fmt::format("--{} {}", dashed, value);
+  }
+  return fmt::format("{}='{}'", name, value);
+}
+}  // namespace
+
+std::string SensorCheck::explain_axes(const Mat3& C_s_m_given, OptionStyle style) const {
   const std::size_t top = axes_top();
   Mat3 C = axis_rotations()[top] * C_s_m_given;
   double dip = axes_dips_ > 0 ? axes_dip_sum_[top] / double(axes_dips_) : 0.0;
@@ -239,12 +253,12 @@ std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
   }
   const std::string spec = axis_mapping_spec(C), mirrored = axis_mapping_spec(-C);
   const std::string dip_text =
-      axes_dips_ > 0
-          ? fmt::format(
-                "; with it the field dips {:.1f} deg below the horizontal, as north of the magnetic "
-                "equator (south of it: --mag-axes {}, the same axes mirrored)",
-                rad_to_deg(dip), mirrored)
-          : fmt::format("; should the heading then read 180 deg off: --mag-axes {}, the same axes mirrored", mirrored);
+      axes_dips_ > 0 ? fmt::format(
+                           "; with it the field dips {:.1f} deg below the horizontal, as north of the magnetic "
+                           "equator (south of it: {}, the same axes mirrored)",
+                           rad_to_deg(dip), option(style, "mag_axes", mirrored))
+                     : fmt::format("; should the heading then read 180 deg off: {}, the same axes mirrored",
+                                   option(style, "mag_axes", mirrored));
   const std::size_t runner = axes_runner_up();
   const double ratio = axes_sum_[runner] / std::max(axes_sum_[top], std::numeric_limits<double>::min());
   std::string tie;
@@ -256,11 +270,12 @@ std::string GyroUnitCheck::explain_axes(const Mat3& C_s_m_given) const {
       "the magnetometer does not turn with the gyro: in {} of {} one-second stretches that tell, the way the field "
       "turned in sensor axes is not explained with the magnetometer's axes taken as {}; over them the axes taken as "
       "{} (sensor x, y, z = those magnetometer axes) fit best: is the magnetometer a chip with axes of its own? use "
-      "--mag-axes {}{}{}",
-      axes_against_, axes_against_ + axes_votes_, axis_mapping_spec(C_s_m_given), spec, spec, dip_text, tie);
+      "{}{}{}",
+      axes_against_, axes_against_ + axes_votes_, axis_mapping_spec(C_s_m_given), spec, option(style, "mag_axes", spec),
+      dip_text, tie);
 }
 
-std::string GyroUnitCheck::explain() const {
+std::string SensorCheck::explain(OptionStyle style) const {
   const bool declared_deg = scale_[1] > 1.0;
   const char* declared = declared_deg ? "deg/s" : "rad/s";
   const char* other = declared_deg ? "rad/s" : "deg/s";
@@ -268,8 +283,9 @@ std::string GyroUnitCheck::explain() const {
       "the gyro does not fit the accelerometer and magnetometer in {0}: in {2} of {3} one-second stretches that "
       "tell, the way gravity (accelerometer: {4} stretches) or the magnetic field (magnetometer: {5}) turned in "
       "sensor axes is explained by the gyro read as {1} (a factor {6:.4g}), not as {0}: is the gyro in {1}? use "
-      "--gyro-unit {1}",
-      declared, other, votes_[1], votes_[0] + votes_[1], votes_acc_, votes_mag_, scale_[1]);
+      "{7}",
+      declared, other, votes_[1], votes_[0] + votes_[1], votes_acc_, votes_mag_, scale_[1],
+      option(style, "gyro_unit", other));
 }
 
-}  // namespace maghead::cli
+}  // namespace maghead

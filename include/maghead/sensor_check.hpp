@@ -1,5 +1,10 @@
 #pragma once
-// Internal: is the gyro column in the unit the user declared (rad/s or deg/s)? A physical consistency check that
+/// @file sensor_check.hpp
+/// Are the gyro's unit and the magnetometer's axes what the user declared? (`maghead ahrs` and Python's
+/// maghead.ahrs run it over a recording's first two minutes before the filter; their --no-sensor-checks /
+/// sensor_checks=False skip it.)
+//
+// The gyro's unit (rad/s or deg/s): a physical consistency check that
 // works for slow motion too, where the rate itself is plausible in either unit. Over a one-second stretch, the
 // integrated gyro R(t) (body now to body at the stretch's start) must explain how the vectors fixed in the world
 // move in sensor axes:
@@ -32,13 +37,17 @@
 #include "maghead/orientation_error.hpp"
 #include "maghead/types.hpp"
 
-namespace maghead::cli {
+namespace maghead {
 
-class GyroUnitCheck {
+/// How explain() and explain_axes() name the option that fixes the input: the CLI's (--gyro-unit deg/s) or
+/// Python's keyword arguments (gyro_unit='deg/s').
+enum class OptionStyle { cli, python };
+
+class SensorCheck {
  public:
   enum class Verdict { pending, consistent, undecided, wrong_unit };
   /// declared_deg_s: the gyro was declared in deg/s (else rad/s); gravity_m_s2: the accelerometer's 1 g.
-  explicit GyroUnitCheck(bool declared_deg_s, double gravity_m_s2 = 9.80665);
+  explicit SensorCheck(bool declared_deg_s, double gravity_m_s2 = 9.80665);
 
   /// One good sample: gyro converted with the declared unit (rad/s), specific force (m/s^2), dt since the
   /// previous sample (s; <= 0 or non-finite for the first). Returns the verdict after it (pending until decided).
@@ -58,14 +67,14 @@ class GyroUnitCheck {
   void without_magnetometer() noexcept { axes_verdict_ = AxesVerdict::undecided; }
   /// For a wrong_axes verdict: the evidence and the --mag-axes that fixes it (the hypothesis that fits, applied to
   /// the sensor-axes readings, composed with C_s_m_given, the --mag-axes in effect).
-  std::string explain_axes(const Mat3& C_s_m_given) const;
+  std::string explain_axes(const Mat3& C_s_m_given, OptionStyle style = OptionStyle::cli) const;
   /// The stretches that voted each way so far.
   std::size_t votes_declared() const noexcept { return votes_[0]; }
   std::size_t votes_other() const noexcept { return votes_[1]; }
   /// For a wrong_unit verdict: the evidence and the option that fixes it.
-  std::string explain() const;
+  std::string explain(OptionStyle style = OptionStyle::cli) const;
 
-  // Decision constants (derivations in gyro_unit_check.cpp).
+  // Decision constants (derivations in sensor_check.cpp).
   static constexpr double kStretch_s = 1.0;             // one stretch: the gyro integrated from its start
   static constexpr double kNearG = 0.15;                // mean |f| within 15 % of g (not a vehicle accelerating)
   static constexpr double kAccFloor = 0.1;              // the larger accelerometer residual > (0.32 m/s^2)^2
@@ -120,4 +129,4 @@ class GyroUnitCheck {
   std::size_t axes_runner_up() const noexcept;  // the one with the next smallest
 };
 
-}  // namespace maghead::cli
+}  // namespace maghead
