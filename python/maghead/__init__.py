@@ -525,15 +525,12 @@ def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None
     result["repeated_rows_removed"] = repeated
     if axes is not None:
         spec, mirror, dip, spread = axes
-        c = result.get("consistency", {})
         magnitude_only = result.get("method") in ("sphere", "diagonal", "ellipsoid")
         _warnings.warn(
-            f"the calibrated field's angle to gravity (the dip) spreads over {c.get('dip_spread_after_deg', 0):.1f} "
-            f"deg between orientations, {spread:.1f} deg with the magnetometer's axes taken as {spec} (mean dip "
-            f"{dip:.1f} deg, north of the magnetic equator; south of it {mirror}): is the magnetometer a chip with "
-            f"axes of its own? give mag_axes={spec!r} to " + ("" if magnitude_only else "calibrate, ") +
-            "heading and ahrs" + (" (this fit holds as it is: a fit of the field's magnitude is the same in any "
-                                  "axes)" if magnitude_only else ""), MagAxesWarning, stacklevel=2)
+            _axes_text(result["consistency"]["dip_spread_after_deg"], spec, mirror, dip, spread) + " to " +
+            ("" if magnitude_only else "calibrate, ") + "heading and ahrs" +
+            (" (this fit holds as it is: a fit of the field's magnitude is the same in any axes)"
+             if magnitude_only else ""), MagAxesWarning, stacklevel=2)
     if status == "refused":
         raise CalibrationRefused(result.get("reason", reason_code), reason_code, suggested, result)
     cal = Calibration.from_dict(result, "calibration")
@@ -586,12 +583,14 @@ def _warn_calibration_axes(cal, mag_axes, stacklevel):
     and mag_axes is neither that mapping nor its mirror (as the CLI's hint)."""
     fit = None if cal is None else cal.mag_axes_fit
     if not isinstance(fit, str):
-        return
+        return False
     A, B = _core.mag_axes_matrix(fit), _core.mag_axes_matrix(mag_axes)
     if not (_np.array_equal(A, B) or _np.array_equal(A, -B)):
         _warnings.warn(f"the calibration was found to fit the dip steadiest with the magnetometer's axes taken as "
                        f"{fit} (mag_axes_fit), and mag_axes is {mag_axes!r}: is the magnetometer a chip with axes of "
                        f"its own? give mag_axes={fit!r}", MagAxesWarning, stacklevel=stacklevel + 1)
+        return True
+    return False
 
 
 _EYE3 = _np.eye(3)
@@ -660,7 +659,7 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
         raise InputError(f"model: expected a model name or a file path, got {model!r}")
     out = HeadingResult()
     _check_axes(sensor_axes, mag_axes)
-    _warn_calibration_axes(cal, mag_axes, 2)
+    warned = _warn_calibration_axes(cal, mag_axes, 2)
     args = (r, p, b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
             None if cal is None else cal.field_magnitude, lat, lon, hgt, yr, _os.fspath(model),
             bool(thresholds.get("extrapolate", False)) if thresholds else False, gravity) + opt
@@ -681,7 +680,32 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
         out.update(cols)
     out._refs = refs
     out._sources = sources
+    if acc is not None and not warned:
+        _dip_axes_check(mag, acc, b, W, mag_axes, 2)
     return out
+
+
+#: heading()'s dip check runs on at most this many samples, evenly spaced over the recording (as the CLI's).
+_DIP_CHECK_SAMPLES = 8192
+
+
+def _dip_axes_check(mag, acc, b, W, mag_axes, stacklevel):
+    """MagAxesWarning when another mapping of the magnetometer's axes keeps the calibrated dip four times steadier
+    (the CLI's heading hint): the consistency check over an even subsample of the recording."""
+    m, f = _np.asarray(mag, dtype=_np.float64), _np.asarray(acc, dtype=_np.float64)
+    idx = _np.unique(_np.linspace(0, len(m) - 1, _DIP_CHECK_SAMPLES).astype(_np.int64)) if len(m) else []
+    k = _core.consistency(_np.ascontiguousarray(m[idx]), _np.ascontiguousarray(f[idx]), b, W, mag_axes)
+    if k is not None and "mag_axes_fit" in k:
+        _warnings.warn(_axes_text(k["dip_spread_after_deg"], k["mag_axes_fit"], k["mag_axes_fit_mirror"],
+                                  k["mag_axes_fit_dip_deg"], k["axes_fit"]["dip_spread_deg"]),
+                       MagAxesWarning, stacklevel=stacklevel + 1)
+
+
+def _axes_text(spread, spec, mirror, dip, fit_spread):
+    return (f"the calibrated field's angle to gravity (the dip) spreads over {spread:.1f} deg between orientations, "
+            f"{fit_spread:.1f} deg with the magnetometer's axes taken as {spec} (mean dip {dip:.1f} deg, north of "
+            f"the magnetic equator; south of it {mirror}): is the magnetometer a chip with axes of its own? give "
+            f"mag_axes={spec!r}")
 
 
 def _model_points(lat_deg, lon_deg, height_km, date):

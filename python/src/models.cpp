@@ -269,8 +269,8 @@ py::tuple calibrate_samples(const F64Array& mag, const std::string& model_name, 
 
 // The consistency check (dip and norm spread per heading sector, before and after) of the calibration b, W on mag
 // (N, 3) with the accelerometer acc (N, 3, sensor axes, turned into the magnetometer's by mag_axes), as the
-// calibration file's `consistency` object (with `mag_axes_fit`, the spec suggested_mag_axes gives, when another
-// mapping steadies the dip), or None when too few samples or sectors are usable.
+// calibration file's `consistency` object (with `mag_axes_fit`, `mag_axes_fit_mirror` and `mag_axes_fit_dip_deg`:
+// suggested_mag_axes(), when another mapping steadies the dip), or None when too few samples or sectors are usable.
 py::object consistency_of(const F64Array& mag, const F64Array& acc, const F64Array& hard_iron,
                           const F64Array& soft_iron, const std::string& mag_axes) {
   const std::size_t n = rows_of_n3(mag, "mag");
@@ -295,7 +295,11 @@ py::object consistency_of(const F64Array& mag, const F64Array& acc, const F64Arr
   }
   if (!k) return py::none();
   nlohmann::json j = consistency_json(*k);
-  if (const auto s = suggested_mag_axes(*k, C_s_m)) j["mag_axes_fit"] = s->spec;
+  if (const auto s = suggested_mag_axes(*k, C_s_m)) {
+    j["mag_axes_fit"] = s->spec;
+    j["mag_axes_fit_mirror"] = s->mirror_spec;
+    j["mag_axes_fit_dip_deg"] = s->dip_deg;
+  }
   return to_python(j);
 }
 

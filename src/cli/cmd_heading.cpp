@@ -124,7 +124,7 @@ class HeadingRun {
   int run();
 
  private:
-  PipelineSettings make_settings(std::optional<double>& calibration_F) const;
+  PipelineSettings make_settings(std::optional<double>& calibration_F);
   // Reader stage.
   bool read_batch(RowBatch& b);  // false at the end of the input (b empty)
   bool read_row(ReadRow& r);
@@ -146,6 +146,8 @@ class HeadingRun {
   std::string reason_;  // reader stage
   Summary summary_;
   PlausibilityEvidence evidence_;
+  DipEvidence dip_evidence_;            // with the accelerometer: the magnetometer's axes from the dip's steadiness
+  bool calibration_axes_hint_ = false;  // the calibration file named the axes already
   // The good rows of the current batch not yet computed (writer stage).
   std::vector<Vec3> m_, f_;
   std::vector<double> roll_, pitch_;
@@ -153,13 +155,16 @@ class HeadingRun {
   std::vector<SampleResult> results_;
 };
 
-PipelineSettings HeadingRun::make_settings(std::optional<double>& calibration_F) const {
+PipelineSettings HeadingRun::make_settings(std::optional<double>& calibration_F) {
   PipelineSettings s;
   s.axes = parse_sensor_axes(o_.sensor_axes);
   s.mag_axes = parse_mag_axes(o_.mag_axes);
   if (!o_.calibration.empty()) {
     const CalibrationFile file = read_calibration_file(o_.calibration);
-    if (const auto h = calibration_axes_hint(o_.calibration, file, s.mag_axes)) write_hints(ctx_.err, {*h});
+    if (const auto h = calibration_axes_hint(o_.calibration, file, s.mag_axes)) {
+      write_hints(ctx_.err, {*h});
+      calibration_axes_hint_ = true;
+    }
     s.calibration = file.calibration;
     calibration_F = file.field_magnitude;
   }
@@ -269,6 +274,7 @@ void HeadingRun::compute_block(const RowBatch& b) {
     summary_.stats.add(r);
     summary_.stats.count_flags(r.flags);
     evidence_.add(r);
+    if (L_.accelerometer) dip_evidence_.add(m_[k], f_[k]);
     if (!out_->enabled()) continue;
     buf.append(b.text, row.text_begin, row.text_mid - row.text_begin);
     char line[std::size_t{8} * 420 + kMaxFlagsText];  // 8 numbers of up to 420 chars (put_fixed), the flags
@@ -390,7 +396,11 @@ int HeadingRun::run() {
   out_->flush();
   output.finish();
   bad_.finish(summary_.rows, "flagged bad_row");
-  write_hints(ctx_.err, evidence_.hints(hint_context(calibration_F)));
+  std::vector<std::string> hints = evidence_.hints(hint_context(calibration_F));
+  if (L_.accelerometer && !calibration_axes_hint_)
+    if (auto h = dip_evidence_.hint(pipeline_->settings().calibration, pipeline_->settings().mag_axes))
+      hints.push_back(std::move(*h));
+  write_hints(ctx_.err, hints);
   if (o_.json_summary) write_json(ctx_.out, summary_json(summary_, bad_.count(), o_, o_.input, *pipeline_, *refs_));
   return bad_.count() > 0 ? kExitBadInput : kExitOk;
 }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "maghead/axes.hpp"
+#include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 
@@ -119,6 +120,20 @@ std::vector<std::string> PlausibilityEvidence::hints(const HintContext& c) const
         "{} (from the roll_deg column): attitudes of a z-up frame need converting to forward-right-down", upside));
   }
   return out;
+}
+
+std::optional<std::string> DipEvidence::hint(const MagCalibration& cal, const MagAxes& given) const {
+  const Mat3 C_m_s = given.C_s_m.transpose();
+  std::vector<Vec3> down(f_.size());
+  for (std::size_t i = 0; i < f_.size(); ++i) down[i] = C_m_s * -f_[i];  // the specific force points up
+  const auto k = consistency_check(m_, down, cal);
+  const auto s = k ? suggested_mag_axes(*k, given.C_s_m) : std::nullopt;
+  if (!s) return std::nullopt;
+  return fmt::format(
+      "the calibrated field's angle to gravity (the dip) spreads over {:.1f} deg between orientations, {:.1f} deg "
+      "with the magnetometer's axes taken as {} (mean dip {:.1f} deg, north of the magnetic equator; south of it "
+      "{}): is the magnetometer a chip with axes of its own? give --mag-axes {}",
+      k->dip_spread_after_deg, s->dip_spread_deg, s->spec, s->dip_deg, s->mirror_spec, s->spec);
 }
 
 std::optional<std::string> calibration_axes_hint(const std::string& path, const CalibrationFile& file,

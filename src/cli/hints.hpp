@@ -21,6 +21,8 @@
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/pipeline.hpp"
+#include "maghead/sensor_model.hpp"
+#include "maghead/types.hpp"
 
 namespace maghead::cli {
 
@@ -62,6 +64,44 @@ class PlausibilityEvidence {
   static constexpr double kMaxNorm = 1e300;  // finite norms only
   std::size_t n_ = 0, n_upside_down_ = 0, n_norm_ = 0, n_dip_ = 0;
   double sum_norm_ = 0, sum_dip_rad_ = 0;
+};
+
+/// The magnetometer's axes from the dip's steadiness (`heading` with the accelerometer): the field keeps its angle
+/// to gravity in every orientation, so another mapping of the magnetometer's axes that keeps the calibrated dip four
+/// times steadier than the given one is named (the calibration's consistency check, maghead/calibration.hpp, run
+/// at the end over an even subsample of the run). add() keeps every stride-th sample, at most kMaxSamples: when
+/// full, every other one is dropped and the stride doubles (no allocation after the first).
+class DipEvidence {
+ public:
+  static constexpr std::size_t kMaxSamples = 8192;  // 12 heading sectors x ~700 samples: the spreads to 0.1 deg
+  DipEvidence() {
+    m_.reserve(kMaxSamples);
+    f_.reserve(kMaxSamples);
+  }
+  /// A computed sample: the raw magnetometer reading (its own axes) and the specific force (sensor axes).
+  void add(const Vec3& m_m, const Vec3& f_s) {
+    if (seen_++ % stride_ != 0) return;
+    if (m_.size() == kMaxSamples) {
+      for (std::size_t i = 0; 2 * i < m_.size(); ++i) {
+        m_[i] = m_[2 * i];
+        f_[i] = f_[2 * i];
+      }
+      m_.resize((kMaxSamples + 1) / 2);
+      f_.resize((kMaxSamples + 1) / 2);
+      stride_ *= 2;
+      if ((seen_ - 1) % stride_ != 0) return;
+    }
+    m_.push_back(m_m);
+    f_.push_back(f_s);
+  }
+  std::size_t kept() const noexcept { return m_.size(); }
+  /// The hint line when another mapping fits (`cal`: the run's calibration, in the magnetometer's axes; `given`:
+  /// its --mag-axes), else nullopt.
+  std::optional<std::string> hint(const MagCalibration& cal, const MagAxes& given) const;
+
+ private:
+  std::vector<Vec3> m_, f_;
+  std::size_t stride_ = 1, seen_ = 0;
 };
 
 /// The --sensor-axes value for the same sensor mounted upside down about its x axis (y and z reversed): "x,y,z"

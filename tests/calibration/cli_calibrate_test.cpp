@@ -476,6 +476,44 @@ TEST(CliCalibrate, TheFileOfAChipsCalibrationNamesItsAxesToHeadingAndAhrs) {
   EXPECT_NE(a.err.find(hint), std::string::npos) << a.err;
 }
 
+// heading finds a chip's axes by itself, from the dip's steadiness over the run (with the accelerometer): the
+// calibration here has no mag_axes_fit (made with --mag-axes, the same fit), so the hint is the run's own.
+TEST(CliCalibrate, HeadingNamesAChipsAxesFromTheDipsSteadiness) {
+  const Recording rec = uniform_recording();
+  const Mat3 C_m_s = parse_mag_axes("y,x,-z").C_s_m.transpose();
+  std::string chip_csv = "mx,my,mz,ax,ay,az\n", sensor_csv = chip_csv;
+  for (std::size_t i = 0; i < rec.m_m_b.size(); ++i) {
+    const Vec3 m = C_m_s * rec.m_m_b[i], f = -(rec.C_b_n[i] * Vec3(0.0, 0.0, 1.0));
+    chip_csv += fmt::format("{},{},{},{},{},{}\n", m.x(), m.y(), m.z(), f.x(), f.y(), f.z());
+    const Vec3& ms = rec.m_m_b[i];
+    sensor_csv += fmt::format("{},{},{},{},{},{}\n", ms.x(), ms.y(), ms.z(), f.x(), f.y(), f.z());
+  }
+  TempFile chip(chip_csv, "chip.csv"), sensor(sensor_csv, "sensor.csv");
+  const std::string cal = chip.dir() + "/cal.json";
+  ASSERT_EQ(
+      run_cli({"calibrate", "--input", chip.path(), "--model", "ellipsoid", "--mag-axes", "y,x,-z", "--output", cal})
+          .code,
+      0);
+  ASSERT_FALSE(read_calibration_file(cal).mag_axes_fit);
+  const std::string hint = "hint: the calibrated field's angle to gravity (the dip) spreads over";
+  const auto h = run_cli({"heading", "--input", chip.path(), "--calibration", cal});
+  ASSERT_EQ(h.code, 0) << h.err;
+  EXPECT_NE(h.err.find(hint), std::string::npos) << h.err;
+  EXPECT_NE(h.err.find("give --mag-axes y,x,-z"), std::string::npos) << h.err;
+  const std::size_t at = h.err.find("mean dip ");
+  ASSERT_NE(at, std::string::npos) << h.err;
+  EXPECT_NEAR(std::stod(h.err.substr(at + 9)), 65.0, 0.5) << h.err;  // kField_n's dip; 0.1 uT noise: 0.01 deg
+  const auto m = run_cli({"heading", "--input", chip.path(), "--calibration", cal, "--mag-axes", "y,x,-z"});
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(m.err.find(hint), std::string::npos) << m.err;
+  // The same readings in the sensor's axes, calibrated there: nothing to say.
+  const std::string cal_s = chip.dir() + "/cal_s.json";
+  ASSERT_EQ(run_cli({"calibrate", "--input", sensor.path(), "--model", "ellipsoid", "--output", cal_s}).code, 0);
+  const auto s = run_cli({"heading", "--input", sensor.path(), "--calibration", cal_s});
+  ASSERT_EQ(s.code, 0) << s.err;
+  EXPECT_EQ(s.err.find(hint), std::string::npos) << s.err;
+}
+
 TEST(CliCalibrate, ForcedHorizontalNeedsTheAccelerometer) {
   TempFile in("mx,my,mz\n1,2,3\n", "rec.csv");
   const auto r = run_cli({"calibrate", "--input", in.path(), "--model", "horizontal"});

@@ -226,6 +226,9 @@ def test_the_accelerometer_gives_the_consistency_check():
     assert k["dip_spread_after_deg"] < 0.3
     assert not (k["dip_worse"] or k["norm_worse"]) and "axes_fit" not in k
     assert cal.mag_axes_fit is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maghead.heading(raw, f, calibration=cal)  # the right axes: heading's dip check says nothing
     # Without the accelerometer: the same fit, no check.
     plain = maghead.calibrate(raw, field_magnitude=F_uT)
     assert np.array_equal(plain.hard_iron, cal.hard_iron) and plain.consistency is None
@@ -294,6 +297,11 @@ def test_a_chips_axes_are_named_by_the_dips_steadiness(tmp_path):
         for axes in ("y,x,-z", "-y,-x,z"):
             maghead.heading(raw, f, calibration=path, mag_axes=axes)
             maghead.HeadingPipeline(calibration=path, mag_axes=axes)
+        maghead.heading(raw, f, calibration=mapped, mag_axes="y,x,-z")
+    # heading finds the axes by itself, from the dip over the run, with a calibration that does not name them
+    # (the one made with mag_axes: the same fit, no mag_axes_fit).
+    with pytest.warns(maghead.MagAxesWarning, match=r"mean dip 6[45]\.\d deg.*give mag_axes='y,x,-z'"):
+        maghead.heading(raw, f, calibration=mapped)
 
 
 def test_a_poor_fit_raises_unless_accepted():
