@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Geometry>
 #include <cmath>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -164,6 +166,25 @@ TEST(CliHints, SuggestedAxesComposeWithTheGivenOnes) {
   const Mat3 flip = (Mat3() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
   const Mat3 expected = flip * parse_sensor_axes("y,x,-z").C_b_s;
   EXPECT_TRUE(parse_sensor_axes(cli::flipped_about_x("y,x,-z")).C_b_s.isApprox(expected));
+}
+
+// The dip check's subsample: every stride-th sample, the stride doubling when kMaxSamples are kept, so that a long
+// run is sampled evenly (20000 samples: every 4th, 5000 kept) and the hint still names a chip's axes from it.
+TEST(CliHints, DipEvidenceKeepsAnEvenSubsampleAndNamesAChipsAxes) {
+  cli::DipEvidence e;
+  const Vec3 m_n(20.0, 1.0, 44.0);  // a 64 deg dip
+  const Mat3 C_m_s = parse_mag_axes("y,x,-z").C_s_m.transpose();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 20000; ++i) {
+    const Mat3 C_b_n = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    e.add(C_m_s * (C_b_n * m_n), C_b_n * Vec3(0.0, 0.0, -9.81));
+  }
+  EXPECT_EQ(e.kept(), 5000u);
+  const auto hint = e.hint(MagCalibration{}, parse_mag_axes("x,y,z"));
+  ASSERT_TRUE(hint.has_value());
+  EXPECT_NE(hint->find("give --mag-axes y,x,-z"), std::string::npos) << *hint;
+  EXPECT_FALSE(e.hint(MagCalibration{}, parse_mag_axes("y,x,-z")).has_value());
 }
 
 TEST(CliHints, ConstantRollNear180FromColumns) {
