@@ -21,7 +21,8 @@ import numpy as _np
 from . import _maghead as _core
 
 __all__ = [
-    "__version__", "InputError", "CalibrationRefused", "CalibrationPoor", "MagAxesWarning", "HeadingUndefined", "FLAGS", "flag_names",
+    "__version__", "InputError", "CalibrationRefused", "CalibrationPoor", "SensorCheckWarning", "MagAxesWarning",
+    "GyroUnitWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
     "ahrs_flag_names",
@@ -69,8 +70,18 @@ class CalibrationPoor(CalibrationRefused):
         self.calibration = calibration
 
 
-class MagAxesWarning(UserWarning):
-    """The dip is steadier with another mapping of the magnetometer's axes: the message names the ``mag_axes``."""
+class SensorCheckWarning(UserWarning):
+    """The data say a sensor setting is wrong (the message names the fix); results are not changed by it."""
+
+
+class MagAxesWarning(SensorCheckWarning):
+    """The magnetometer's axes are not the accelerometer's and gyro's (the dip is steadier, or the field turns with
+    the gyro, with another mapping): the message names the ``mag_axes``."""
+
+
+class GyroUnitWarning(SensorCheckWarning):
+    """A stream's gyro does not fit the accelerometer and magnetometer in the declared unit (:class:`Ahrs`; the
+    batch :func:`ahrs` raises InputError): the message names the ``gyro_unit``."""
 
 
 class HeadingUndefined(ArithmeticError):
@@ -795,7 +806,7 @@ AHRS_FLAGS: dict = dict(_core.AHRS_FLAGS)
 AHRS_PARAMS: dict = dict(_core.AHRS_DEFAULT_PARAMS)
 
 _AHRS_OPTIONS = {"calibration", "declination_deg", "lat_deg", "lon_deg", "height_km", "date", "model",
-                 "extrapolate", "sensor_axes", "mag_axes", "gyro_unit", "field_norm", "dip_deg"}
+                 "extrapolate", "sensor_axes", "mag_axes", "gyro_unit", "field_norm", "dip_deg", "sensor_checks"}
 _STANDARD_GRAVITY = 9.80665
 
 
@@ -876,9 +887,9 @@ class _AhrsConfig:
         self.acc_scale = None  # m/s^2 (1) or g (9.80665), detected on the first sample as the CLI does
         self.cal_checked = False
 
-    def core(self):
-        return _core.Ahrs(self.b, self.W, self.sensor_axes, self.mag_axes, self.declination_rad, self.field_norm, self.dip_rad,
-                          self.params)
+    def core(self, sensor_checks=True):
+        return _core.Ahrs(self.b, self.W, self.sensor_axes, self.mag_axes, self.declination_rad, self.field_norm,
+                          self.dip_rad, self.params, bool(sensor_checks))
 
     def arrays(self, gyr, acc, mag, n_expected=None):
         """gyr, acc, mag as float64 (N, 3) (no copy when they already are; the units are converted in C++ as the
@@ -998,16 +1009,18 @@ class Ahrs:
     the previous sample) or 1 / rate_hz; returns a dict of floats (q a (4,) array, flags an int).
     ``update_batch(gyr, acc, mag=None, *, t_s=None)``: (N, 3) arrays, returns the dict of arrays of :func:`ahrs`.
     ``set_declination_deg(d)`` changes the declination from the next sample; ``reset()`` re-initialises. The sensor
-    checks of :func:`ahrs` (gyro unit, magnetometer axes) are not run on a stream: check a recording with it first.
+    checks of :func:`ahrs` (gyro unit, magnetometer axes) run on the stream's first two minutes too: a stream cannot
+    hold its samples until the verdict, so a verdict against the input is a warning (GyroUnitWarning or
+    MagAxesWarning, once, from the update that brought it) instead of an InputError; sensor_checks=False skips them.
     """
 
     def __init__(self, *, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None,
                  height_km=0.0, date=None, model="wmm2025", extrapolate=False, sensor_axes="x,y,z",
-                 mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, **params):
+                 mag_axes="x,y,z", gyro_unit="rad/s", field_norm=None, dip_deg=None, sensor_checks=True, **params):
         self._cfg = _AhrsConfig("Ahrs", calibration, declination_deg, lat_deg, lon_deg, height_km, date, model,
                                 extrapolate, sensor_axes, gyro_unit, field_norm, dip_deg, params, mag_axes=mag_axes)
         self._rate = None if rate_hz is None else _scalar("rate_hz", rate_hz, positive=True)
-        self._f = self._cfg.core()
+        self._f = self._cfg.core(sensor_checks)
         self._t_prev = None
 
     def update(self, gyr, acc, mag=None, *, t_s=None, dt_s=None) -> dict:
@@ -1038,6 +1051,7 @@ class Ahrs:
         r = self._f.update(g[0], a[0], None if m is None else m[0], dt, c.gyro_scale, c.acc_scale)
         if t_s is not None:
             self._t_prev = t  # only once the sample is taken
+        self._warn_sensor_check()
         return r
 
     def update_batch(self, gyr, acc, mag=None, *, t_s=None) -> dict:
@@ -1054,7 +1068,16 @@ class Ahrs:
         self._f.update_batch(out, g, a, m, dt, self._cfg.gyro_scale, self._cfg.acc_scale or 1.0)
         if t_s is not None:
             self._t_prev = t_last
+        self._warn_sensor_check()
         return out
+
+    def _warn_sensor_check(self):
+        verdict = self._f.take_sensor_message()
+        if verdict is not None:
+            kind, message = verdict
+            _warnings.warn(message + " (the results so far are computed with the settings given; create the Ahrs "
+                           "again with the fix)", MagAxesWarning if kind == "mag_axes" else GyroUnitWarning,
+                           stacklevel=3)
 
     def set_declination_deg(self, declination_deg: float) -> None:
         """Declination (deg, + east) from the next sample."""

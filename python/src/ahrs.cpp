@@ -215,13 +215,65 @@ py::dict output_dict(const AhrsOutput& r) {
   return d;
 }
 
+// The sensor checks (maghead/sensor_check.hpp) over samples in order: each goes through SensorCheck while it is
+// pending, and a verdict against the gyro's unit or the magnetometer's axes is kept as (kind, message), once.
+// maghead.ahrs raises it as an InputError; maghead.Ahrs, which cannot hold its samples until the verdict as the
+// CLI and maghead.ahrs do, hands it to the Python side to warn with.
+class StreamCheck {
+ public:
+  /// without_magnetometer: the input has none (a recording without mag): the axes question is not asked.
+  StreamCheck(bool enabled, const Mat3& C_s_m, bool without_magnetometer = false)
+      : enabled_(enabled), without_mag_(without_magnetometer), C_s_m_(C_s_m) {}
+  void add(const AhrsSample& s, double gyro_scale) {
+    if (!enabled_) return;
+    if (!check_) {
+      check_.emplace(gyro_scale != 1.0);  // the unit is declared with the first sample
+      if (without_mag_) check_->without_magnetometer();
+    }
+    if (!check_->pending()) return;
+    const Vec3 m_s = C_s_m_ * s.mag_s;
+    const bool first = samples_++ == 0;
+    if (check_->add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, first ? 0.0 : s.dt_s) ==
+        SensorCheck::Verdict::wrong_unit)
+      say("gyro_unit", check_->explain(OptionStyle::python));
+    else if (check_->axes_verdict() == SensorCheck::AxesVerdict::wrong_axes)
+      say("mag_axes", check_->explain_axes(C_s_m_, OptionStyle::python));
+  }
+  /// The input ended (a whole recording): a wrong-axes verdict as far as its samples tell.
+  void finish() {
+    if (enabled_ && check_ && check_->pending() && check_->finish() == SensorCheck::AxesVerdict::wrong_axes)
+      say("mag_axes", check_->explain_axes(C_s_m_, OptionStyle::python));
+  }
+  const std::string& kind() const noexcept { return kind_; }
+  const std::string& message() const noexcept { return message_; }
+  py::object take() {
+    if (message_.empty()) return py::none();
+    py::tuple t = py::make_tuple(kind_, message_);
+    message_.clear();
+    return t;
+  }
+
+ private:
+  void say(const char* kind, std::string message) {
+    kind_ = kind;
+    message_ = std::move(message);
+    enabled_ = false;  // once
+  }
+  bool enabled_, without_mag_;
+  Mat3 C_s_m_;
+  std::optional<SensorCheck> check_;
+  std::size_t samples_ = 0;
+  std::string kind_, message_;
+};
+
 // maghead.Ahrs: the causal filter, one sample or a batch at a time, its state kept between calls.
 class Streaming {
  public:
   Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, const std::string& mag_axes,
             double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
-            const py::dict& params)
-      : filter_(make_settings(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad, params)) {}
+            const py::dict& params, bool sensor_checks)
+      : filter_(make_settings(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad, params)),
+        check_(sensor_checks, parse_mag_axes(mag_axes).C_s_m) {}
 
   // The whole batch is checked before the filter moves: an InputError leaves the state as it was.
   void update_batch(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
@@ -234,7 +286,10 @@ class Streaming {
       std::array<AhrsOutput, kChunk> r;
       for (std::size_t i = 0; i < in.n; i += kChunk) {
         const std::size_t len = std::min(kChunk, in.n - i);
-        for (std::size_t k = 0; k < len; ++k) s[k] = in.sample(i + k);
+        for (std::size_t k = 0; k < len; ++k) {
+          s[k] = in.sample(i + k);
+          check_.add(s[k], gyro_scale);
+        }
         filter_.update(std::span<const AhrsSample>(s.data(), len), std::span<AhrsOutput>(r.data(), len));
         for (std::size_t k = 0; k < len; ++k) out.put(i + k, r[k]);
       }
@@ -267,8 +322,12 @@ class Streaming {
     if (filter_.get_state().initialized && !(std::isfinite(dt) && dt > 0.0))
       throw InputError(fmt::format("dt_s: the time does not increase (dt = {})", dt));
     s.dt_s = dt;
+    check_.add(s, gyro_scale);
     return output_dict(filter_.update(s));
   }
+
+  // A sensor check's verdict against the input, once: (kind "gyro_unit" or "mag_axes", message), else None.
+  py::object take_sensor_message() { return check_.take(); }
 
   bool initialized() const { return filter_.get_state().initialized; }
   void set_declination_rad(double d) {
@@ -283,32 +342,30 @@ class Streaming {
 
  private:
   AhrsFilter filter_;
+  StreamCheck check_;
 };
 
-// The CLI's sensor checks over the recording's first two minutes (maghead/sensor_check.hpp): is the gyro in the
-// declared unit, and the magnetometer (after mag_axes: C_s_m) in the gyro's axes? Throws InputError naming the row
-// where the verdict came and the keyword argument that fixes it.
-void check_sensors(const Inputs& in, bool declared_deg_s, const Mat3& C_s_m) {
-  SensorCheck check(declared_deg_s);
-  if (in.m == nullptr) check.without_magnetometer();
-  std::string problem;
+// The CLI's sensor checks over the recording's first two minutes, before the filter: throws InputError naming the
+// row where the verdict came (or the recording's end) and the keyword argument that fixes it.
+void check_sensors(const Inputs& in, double gyro_scale, const Mat3& C_s_m) {
+  StreamCheck check(true, C_s_m, in.m == nullptr);
+  std::size_t row = in.n;
   {
     const py::gil_scoped_release release;
-    for (std::size_t i = 0; i < in.n && check.pending(); ++i) {
-      const AhrsSample s = in.sample(i);
-      const Vec3 m_s = C_s_m * s.mag_s;
-      if (check.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, i == 0 ? 0.0 : s.dt_s) ==
-          SensorCheck::Verdict::wrong_unit) {
-        problem = fmt::format("gyr: row {}: {}", i, check.explain(OptionStyle::python));
-      } else if (check.axes_verdict() == SensorCheck::AxesVerdict::wrong_axes) {
-        problem = fmt::format("mag: row {}: {}", i, check.explain_axes(C_s_m, OptionStyle::python));
-      }
-      if (!problem.empty()) break;
+    for (std::size_t i = 0; i < in.n && check.message().empty(); ++i) {
+      check.add(in.sample(i), gyro_scale);
+      row = i;
     }
-    if (problem.empty() && check.pending() && check.finish() == SensorCheck::AxesVerdict::wrong_axes)
-      problem = "mag: " + check.explain_axes(C_s_m, OptionStyle::python);  // decided at the recording's end
+    if (check.message().empty()) {
+      check.finish();
+      row = in.n;  // decided at the recording's end
+    }
   }
-  if (!problem.empty()) throw InputError(problem + " (sensor_checks=False skips this check)");
+  if (check.message().empty()) return;
+  const char* arg = check.kind() == "gyro_unit" ? "gyr" : "mag";
+  throw InputError(row < in.n
+                       ? fmt::format("{}: row {}: {} (sensor_checks=False skips this check)", arg, row, check.message())
+                       : fmt::format("{}: {} (sensor_checks=False skips this check)", arg, check.message()));
 }
 
 // maghead.ahrs: the whole recording, causal (row i from rows <= i) or smoothed (forward filter and backward pass),
@@ -327,7 +384,7 @@ void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array&
                   const py::dict& params, bool smooth, bool sensor_checks) {
   AhrsSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, 0.0, field_norm, dip_rad, params);
   const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
-  if (sensor_checks) check_sensors(in, gyro_scale != 1.0, s.mag_axes.C_s_m);
+  if (sensor_checks) check_sensors(in, gyro_scale, s.mag_axes.C_s_m);
   const std::size_t n = in.n;
   const PerSample decl = per_sample(declination_rad, n, "declination_deg");
   const Points points = points_of(lat_deg, lon_deg, height_km, decimal_year, n);
@@ -397,9 +454,10 @@ void bind_ahrs(py::module_& m) {
         py::arg("sensor_checks"));
   py::class_<Streaming>(m, "Ahrs")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, double,
-                    std::optional<double>, std::optional<double>, const py::dict&>(),
+                    std::optional<double>, std::optional<double>, const py::dict&, bool>(),
            py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("mag_axes"),
-           py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"))
+           py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"),
+           py::arg("sensor_checks"))
       .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
            py::arg("gyro_scale"), py::arg("acc_scale"))
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"),
@@ -407,6 +465,7 @@ void bind_ahrs(py::module_& m) {
       .def("initialized", &Streaming::initialized)
       .def("set_declination_rad", &Streaming::set_declination_rad, py::arg("declination_rad"))
       .def("reset", &Streaming::reset)
+      .def("take_sensor_message", &Streaming::take_sensor_message)
       .def("references", &Streaming::references);
 }
 

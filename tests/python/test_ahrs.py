@@ -485,3 +485,30 @@ def test_sensor_checks_find_the_gyro_unit_and_a_chips_axes():
     # Without a magnetometer only the unit is checked.
     with pytest.raises(maghead.InputError, match=r"use gyro_unit='deg/s'"):
         maghead.ahrs(np.degrees(gyr), acc, None, t_s=t)
+
+
+def test_a_stream_warns_once_when_a_sensor_check_fails():
+    # maghead.Ahrs cannot hold its samples until the verdict: the check's verdict is a warning from the update
+    # that brought it, once; the samples as recorded give none; sensor_checks=False gives none.
+    gyr, acc, mag, t = hand_turned()
+    chip = mag @ np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maghead.Ahrs(rate_hz=RATE_HZ).update_batch(gyr, acc, mag, t_s=t)
+        maghead.Ahrs(rate_hz=RATE_HZ, mag_axes="y,x,-z").update_batch(gyr, acc, chip, t_s=t)
+        maghead.Ahrs(rate_hz=RATE_HZ, sensor_checks=False).update_batch(gyr, acc, chip, t_s=t)
+    s = maghead.Ahrs(rate_hz=RATE_HZ)
+    with pytest.warns(maghead.MagAxesWarning, match=r"use mag_axes='y,x,-z'.*create the Ahrs again") as w:
+        for i in range(len(t)):
+            s.update(gyr[i], acc[i], chip[i], t_s=t[i])
+    assert len(w) == 1
+    with pytest.warns(maghead.GyroUnitWarning, match=r"use gyro_unit='deg/s'"):
+        maghead.Ahrs(rate_hz=RATE_HZ).update_batch(np.degrees(gyr), acc, mag, t_s=t)
+    assert issubclass(maghead.GyroUnitWarning, maghead.SensorCheckWarning)
+    # The stream's numbers are those of the batch call with the checks off (a warning changes no result).
+    a = maghead.ahrs(gyr, acc, chip, t_s=t, sensor_checks=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = maghead.Ahrs(rate_hz=RATE_HZ).update_batch(gyr, acc, chip, t_s=t)
+    np.testing.assert_array_equal(a["q"], b["q"])
