@@ -274,6 +274,18 @@ CalibrationResult calibrate(const CalibrationInput& in, const CalibrationOptions
 /// longitude) that the directions of the vectors hit. Zero vectors are ignored.
 double direction_coverage(std::span<const Vec3> v);
 
+/// A unit mix-up check of a recording against a reference field magnitude (the geomagnetic model's F in uT, or one
+/// the caller gave): nullopt when the median norm of m is within kPlausibleUnitFactor of the reference either way
+/// (a calibration changes norms by tens of percent at most), else the median, the ratio and what the ratio
+/// suggests (empty when no common unit fits).
+struct FieldUnitCheck {
+  double median_norm = 0.0;
+  double ratio = 0.0;      ///< median norm / reference
+  std::string suggestion;  ///< e.g. "the data look like nT against a reference in uT: divide by 1000"
+};
+inline constexpr double kPlausibleUnitFactor = 3.0;
+std::optional<FieldUnitCheck> check_field_unit(std::span<const Vec3> m, double reference_magnitude);
+
 /// The result as JSON (the calibration file): calibration_result_json in maghead/calibration_json.hpp.
 
 }  // namespace maghead

@@ -22,7 +22,7 @@ from . import _maghead as _core
 
 __all__ = [
     "__version__", "InputError", "CalibrationRefused", "CalibrationPoor", "SensorCheckWarning", "MagAxesWarning",
-    "GyroUnitWarning", "HeadingUndefined", "FLAGS", "flag_names",
+    "GyroUnitWarning", "FieldUnitWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
     "ahrs_flag_names",
@@ -77,6 +77,11 @@ class SensorCheckWarning(UserWarning):
 class MagAxesWarning(SensorCheckWarning):
     """The magnetometer's axes are not the accelerometer's and gyro's (the dip is steadier, or the field turns with
     the gyro, with another mapping): the message names the ``mag_axes``."""
+
+
+class FieldUnitWarning(SensorCheckWarning):
+    """The magnetometer's field norms are far off the reference magnitude: a unit mix-up (nT against a model in
+    uT, milligauss, gauss); the message says which unit the ratio suggests."""
 
 
 class GyroUnitWarning(SensorCheckWarning):
@@ -499,8 +504,10 @@ def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None
         raise InputError("give only one of field_magnitude, field_ned and lat_deg/lon_deg/date")
     F = H = None
     ned = None
+    source = None
     if field_magnitude is not None:
         F = _scalar("field_magnitude", field_magnitude, positive=True)
+        source = "field_magnitude"
     elif field_ned is not None:
         ned = _array("field_ned", field_ned, 1)
         if ned.shape != (3,):
@@ -508,6 +515,7 @@ def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None
         if not (_np.all(_np.isfinite(ned)) and _np.linalg.norm(ned) > 0):
             raise InputError("field_ned: the field vector must be finite and non-zero")
         F = float(_np.linalg.norm(ned))
+        source = "field_ned"
     elif point:
         if lat_deg is None or lon_deg is None or date is None:
             raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
@@ -515,6 +523,7 @@ def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None
                   date, model=geomag_model)
         ned = _np.array([p["X_nT"], p["Y_nT"], p["Z_nT"]]) / 1000.0  # nT -> uT (the data are assumed in uT)
         F = float(p["F_nT"]) / 1000.0
+        source = f"{geomag_model} at lat_deg/lon_deg/date, uT assumed"
     if ned is not None:
         H = float(_np.hypot(ned[0], ned[1]))
     for name, x in (("attitude_deg", att), ("acc", f)):
@@ -531,6 +540,11 @@ def calibrate(mag, acc=None, *, model=None, field_magnitude=None, field_ned=None
     if model is not None and not (isinstance(model, str) and model):
         raise InputError(f"model: expected a model name or None, got {model!r}")
     _check_axes("x,y,z", mag_axes)
+    if F is not None and len(m) and _np.all(_np.isfinite(m)):
+        u = _core.field_unit_check(m, F)
+        if u is not None:
+            _warnings.warn(f"the field norms (median {u[0]:.4g}) are {u[1]:.3g} times the reference magnitude {F:.4g} "
+                           f"({source})" + (f"; {u[2]}" if u[2] else ""), FieldUnitWarning, stacklevel=2)
     result, status, reason_code, suggested, axes = _core.calibrate(m, model or "", F, H, att, f, ned, str(robust),
                                                                    mag_axes)
     result["repeated_rows_removed"] = repeated

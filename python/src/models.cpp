@@ -350,6 +350,15 @@ void bind_models(py::module_& m) {
   m.def("consistency", &consistency_of, py::arg("mag"), py::arg("acc"), py::arg("hard_iron"), py::arg("soft_iron"),
         py::arg("mag_axes"));
   m.def(
+      "field_unit_check",
+      [](const F64Array& mag, double reference) -> py::object {
+        const std::size_t n = rows_of_n3(mag, "mag");
+        const auto u = check_field_unit(std::span<const Vec3>(as_vec3(mag), n), reference);
+        if (!u) return py::none();
+        return py::make_tuple(u->median_norm, u->ratio, u->suggestion);
+      },
+      py::arg("mag"), py::arg("reference"));
+  m.def(
       "mag_axes_matrix",
       [](const std::string& spec) {
         const Mat3 C = parse_mag_axes(spec).C_s_m;

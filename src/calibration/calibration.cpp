@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "algebraic_fit.hpp"
 #include "checks.hpp"
@@ -71,6 +72,21 @@ const char* refusal_reason_name(RefusalReason r) noexcept {
       return "not a level swing";
   }
   return "none";
+}
+
+std::optional<FieldUnitCheck> check_field_unit(std::span<const Vec3> m, double reference_magnitude) {
+  if (m.empty() || !(reference_magnitude > 0.0)) return std::nullopt;
+  std::vector<double> norms(m.size());
+  for (std::size_t i = 0; i < m.size(); ++i) norms[i] = m[i].norm();
+  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
+  std::nth_element(norms.begin(), mid, norms.end());
+  const double ratio = *mid / reference_magnitude;
+  if (ratio <= kPlausibleUnitFactor && ratio >= 1.0 / kPlausibleUnitFactor) return std::nullopt;
+  FieldUnitCheck c{*mid, ratio, ""};
+  if (ratio > 300.0 && ratio < 3000.0) c.suggestion = "the data look like nT against a reference in uT: divide by 1000";
+  if (ratio > 3.0 && ratio < 30.0) c.suggestion = "the data may be in milligauss (1 mG = 0.1 uT)";
+  if (ratio > 0.003 && ratio < 0.03) c.suggestion = "the data may be in gauss (1 G = 100 uT)";
+  return c;
 }
 
 double direction_coverage(std::span<const Vec3> v) {

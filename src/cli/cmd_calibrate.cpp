@@ -224,23 +224,13 @@ void print_table(std::ostream& out, const CalibrateOptions& o, const Calibration
 // Plausibility hint (stderr, never changes the result): field norms far off the reference magnitude usually mean
 // a unit mix-up (nT data against a model in uT, gauss, milligauss).
 void unit_hint(std::ostream& err, const Reference& ref, const std::vector<Vec3>& m) {
-  if (!ref.magnitude || m.empty()) return;
-  std::vector<double> norms(m.size());
-  for (std::size_t i = 0; i < m.size(); ++i) norms[i] = m[i].norm();
-  const auto mid = norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2);
-  std::nth_element(norms.begin(), mid, norms.end());
-  const double ratio = *mid / *ref.magnitude;
-  // A calibration changes norms by tens of percent at most: a factor 3 off is a unit question.
-  constexpr double kPlausibleFactor = 3.0;
-  if (ratio <= kPlausibleFactor && ratio >= 1.0 / kPlausibleFactor) return;
-  std::string guess;
-  if (ratio > 300.0 && ratio < 3000.0) guess = "; the data look like nT against a reference in uT: divide by 1000";
-  if (ratio > 3.0 && ratio < 30.0) guess = "; the data may be in milligauss (1 mG = 0.1 uT)";
-  if (ratio > 0.003 && ratio < 0.03) guess = "; the data may be in gauss (1 G = 100 uT)";
+  if (!ref.magnitude) return;
+  const auto u = check_field_unit(m, *ref.magnitude);
+  if (!u) return;
   err << fmt::format(
       "maghead: hint: the field norms (median {:.4g}) are {:.3g} times the reference magnitude {:.4g} "
       "({}){}\n",
-      *mid, ratio, *ref.magnitude, ref.source, guess);
+      u->median_norm, u->ratio, *ref.magnitude, ref.source, u->suggestion.empty() ? "" : "; " + u->suggestion);
 }
 
 // The consistency check found the dip steadier with another mapping of the magnetometer's axes: the --mag-axes that

@@ -334,3 +334,27 @@ def test_bad_accelerometer_arguments():
         maghead.calibrate(raw, model="horizontal")
     with pytest.raises(maghead.InputError, match=r"model: expected a model name or None"):
         maghead.calibrate(raw, f, model=3)
+
+
+def test_data_in_nanotesla_against_the_model_get_a_warning(recording):
+    # The geomagnetic model's F is in uT: data 1000 times larger are nT (the CLI's hint); gauss and milligauss too.
+    p = maghead.field(48.85, 2.35, 0.0, "2026-06-21")
+    uT = recording * (p["F_nT"] / 1000 / F_uT)
+    kw = dict(lat_deg=48.85, lon_deg=2.35, date="2026-06-21")
+
+    def fit(m, **k):  # the warning comes before the fit, whose result with the wrong unit does not matter here
+        try:
+            maghead.calibrate(m, **k)
+        except maghead.CalibrationRefused:
+            pass
+
+    with pytest.warns(maghead.FieldUnitWarning, match=r"1.0.e\+03 times the reference magnitude .*divide by 1000"):
+        fit(uT * 1000, **kw)
+    with pytest.warns(maghead.FieldUnitWarning, match=r"gauss \(1 G = 100 uT\)"):
+        fit(uT / 100, **kw)
+    with pytest.warns(maghead.FieldUnitWarning, match=r"milligauss"):
+        fit(uT * 10, field_magnitude=p["F_nT"] / 1000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maghead.calibrate(uT, **kw)
+        maghead.calibrate(uT * 1000)  # no reference: nothing to compare with
