@@ -9,6 +9,7 @@
 #include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/calibration_json.hpp"
+#include "maghead/column_names.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/csv.hpp"
 #include "maghead/deviation.hpp"

@@ -49,9 +49,12 @@ _FLAG_COLOURS = {"norm": "tab:red", "dip": "tab:orange", "tilt": "tab:purple", "
 # ---------------------------------------------------------------------------------------------------------------
 # input
 
-def read_csv(path, required=(), optional=()) -> dict:
+def read_csv(path, required=(), optional=(), recognise=False) -> dict:
     """Columns of a CSV file (the CLI's outputs): numeric columns as float arrays (empty cells NaN), ``flags`` and
-    other text columns as arrays of str. InputError names the file and the missing column or bad line."""
+    other text columns as arrays of str. InputError names the file and the missing column or bad line.
+    recognise: the sensor columns (mx, my, mz, ax, ay, az, gx, gy, gz, t_s) that the header lacks by name are found
+    as the CLI finds them, by the names loggers give them ("Magnetometer X (uT)", "acc_x_m_s2"); the result is keyed
+    by role."""
     p = os.fspath(path)
     try:
         f = open(p, newline="", encoding="utf-8")
@@ -63,11 +66,15 @@ def read_csv(path, required=(), optional=()) -> dict:
             header = next(rows)
         except StopIteration:
             raise InputError(f"{p}: empty file (no header line)") from None
-        missing = [c for c in required if c not in header]
+        col_of = {c: c for c in list(required) + list(optional) if c in header}
+        if recognise:
+            lacking = [c for c in list(required) + list(optional) if c not in header]
+            col_of.update(dict(maghead._core.recognise_columns(header, lacking)))
+        missing = [c for c in required if c not in col_of]
         if missing:
             raise InputError(f"{p}: missing required column(s) {', '.join(missing)}")
-        wanted = [c for c in list(required) + list(optional) if c in header]
-        idx = [header.index(c) for c in wanted]
+        wanted = [c for c in list(required) + list(optional) if c in col_of]
+        idx = [header.index(col_of[c]) for c in wanted]
         data = [[] for _ in wanted]
         for line, row in enumerate(rows, start=2):
             if len(row) != len(header):
@@ -181,7 +188,8 @@ def _dip_panel(ax, m, corrected, f, mag_axes, cal, step):
         ax.plot(psi[::s], dip_cal[::s], ".", ms=2, color="tab:blue", alpha=0.6, label=lab_cal)
     ax.set_xlim(-180, 180)
     ax.set_xticks(np.linspace(-180, 180, 7))
-    ax.set_xlabel("heading of the sensor's x axis (deg, from the corrected field)")
+    ax.set_xlabel("heading of the sensor's x axis (deg, from the " +
+                  ("corrected" if corrected is not None else "raw") + " field)")
     ax.set_ylabel("dip: field below the level plane (deg)")
     title = f"dip against heading, {ok.sum()} quasi-static samples"
     if k is not None and "axes_fit" in k:
@@ -203,7 +211,7 @@ def calibration(mag, cal=None, *, acc=None, unit="uT", title=None, **calibrate_o
     (maghead.calibrate with acc and calibrate_options). A refusal is drawn with its reason in the title.
     """
     if isinstance(mag, (str, os.PathLike)):
-        c = read_csv(mag, required=("mx", "my", "mz"), optional=("ax", "ay", "az"))
+        c = read_csv(mag, required=("mx", "my", "mz"), optional=("ax", "ay", "az"), recognise=True)
         mag = np.column_stack([c["mx"], c["my"], c["mz"]])
         if acc is None and all(k in c for k in ("ax", "ay", "az")):
             acc = np.column_stack([c["ax"], c["ay"], c["az"]])
@@ -714,23 +722,17 @@ def _parse_point(text):
 
 
 def _columns_option(text):
-    """--columns canonical=Header,... as the CLI's: the mapping from the names the plot needs to the file's."""
-    out = {}
-    for item in filter(None, (text or "").split(",")):
-        if "=" not in item:
-            raise InputError(f"--columns: '{item}' is not canonical=Header")
-        k, v = item.split("=", 1)
-        out[k.strip()] = v
-    return out
+    """--columns canonical=Header,... as the CLI's (its checks and messages): the mapping from the names the plot
+    needs to the file's."""
+    return maghead._core.parse_column_map(text) if text else {}
 
 
 def _renamed_csv(path, mapping, required, optional=()):
-    """read_csv with the --columns mapping applied (file header name -> canonical name)."""
-    if not mapping:
-        return read_csv(path, required=required, optional=optional)
+    """read_csv with the --columns mapping applied (canonical name -> file header name); the columns it does not
+    map are found by their names as the CLI finds them."""
     inv = {v: k for k, v in mapping.items()}
     c = read_csv(path, required=[mapping.get(r, r) for r in required],
-                 optional=[mapping.get(r, r) for r in optional])
+                 optional=[mapping.get(r, r) for r in optional], recognise=True)
     return {inv.get(k, k): v for k, v in c.items()}
 
 

@@ -12,6 +12,7 @@
 
 #include "common.hpp"
 #include "maghead/axes.hpp"
+#include "maghead/column_names.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/pipeline.hpp"
@@ -359,6 +360,27 @@ void bind_heading(py::module_& m) {
         py::arg("weak_h"));
   m.def(
       "parse_sensor_axes", [](const std::string& spec) { return parse_sensor_axes(spec).spec; }, py::arg("spec"));
+  // [(role, header name)] of the roles that the header has not by name, found as loggers name them
+  // (maghead/column_names.hpp; the CLI's log input).
+  m.def(
+      "recognise_columns",
+      [](const std::vector<std::string>& header, const std::vector<std::string>& roles) {
+        const std::vector<std::string_view> r(roles.begin(), roles.end());
+        py::list out;
+        for (const RecognisedColumn& c : recognise_columns(header, ColumnMap{}, r))
+          out.append(py::make_tuple(c.role, c.header));
+        return out;
+      },
+      py::arg("header"), py::arg("roles"));
+  // The --columns option's mapping (canonical name -> header name), with the CLI's checks and messages.
+  m.def(
+      "parse_column_map",
+      [](const std::string& spec) {
+        py::dict d;
+        for (const auto& [k, v] : parse_column_map(spec)) d[py::str(k)] = v;
+        return d;
+      },
+      py::arg("spec"));
   py::class_<Streaming>(m, "Pipeline")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, std::optional<double>,
                     std::optional<double>, std::optional<double>, std::optional<double>,

@@ -8,38 +8,14 @@
 #include <string_view>
 #include <vector>
 
+#include "maghead/column_names.hpp"
 #include "maghead/csv.hpp"
 
 namespace maghead::cli {
-
-/// canonical name -> header name in the file.
-using ColumnMap = std::map<std::string, std::string, std::less<>>;
-
-/// Parses "mx=Magnetometer X (uT),my=Magnetometer Y (uT)". Throws InputError ("--columns: ...") for an entry
-/// without '=', an empty side, or a canonical name given twice.
-ColumnMap parse_column_map(std::string_view spec);
 
 /// Index of the column that plays `canonical` (its mapped header name, or the canonical name itself).
 std::optional<std::size_t> find_column(const CsvReader& csv, const ColumnMap& map, std::string_view canonical);
 /// Same, required: throws InputError naming the file and the missing column (and its mapping, if any).
 std::size_t require_column(const CsvReader& csv, const ColumnMap& map, std::string_view canonical);
-
-/// A column role found by its header name (recognise_columns).
-struct RecognisedColumn {
-  std::string role, header;
-};
-
-/// The roles among `roles` that neither `map` nor the role's own name finds in `header`, found by the common ways
-/// loggers name their columns: SENSOR, an optional separator (space, _, ., -), the axis x, y or z, and an optional
-/// unit, in brackets ("Gyroscope X (deg/s)", "acc_z [m/s^2]") or as a suffix of unit words ("gyr_x_rad_s",
-/// "mag_y_uT"), case ignored. SENSOR: gyr, gyro, gyroscope (gx, gy, gz); acc, accel, accelerometer, acceleration
-/// (ax, ay, az); mag, magn, magnetometer (mx, my, mz). t_s: t, time or timestamp in seconds ("time_s", "Time (s)";
-/// a time in another unit or without one is not taken). A role is taken only when exactly one header name fits it
-/// and no other role reads that column.
-std::vector<RecognisedColumn> recognise_columns(const std::vector<std::string>& header, const ColumnMap& map,
-                                                std::span<const std::string_view> roles);
-
-/// The angular-rate unit a header name states: "deg/s" (deg/s, deg_s, dps), "rad/s" (rad/s, rad_s), or none.
-std::optional<std::string> rate_unit_in_name(std::string_view header);
 
 }  // namespace maghead::cli

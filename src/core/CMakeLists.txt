@@ -12,6 +12,7 @@ maghead_layer(core
     calibration_io.cpp
     json_input.cpp
     csv.cpp
+    column_names.cpp
     scenario.cpp
     deviation.cpp
   HEADERS
@@ -26,6 +27,7 @@ maghead_layer(core
     calibration_io.hpp
     json_input.hpp
     csv.hpp
+    column_names.hpp
     scenario.hpp
     deviation.hpp
 )

@@ -101,6 +101,16 @@ def test_calibration_with_the_accelerometer(tmp_path):
     r = run_cli("calibration", "--input", rec, "--mag-axes", "y,x,-z", "-o", tmp_path / "c.svg")
     assert r.returncode == 0, r.stderr
     assert "dip: field below the level plane" in (tmp_path / "c.svg").read_text()
+    # A logger's column names (x-io's) are found as the CLI finds them, without --columns.
+    xio = tmp_path / "xio.csv"
+    np.savetxt(xio, np.column_stack([chip, f / 9.80665]), delimiter=",", comments="",
+               header="Magnetometer X (uT),Magnetometer Y (uT),Magnetometer Z (uT),Accelerometer X (g),"
+                      "Accelerometer Y (g),Accelerometer Z (g)")
+    r = run_cli("calibration", "--input", xio, "--mag-axes", "y,x,-z", "-o", tmp_path / "x.svg")
+    assert r.returncode == 0, r.stderr
+    assert "dip: field below the level plane" in (tmp_path / "x.svg").read_text()
+    c = mp.read_csv(xio, required=("mx", "my", "mz"), optional=("ax", "ay", "az"), recognise=True)
+    assert sorted(c) == ["ax", "ay", "az", "mx", "my", "mz"] and np.array_equal(c["mx"], chip[:, 0])
 
 
 def test_heading(tmp_path):
@@ -232,6 +242,8 @@ def test_command_line(tmp_path, examples_dir, recording):
     c.write_text(json.dumps({"hard_iron": [0, 0], "soft_iron": np.eye(3).tolist()}))
     r = run_cli("calibration", "--input", rec, "--calibration", c, "-o", tmp_path / "x.png")
     assert r.returncode == 2 and "hard_iron" in r.stderr
+    r = run_cli("calibration", "--input", rec, "--columns", "mx", "-o", tmp_path / "x.png")
+    assert r.returncode == 2 and "--columns: entry 'mx' is not of the form name=Header Name" in r.stderr
     r = run_cli("field-map", "--element", "Q", "-o", tmp_path / "m.png")
     assert r.returncode == 2 and "element" in r.stderr
     r = run_cli("heading", "-o", tmp_path / "m.png")  # --input missing: argparse's usage error, also exit 2
