@@ -32,8 +32,10 @@
 // alike; other turns part them). Only with the gyro's unit as declared (no 1 in 4 votes against it).
 #include <array>
 #include <cstddef>
+#include <optional>
 #include <string>
 
+#include "maghead/ahrs.hpp"
 #include "maghead/orientation_error.hpp"
 #include "maghead/types.hpp"
 
@@ -42,6 +44,12 @@ namespace maghead {
 /// How explain() and explain_axes() name the option that fixes the input: the CLI's (--gyro-unit deg/s) or
 /// Python's keyword arguments (gyro_unit='deg/s').
 enum class OptionStyle { cli, python };
+
+/// A verdict against the input: which setting is wrong, and the explanation that names its fix.
+struct SensorCheckFinding {
+  enum class Setting { gyro_unit, mag_axes } setting;
+  std::string message;
+};
 
 class SensorCheck {
  public:
@@ -73,6 +81,13 @@ class SensorCheck {
   std::size_t votes_other() const noexcept { return votes_[1]; }
   /// For a wrong_unit verdict: the evidence and the option that fixes it.
   std::string explain(OptionStyle style = OptionStyle::cli) const;
+
+  /// The front ends' use: one AHRS input sample (gyro rad/s, specific force m/s^2, the magnetometer in its own
+  /// axes, which C_s_m maps into the sensor's as --mag-axes does; dt_s <= 0 for the first) through add() while
+  /// pending(), and the finding when a verdict goes against the input.
+  std::optional<SensorCheckFinding> check(const AhrsSample& s, const Mat3& C_s_m, OptionStyle style);
+  /// The input ended: finish(), and the finding when the given axes are wrong as far as the samples tell.
+  std::optional<SensorCheckFinding> check_end(const Mat3& C_s_m, OptionStyle style);
 
   // Decision constants (derivations in sensor_check.cpp).
   static constexpr double kStretch_s = 1.0;             // one stretch: the gyro integrated from its start

@@ -224,46 +224,43 @@ class StreamCheck {
   /// without_magnetometer: the input has none (a recording without mag): the axes question is not asked.
   StreamCheck(bool enabled, const Mat3& C_s_m, bool without_magnetometer = false)
       : enabled_(enabled), without_mag_(without_magnetometer), C_s_m_(C_s_m) {}
-  void add(const AhrsSample& s, double gyro_scale) {
+  void add(AhrsSample s, double gyro_scale) {
     if (!enabled_) return;
     if (!check_) {
       check_.emplace(gyro_scale != 1.0);  // the unit is declared with the first sample
       if (without_mag_) check_->without_magnetometer();
+      s.dt_s = 0.0;  // the first sample's dt is not a step
     }
-    if (!check_->pending()) return;
-    const Vec3 m_s = C_s_m_ * s.mag_s;
-    const bool first = samples_++ == 0;
-    if (check_->add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, first ? 0.0 : s.dt_s) ==
-        SensorCheck::Verdict::wrong_unit)
-      say("gyro_unit", check_->explain(OptionStyle::python));
-    else if (check_->axes_verdict() == SensorCheck::AxesVerdict::wrong_axes)
-      say("mag_axes", check_->explain_axes(C_s_m_, OptionStyle::python));
+    if (!check_->pending()) {
+      enabled_ = false;  // decided: nothing more to look at
+      return;
+    }
+    say(check_->check(s, C_s_m_, OptionStyle::python));
   }
   /// The input ended (a whole recording): a wrong-axes verdict as far as its samples tell.
   void finish() {
-    if (enabled_ && check_ && check_->pending() && check_->finish() == SensorCheck::AxesVerdict::wrong_axes)
-      say("mag_axes", check_->explain_axes(C_s_m_, OptionStyle::python));
+    if (enabled_ && check_) say(check_->check_end(C_s_m_, OptionStyle::python));
   }
-  const std::string& kind() const noexcept { return kind_; }
-  const std::string& message() const noexcept { return message_; }
+  const std::optional<SensorCheckFinding>& finding() const noexcept { return finding_; }
+  // The finding, once: (kind "gyro_unit" or "mag_axes", message), else None.
   py::object take() {
-    if (message_.empty()) return py::none();
-    py::tuple t = py::make_tuple(kind_, message_);
-    message_.clear();
-    return t;
+    if (!finding_ || taken_) return py::none();
+    taken_ = true;
+    return py::make_tuple(finding_->setting == SensorCheckFinding::Setting::gyro_unit ? "gyro_unit" : "mag_axes",
+                          finding_->message);
   }
 
  private:
-  void say(const char* kind, std::string message) {
-    kind_ = kind;
-    message_ = std::move(message);
+  void say(std::optional<SensorCheckFinding> f) {
+    if (!f) return;
+    finding_ = std::move(f);
     enabled_ = false;  // once
   }
   bool enabled_, without_mag_;
   Mat3 C_s_m_;
   std::optional<SensorCheck> check_;
-  std::size_t samples_ = 0;
-  std::string kind_, message_;
+  std::optional<SensorCheckFinding> finding_;
+  bool taken_ = false;
 };
 
 // maghead.Ahrs: the causal filter, one sample or a batch at a time, its state kept between calls.
@@ -349,23 +346,21 @@ class Streaming {
 // row where the verdict came (or the recording's end) and the keyword argument that fixes it.
 void check_sensors(const Inputs& in, double gyro_scale, const Mat3& C_s_m) {
   StreamCheck check(true, C_s_m, in.m == nullptr);
-  std::size_t row = in.n;
+  std::size_t row = in.n;  // the recording's end, unless the verdict came at a row
   {
     const py::gil_scoped_release release;
-    for (std::size_t i = 0; i < in.n && check.message().empty(); ++i) {
+    for (std::size_t i = 0; i < in.n && !check.finding(); ++i) {
       check.add(in.sample(i), gyro_scale);
-      row = i;
+      if (check.finding()) row = i;
     }
-    if (check.message().empty()) {
-      check.finish();
-      row = in.n;  // decided at the recording's end
-    }
+    check.finish();
   }
-  if (check.message().empty()) return;
-  const char* arg = check.kind() == "gyro_unit" ? "gyr" : "mag";
+  const auto& f = check.finding();
+  if (!f) return;
+  const char* arg = f->setting == SensorCheckFinding::Setting::gyro_unit ? "gyr" : "mag";
   throw InputError(row < in.n
-                       ? fmt::format("{}: row {}: {} (sensor_checks=False skips this check)", arg, row, check.message())
-                       : fmt::format("{}: {} (sensor_checks=False skips this check)", arg, check.message()));
+                       ? fmt::format("{}: row {}: {} (sensor_checks=False skips this check)", arg, row, f->message)
+                       : fmt::format("{}: {} (sensor_checks=False skips this check)", arg, f->message));
 }
 
 // maghead.ahrs: the whole recording, causal (row i from rows <= i) or smoothed (forward filter and backward pass),

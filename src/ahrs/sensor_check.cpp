@@ -288,4 +288,19 @@ std::string SensorCheck::explain(OptionStyle style) const {
       option(style, "gyro_unit", other));
 }
 
+std::optional<SensorCheckFinding> SensorCheck::check(const AhrsSample& s, const Mat3& C_s_m, OptionStyle style) {
+  if (!pending()) return std::nullopt;
+  const Vec3 m_s = C_s_m * s.mag_s;
+  if (add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, s.dt_s) == Verdict::wrong_unit)
+    return SensorCheckFinding{SensorCheckFinding::Setting::gyro_unit, explain(style)};
+  if (axes_verdict_ == AxesVerdict::wrong_axes)
+    return SensorCheckFinding{SensorCheckFinding::Setting::mag_axes, explain_axes(C_s_m, style)};
+  return std::nullopt;
+}
+
+std::optional<SensorCheckFinding> SensorCheck::check_end(const Mat3& C_s_m, OptionStyle style) {
+  if (!pending() || finish() != AxesVerdict::wrong_axes) return std::nullopt;
+  return SensorCheckFinding{SensorCheckFinding::Setting::mag_axes, explain_axes(C_s_m, style)};
+}
+
 }  // namespace maghead

@@ -127,13 +127,8 @@ void AhrsReader::checks(const AhrsRow& r) {
     throw InputError(fmt::format(
         "{}gyro rate {} rad/s is implausible (above 2000 deg/s = 34.9 rad/s): {}", where(), round_trip(rate),
         c_.gyro_deg_s ? "check the gyro columns and unit" : "is the gyro in deg/s? use --gyro-unit deg/s"));
-  if (c_.unit_check && check_.pending()) {
-    const Vec3 m_s = c_.C_s_m * s.mag_s;  // the magnetometer in sensor axes (--mag-axes)
-    if (check_.add(s.gyr_s, s.acc_s, s.has_mag ? &m_s : nullptr, s.dt_s) == SensorCheck::Verdict::wrong_unit)
-      throw InputError(where() + check_.explain());
-    if (check_.axes_verdict() == SensorCheck::AxesVerdict::wrong_axes)
-      throw InputError(where() + check_.explain_axes(c_.C_s_m));
-  }
+  if (c_.unit_check)
+    if (const auto f = check_.check(s, c_.C_s_m, OptionStyle::cli)) throw InputError(where() + f->message);
   if (!calibration_checked_ && s.has_mag && c_.calibration_F) {
     calibration_checked_ = true;
     const double n = apply_calibration(c_.calibration, s.mag_s).norm();
@@ -179,9 +174,9 @@ bool AhrsReader::fill(AhrsBatch& b) {
       throw;
     }
   }
-  if (b.rows.size() < c_.batch_rows && c_.unit_check && check_.pending() &&
-      check_.finish() == SensorCheck::AxesVerdict::wrong_axes)  // the input ended: what its samples tell
-    throw InputError(fmt::format("{}: ", in_.name()) + check_.explain_axes(c_.C_s_m));
+  if (b.rows.size() < c_.batch_rows && c_.unit_check)  // the input ended: what its samples tell
+    if (const auto f = check_.check_end(c_.C_s_m, OptionStyle::cli))
+      throw InputError(fmt::format("{}: ", in_.name()) + f->message);
   b.unit_pending = c_.unit_check && check_.pending();
   return !b.rows.empty();
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "hints.hpp"
 #include "io.hpp"
 #include "log_input.hpp"
 #include "maghead/attitude.hpp"
@@ -237,20 +238,15 @@ void unit_hint(std::ostream& err, const Reference& ref, const std::vector<Vec3>&
 // gives it (composed with the one given: the fit is in the magnetometer's frame, C_s_m' = C_s_m A), the variant whose
 // dip is positive (north of the magnetic equator) first. Returns that spec for the JSON.
 std::string mag_axes_hint(std::ostream& err, const CalibrateOptions& o, const CalibrationResult& r) {
-  const ConsistencyCheck& k = *r.consistency;
-  const MagAxesSuggestion s = *suggested_mag_axes(k, parse_mag_axes(o.mag_axes).C_s_m);
+  const MagAxesSuggestion s = *suggested_mag_axes(*r.consistency, parse_mag_axes(o.mag_axes).C_s_m);
   const bool magnitude_only = r.model == CalibrationModel::sphere || r.model == CalibrationModel::diagonal ||
                               r.model == CalibrationModel::ellipsoid;
-  err << fmt::format(
-      "maghead: hint: the calibrated field's angle to gravity (the dip) spreads over {:.1f} deg between "
-      "orientations, {:.1f} deg with the magnetometer's axes taken as {} (sensor x, y, z = those magnetometer "
-      "axes; mean dip {:.1f} deg, north of the magnetic equator; south of it {}): is the magnetometer a chip with "
-      "axes of its own? give --mag-axes {} to {}heading and ahrs{}\n",
-      k.dip_spread_after_deg, s.dip_spread_deg, s.spec, s.dip_deg, s.mirror_spec, s.spec,
-      magnitude_only ? "" : "calibrate, ",
-      magnitude_only ? " (this fit holds as it is: a fit of the field's magnitude is the same in any axes, and the "
-                       "calibration is in the magnetometer's own)"
-                     : " (this fit used the accelerometer or the attitudes)");
+  err << "maghead: hint: " << dip_axes_text(r.consistency->dip_spread_after_deg, s) << " to "
+      << (magnitude_only ? "" : "calibrate, ") << "heading and ahrs"
+      << (magnitude_only ? " (this fit holds as it is: a fit of the field's magnitude is the same in any axes, and the "
+                           "calibration is in the magnetometer's own)"
+                         : " (this fit used the accelerometer or the attitudes)")
+      << '\n';
   return s.spec;
 }
 

@@ -129,11 +129,16 @@ std::optional<std::string> DipEvidence::hint(const MagCalibration& cal, const Ma
   const auto k = consistency_check(m_, down, cal);
   const auto s = k ? suggested_mag_axes(*k, given.C_s_m) : std::nullopt;
   if (!s) return std::nullopt;
+  return dip_axes_text(k->dip_spread_after_deg, *s);
+}
+
+std::string dip_axes_text(double given_spread_deg, const MagAxesSuggestion& s) {
   return fmt::format(
       "the calibrated field's angle to gravity (the dip) spreads over {:.1f} deg between orientations, {:.1f} deg "
-      "with the magnetometer's axes taken as {} (mean dip {:.1f} deg, north of the magnetic equator; south of it "
-      "{}): is the magnetometer a chip with axes of its own? give --mag-axes {}",
-      k->dip_spread_after_deg, s->dip_spread_deg, s->spec, s->dip_deg, s->mirror_spec, s->spec);
+      "with the magnetometer's axes taken as {} (sensor x, y, z = those magnetometer axes; mean dip {:.1f} deg, "
+      "north of the magnetic equator; south of it {}): is the magnetometer a chip with axes of its own? give "
+      "--mag-axes {}",
+      given_spread_deg, s.dip_spread_deg, s.spec, s.dip_deg, s.mirror_spec, s.spec);
 }
 
 std::optional<std::string> calibration_axes_hint(const std::string& path, const CalibrationFile& file,

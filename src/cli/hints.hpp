@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "maghead/axes.hpp"
+#include "maghead/calibration.hpp"
 #include "maghead/calibration_io.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/pipeline.hpp"
@@ -103,6 +104,10 @@ class DipEvidence {
   std::vector<Vec3> m_, f_;
   std::size_t stride_ = 1, seen_ = 0;
 };
+
+/// The hint's text for a mapping of the magnetometer's axes that steadies the dip (calibrate and heading): the dip's
+/// spread with the given axes and with `s`, the mapping and its mirror, ending "give --mag-axes SPEC".
+std::string dip_axes_text(double given_spread_deg, const MagAxesSuggestion& s);
 
 /// The --sensor-axes value for the same sensor mounted upside down about its x axis (y and z reversed): "x,y,z"
 /// gives "x,-y,-z", "y,x,-z" gives "y,-x,z". Tokens it does not understand are returned unchanged.
