@@ -278,6 +278,9 @@ class AhrsFilter {
   void update_mag(const Vec3& m_b, double dt) noexcept;
   /// The output of the current state (flags of the last sample).
   AhrsOutput output() const noexcept;
+  /// A magnetometer reading (sensor axes, AhrsSample::mag_s) calibrated and in body axes, before the estimated
+  /// hard-iron change d_m: C_b_s C_s_m W^-1 (m - b_m).
+  Vec3 magnetometer_body(const Vec3& mag_s) const noexcept { return mag_matrix_ * (mag_s - mag_offset_); }
 
   void set_declination_rad(double declination_rad) noexcept { declination_ = declination_rad; }
   /// Replaces the reference norm (data unit, > 0) / dip (rad) from now on.

@@ -36,14 +36,11 @@
 #include <string>
 
 #include "maghead/ahrs.hpp"
+#include "maghead/option_style.hpp"
 #include "maghead/orientation_error.hpp"
 #include "maghead/types.hpp"
 
 namespace maghead {
-
-/// How explain() and explain_axes() name the option that fixes the input: the CLI's (--gyro-unit deg/s) or
-/// Python's keyword arguments (gyro_unit='deg/s').
-enum class OptionStyle { cli, python };
 
 /// A verdict against the input: which setting is wrong, and the explanation that names its fix.
 struct SensorCheckFinding {

@@ -22,7 +22,7 @@ from . import _maghead as _core
 
 __all__ = [
     "__version__", "InputError", "CalibrationRefused", "CalibrationPoor", "SensorCheckWarning", "MagAxesWarning",
-    "GyroUnitWarning", "FieldUnitWarning", "HeadingUndefined", "FLAGS", "flag_names",
+    "GyroUnitWarning", "FieldUnitWarning", "FrameWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
     "ahrs_flag_names",
@@ -80,8 +80,16 @@ class MagAxesWarning(SensorCheckWarning):
 
 
 class FieldUnitWarning(SensorCheckWarning):
-    """The magnetometer's field norms are far off the reference magnitude: a unit mix-up (nT against a model in
-    uT, milligauss, gauss); the message says which unit the ratio suggests."""
+    """The magnetometer's field norms are far off the reference magnitude: a unit mix-up (:func:`calibrate`: nT
+    against a model in uT, milligauss, gauss; :func:`heading` and :func:`ahrs`: ~1000 times a given field_norm or
+    the calibration's field_magnitude); the message says which unit the ratio suggests."""
+
+
+class FrameWarning(SensorCheckWarning):
+    """The attitude looks like another frame's or a sign is reversed (:func:`heading`, :func:`ahrs`): roll near 180
+    deg throughout (a board mounted z-up without ``sensor_axes``, or an accelerometer reporting gravity instead of
+    specific force), or a dip of the other sign than the model's inclination at the site; the message names the
+    fix (the CLI's hints)."""
 
 
 class GyroUnitWarning(SensorCheckWarning):
@@ -689,12 +697,13 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
             None if cal is None else cal.field_magnitude, lat, lon, hgt, yr, _os.fspath(model),
             bool(thresholds.get("extrapolate", False)) if thresholds else False, gravity) + opt
     try:
-        refs, sources = _core.heading_samples(out, mag, acc, *args)
+        refs, sources, hints = _core.heading_samples(out, mag, acc, *args)
     except TypeError:
         # pybind11 could not convert an argument: convert here, so that the error names it.
         m = _array("mag", mag, 2, 3)
         a = None if acc is None else _array("acc", acc, 2, 3)
-        refs, sources = _core.heading_samples(out, m, a, *args)
+        refs, sources, hints = _core.heading_samples(out, m, a, *args)
+    _warn_plausibility(hints, 2)
     if thresholds and thresholds.get("t_s") is not None:
         t = _array("t_s", thresholds["t_s"], 1)
         if len(t) != len(out["flags"]):
@@ -708,6 +717,12 @@ def heading(mag, acc=None, *, roll_deg=None, pitch_deg=None, calibration=None, d
     if acc is not None and not warned:
         _dip_axes_check(mag, acc, b, W, mag_axes, 2)
     return out
+
+
+def _warn_plausibility(hints, stacklevel):
+    """The plausibility hints of heading() and ahrs() (maghead/plausibility.hpp; the CLI prints them as hints)."""
+    for kind, text in hints:
+        _warnings.warn(text, FieldUnitWarning if kind == "field_unit" else FrameWarning, stacklevel=stacklevel + 1)
 
 
 #: heading()'s dip check runs on at most this many samples, evenly spaced over the recording (as the CLI's).
@@ -1003,10 +1018,11 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
     if t_s is not None:
         out["t_s"] = _array("t_s", t_s, 1)
     lat, lon, hgt, yr = cfg.points if cfg.points is not None else (None, None, None, None)
-    _core.ahrs_samples(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W, cfg.sensor_axes,
-                       cfg.mag_axes, cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
-                       None if cfg.cal is None else cfg.cal.field_magnitude, lat, lon, hgt, yr, cfg.model,
-                       cfg.extrapolate, cfg.params, bool(smooth), bool(sensor_checks))
+    hints = _core.ahrs_samples(out, g, a, m, dt, cfg.gyro_scale, cfg.acc_scale or 1.0, cfg.b, cfg.W,
+                               cfg.sensor_axes, cfg.mag_axes, cfg.declinations_rad, cfg.user_field_norm, cfg.dip_rad,
+                               None if cfg.cal is None else cfg.cal.field_magnitude, lat, lon, hgt, yr, cfg.model,
+                               cfg.extrapolate, cfg.params, bool(smooth), bool(sensor_checks))
+    _warn_plausibility(hints, 2)
     return out
 
 

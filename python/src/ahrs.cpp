@@ -19,6 +19,7 @@
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
+#include "maghead/plausibility.hpp"
 #include "maghead/reference_policy.hpp"
 #include "maghead/sensor_check.hpp"
 #include "per_sample.hpp"
@@ -368,15 +369,15 @@ void check_sensors(const Inputs& in, double gyro_scale, const Mat3& C_s_m) {
 // field_magnitude, the geomagnetic model at one point or along per-sample points (a new point changes the
 // declination and, through AhrsFilter::set_references, the norm and dip references from that sample on);
 // declination_rad one value or one per sample.
-void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
-                  const std::optional<F64Array>& mag, const F64Array& dt, double gyro_scale, double acc_scale,
-                  const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
-                  const std::string& mag_axes, const std::optional<F64Array>& declination_rad,
-                  std::optional<double> field_norm, std::optional<double> dip_rad,
-                  std::optional<double> calibration_field_magnitude, const std::optional<F64Array>& lat_deg,
-                  const std::optional<F64Array>& lon_deg, const std::optional<F64Array>& height_km,
-                  const std::optional<F64Array>& decimal_year, const std::string& model, bool extrapolate,
-                  const py::dict& params, bool smooth, bool sensor_checks) {
+py::list ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
+                      const std::optional<F64Array>& mag, const F64Array& dt, double gyro_scale, double acc_scale,
+                      const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
+                      const std::string& mag_axes, const std::optional<F64Array>& declination_rad,
+                      std::optional<double> field_norm, std::optional<double> dip_rad,
+                      std::optional<double> calibration_field_magnitude, const std::optional<F64Array>& lat_deg,
+                      const std::optional<F64Array>& lon_deg, const std::optional<F64Array>& height_km,
+                      const std::optional<F64Array>& decimal_year, const std::string& model, bool extrapolate,
+                      const py::dict& params, bool smooth, bool sensor_checks) {
   AhrsSettings s = make_settings(hard_iron, W, sensor_axes, mag_axes, 0.0, field_norm, dip_rad, params);
   const Inputs in = check_inputs(gyr, acc, mag, dt, false, gyro_scale, acc_scale);
   if (sensor_checks) check_sensors(in, gyro_scale, s.mag_axes.C_s_m);
@@ -411,27 +412,56 @@ void ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Array&
       if (decl.v[i] != decl.v[i - 1]) changes.push_back({i, decl.v[i], std::nullopt, std::nullopt});
   }
   OutputColumns out(n);
+  PlausibilityEvidence evidence;
   if (n > 0) {
     const py::gil_scoped_release release;
+    AhrsFilter f(s);
+    const auto add = [&](const AhrsSample& x, const AhrsOutput& r) {
+      evidence.add_estimate(r.roll_rad, r.q_n_b, x.has_mag, [&] { return f.magnetometer_body(x.mag_s); });
+    };
     if (smooth) {
       std::vector<AhrsSample> samples(n);
       for (std::size_t i = 0; i < n; ++i) samples[i] = in.sample(i);
       std::vector<AhrsOutput> res(n);
       smooth_ahrs(s, samples, res, changes);
-      for (std::size_t i = 0; i < n; ++i) out.put(i, res[i]);
+      for (std::size_t i = 0; i < n; ++i) {
+        out.put(i, res[i]);
+        add(samples[i], res[i]);
+      }
     } else {
-      AhrsFilter f(s);
       std::size_t next = 0;
       for (std::size_t i = 0; i < n; ++i) {
         for (; next < changes.size() && changes[next].index <= i; ++next) {
           f.set_declination_rad(changes[next].declination_rad);
           f.set_references(changes[next].field_norm, changes[next].dip_rad);
         }
-        out.put(i, f.update(in.sample(i)));
+        const AhrsSample x = in.sample(i);
+        const AhrsOutput r = f.update(x);
+        out.put(i, r);
+        add(x, r);
       }
     }
   }
   out.store(out_dict);
+  // The plausibility hints (maghead/plausibility.hpp), as the CLI's ahrs gives them.
+  PlausibilityContext c;
+  c.style = OptionStyle::python;
+  if (field_norm) {
+    c.reference_norm = field_norm;
+    c.reference_norm_source = "field_norm";
+  } else if (calibration_field_magnitude && s.reference.field_norm) {
+    c.reference_norm = s.reference.field_norm;
+    c.reference_norm_source = "the calibration's field_magnitude";
+  }
+  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
+  if (!dip_rad) {  // the model's inclination at the (last) point
+    if (!changes.empty() && o.per_sample_points)
+      c.site_dip_rad = changes.back().dip_rad;
+    else if (policy.fixed_point())
+      c.site_dip_rad = s.reference.dip_rad;
+  }
+  c.sensor_axes = s.axes.spec;
+  return hint_list(evidence.hints(c));
 }
 
 }  // namespace

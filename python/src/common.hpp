@@ -7,7 +7,9 @@
 #include <cstddef>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
+#include "maghead/plausibility.hpp"
 #include "maghead/types.hpp"
 
 namespace maghead::python {
@@ -32,6 +34,15 @@ std::size_t length_of_n(const F64Array& a, const char* name);
 
 /// A JSON value as the equivalent Python object (dict, list, float, int, str, bool, None).
 py::object to_python(const nlohmann::json& j);
+
+/// The plausibility hints as Python's heading() and ahrs() warn with them: [(kind, text)], kind "field_unit" or
+/// "frame".
+inline py::list hint_list(const std::vector<PlausibilityHint>& hints) {
+  py::list l;
+  for (const auto& h : hints)
+    l.append(py::make_tuple(h.kind == PlausibilityHint::Kind::field_unit ? "field_unit" : "frame", h.text));
+  return l;
+}
 
 /// A new float64 array of shape (n,).
 inline py::array_t<double> new_f64(std::size_t n) { return py::array_t<double>(static_cast<py::ssize_t>(n)); }

@@ -16,6 +16,7 @@
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
 #include "maghead/pipeline.hpp"
+#include "maghead/plausibility.hpp"
 #include "maghead/reference_policy.hpp"
 #include "output_arrays.hpp"
 #include "per_sample.hpp"
@@ -216,7 +217,7 @@ py::tuple run_samples(HeadingPipeline& pipeline, const py::dict& out_dict, const
 }
 // maghead.heading: a new pipeline over the samples, its references from the library's policy
 // (maghead/reference_policy.hpp): given, the calibration's field_magnitude, the model at one point or along
-// per-sample points. Returns (references after the last sample, where each came from).
+// per-sample points. Returns (references after the last sample, where each came from, the plausibility hints).
 py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                           const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad,
                           const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes,
@@ -245,7 +246,29 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
   sources["declination"] = d.declination;
   sources["field_norm"] = d.field_norm;
   sources["dip"] = d.dip;
-  return py::make_tuple(refs, sources);
+  // The plausibility hints (maghead/plausibility.hpp) over the columns, as the CLI's heading gives them.
+  PlausibilityEvidence evidence;
+  {
+    const F64Array roll = out_dict["roll_deg"].cast<F64Array>(), norm = out_dict["field_norm"].cast<F64Array>(),
+                   dip = out_dict["dip_deg"].cast<F64Array>();
+    const py::gil_scoped_release release;
+    for (std::size_t i = 0; i < n; ++i)
+      evidence.add(deg_to_rad(roll.data()[i]), norm.data()[i], deg_to_rad(dip.data()[i]));
+  }
+  PlausibilityContext c;
+  c.style = OptionStyle::python;
+  if (field_norm) {
+    c.reference_norm = field_norm;
+    c.reference_norm_source = "field_norm";
+  } else if (calibration_field_magnitude) {
+    c.reference_norm = pipeline.reference_field_norm();
+    c.reference_norm_source = "the calibration's field_magnitude";
+  }
+  c.norm_effect = "every sample is flagged norm";
+  if (policy.uses_model() && !dip_rad) c.site_dip_rad = pipeline.reference_dip_rad();
+  c.accelerometer = acc.has_value();
+  c.sensor_axes = s.axes.spec;
+  return py::make_tuple(refs, sources, hint_list(evidence.hints(c)));
 }
 
 // maghead.HeadingPipeline: the stateful pipeline, one sample (or a batch) at a time.

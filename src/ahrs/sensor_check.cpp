@@ -229,18 +229,6 @@ std::size_t SensorCheck::axes_runner_up() const noexcept {
   return runner;
 }
 
-namespace {
-// The option that sets `name` to `value`, as the CLI or Python spells it ("--mag-axes y,x,-z", "mag_axes='y,x,-z'").
-std::string option(OptionStyle style, std::string_view name, std::string_view value) {
-  if (style == OptionStyle::cli) {
-    std::string dashed(name);
-    std::replace(dashed.begin(), dashed.end(), '_', '-');
-    return fmt::format("--{} {}", dashed, value);
-  }
-  return fmt::format("{}='{}'", name, value);
-}
-}  // namespace
-
 std::string SensorCheck::explain_axes(const Mat3& C_s_m_given, OptionStyle style) const {
   const std::size_t top = axes_top();
   Mat3 C = axis_rotations()[top] * C_s_m_given;
@@ -256,9 +244,9 @@ std::string SensorCheck::explain_axes(const Mat3& C_s_m_given, OptionStyle style
       axes_dips_ > 0 ? fmt::format(
                            "; with it the field dips {:.1f} deg below the horizontal, as north of the magnetic "
                            "equator (south of it: {}, the same axes mirrored)",
-                           rad_to_deg(dip), option(style, "mag_axes", mirrored))
+                           rad_to_deg(dip), option_text(style, "mag_axes", mirrored))
                      : fmt::format("; should the heading then read 180 deg off: {}, the same axes mirrored",
-                                   option(style, "mag_axes", mirrored));
+                                   option_text(style, "mag_axes", mirrored));
   const std::size_t runner = axes_runner_up();
   const double ratio = axes_sum_[runner] / std::max(axes_sum_[top], std::numeric_limits<double>::min());
   std::string tie;
@@ -271,8 +259,8 @@ std::string SensorCheck::explain_axes(const Mat3& C_s_m_given, OptionStyle style
       "turned in sensor axes is not explained with the magnetometer's axes taken as {}; over them the axes taken as "
       "{} (sensor x, y, z = those magnetometer axes) fit best: is the magnetometer a chip with axes of its own? use "
       "{}{}{}",
-      axes_against_, axes_against_ + axes_votes_, axis_mapping_spec(C_s_m_given), spec, option(style, "mag_axes", spec),
-      dip_text, tie);
+      axes_against_, axes_against_ + axes_votes_, axis_mapping_spec(C_s_m_given), spec,
+      option_text(style, "mag_axes", spec), dip_text, tie);
 }
 
 std::string SensorCheck::explain(OptionStyle style) const {
@@ -285,7 +273,7 @@ std::string SensorCheck::explain(OptionStyle style) const {
       "sensor axes is explained by the gyro read as {1} (a factor {6:.4g}), not as {0}: is the gyro in {1}? use "
       "{7}",
       declared, other, votes_[1], votes_[0] + votes_[1], votes_acc_, votes_mag_, scale_[1],
-      option(style, "gyro_unit", other));
+      option_text(style, "gyro_unit", other));
 }
 
 std::optional<SensorCheckFinding> SensorCheck::check(const AhrsSample& s, const Mat3& C_s_m, OptionStyle style) {

@@ -30,6 +30,7 @@
 #include "maghead/csv.hpp"
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
+#include "maghead/plausibility.hpp"
 #include "maghead/reference_policy.hpp"
 #include "output.hpp"
 #include "reference_cli.hpp"
@@ -119,6 +120,8 @@ class AhrsRun {
   void consume(const AhrsBatch& b);
   void new_point(const ModelPoint& p);
   void write_row(std::string_view prefix, const AhrsOutput& r);
+  void add_evidence(const AhrsSample& s, const AhrsOutput& r);
+  PlausibilityContext hint_context() const;
   void release_held();
   nlohmann::json summary(const AhrsOutput& last, const char* acc_unit) const;
 
@@ -137,6 +140,7 @@ class AhrsRun {
   // (farm-bench, 21 pairs, 1 M rows; with --threads 1 equal).
   alignas(64) std::size_t rows_ = 0;
   std::array<std::size_t, kAhrsFlagCount> per_flag_{};
+  PlausibilityEvidence evidence_;  // the plausibility hints' sums
   // Rows held back (file input) until the gyro-unit check has a verdict.
   bool holding_ = false;
   std::string held_;
@@ -145,7 +149,8 @@ class AhrsRun {
   std::vector<AhrsReferenceChange> changes_;  // the model points along a route, from which sample on
   std::string kept_text_;
   std::vector<std::size_t> kept_end_;
-  std::string gyro_unit_;  // --gyro-unit, or the unit the gyro columns' names state
+  std::string gyro_unit_;               // --gyro-unit, or the unit the gyro columns' names state
+  std::optional<double> site_dip_rad_;  // the model's inclination at the last point (unless --dip-deg replaces it)
 };
 
 AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCalibration& calibration) {
@@ -179,6 +184,7 @@ AhrsSettings AhrsRun::make_settings(std::optional<double>& calibration_F, MagCal
 // learned other one first, given or over the filter's first seconds). --smooth: from this sample on.
 void AhrsRun::new_point(const ModelPoint& p) {
   const PointReferences r = refs_->resolve(p);
+  if (!o_.dip_opt->count()) site_dip_rad_ = r.dip_rad;
   if (o_.smooth) {
     changes_.push_back({samples_.size(), r.declination_rad, r.field_norm, r.dip_rad});
     return;
@@ -228,9 +234,30 @@ void AhrsRun::consume(const AhrsBatch& b) {
       kept_end_.push_back(kept_text_.size());
       continue;
     }
-    write_row(prefix, filter_->update(row.sample));
+    const AhrsOutput r = filter_->update(row.sample);
+    add_evidence(row.sample, r);
+    write_row(prefix, r);
   }
   if (holding_ && !b.unit_pending) release_held();  // the verdict came (consistent or undecided)
+}
+
+// The plausibility hints' evidence (maghead/plausibility.hpp): the estimated roll, the calibrated field.
+void AhrsRun::add_evidence(const AhrsSample& s, const AhrsOutput& r) {
+  evidence_.add_estimate(r.roll_rad, r.q_n_b, s.has_mag, [&] { return filter_->magnetometer_body(s.mag_s); });
+}
+
+// What the hints compare the samples with: a --field-norm (a calibration's field_magnitude that far off the data is
+// refused at its first row), the model's inclination (unless --dip-deg replaced it).
+PlausibilityContext AhrsRun::hint_context() const {
+  PlausibilityContext c;
+  if (o_.field_norm_opt->count()) {
+    c.reference_norm = o_.field_norm;
+    c.reference_norm_source = "--field-norm";
+  }
+  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
+  c.site_dip_rad = site_dip_rad_;
+  c.sensor_axes = settings_.axes.spec;
+  return c;
 }
 
 void AhrsRun::release_held() {
@@ -301,6 +328,7 @@ int AhrsRun::run() {
     settings_.declination_rad = r.declination_rad;
     if (r.dip_rad) settings_.reference.dip_rad = r.dip_rad;
     if (r.field_norm) settings_.reference.field_norm = r.field_norm;
+    if (!o_.dip_opt->count()) site_dip_rad_ = r.dip_rad;
   }
   if (!refs_->uses_model() && !o_.declination_opt->count())
     ctx_.err << "maghead: note: no declination given (--declination-deg or --lat/--lon/--date): "
@@ -350,6 +378,7 @@ int AhrsRun::run() {
     smooth_ahrs(settings_, samples_, res, changes_);
     std::size_t begin = 0;
     for (std::size_t i = 0; i < res.size(); ++i) {
+      add_evidence(samples_[i], res[i]);
       write_row(std::string_view(kept_text_).substr(begin, kept_end_[i] - begin), res[i]);
       begin = kept_end_[i];
     }
@@ -358,6 +387,7 @@ int AhrsRun::run() {
   out_->flush();
   output.finish();
   bad_.finish(rows_, "skipped");
+  write_hints(ctx_.err, evidence_.hints(hint_context()));
   if (o_.json_summary) write_json(ctx_.out, summary(last, reader.acc_unit()));
   return bad_.count() > 0 ? kExitBadInput : kExitOk;
 }

@@ -133,7 +133,7 @@ class HeadingRun {
   void write_batch(const RowBatch& b);
   void bad_row(const RowBatch& b, const ReadRow& row, std::string_view reason);
   void compute_block(const RowBatch& b);
-  HintContext hint_context(std::optional<double> calibration_F) const;
+  PlausibilityContext hint_context(std::optional<double> calibration_F) const;
 
   const HeadingOptions& o_;
   Context& ctx_;
@@ -273,7 +273,7 @@ void HeadingRun::compute_block(const RowBatch& b) {
     }
     summary_.stats.add(r);
     summary_.stats.count_flags(r.flags);
-    evidence_.add(r);
+    evidence_.add(r.roll_rad, r.field_norm, r.dip_rad);
     if (L_.accelerometer) dip_evidence_.add(m_[k], f_[k]);
     if (!out_->enabled()) continue;
     buf.append(b.text, row.text_begin, row.text_mid - row.text_begin);
@@ -340,8 +340,8 @@ void HeadingRun::write_batch(const RowBatch& b) {
 
 // What the plausibility hints compare the samples with: the fixed norm reference (given, or the calibration's,
 // scaled to the last model point) and the model's inclination (unless --dip-deg replaced it).
-HintContext HeadingRun::hint_context(std::optional<double> calibration_F) const {
-  HintContext c;
+PlausibilityContext HeadingRun::hint_context(std::optional<double> calibration_F) const {
+  PlausibilityContext c;
   if (o_.field_norm_opt->count()) {
     c.reference_norm = o_.field_norm;
     c.reference_norm_source = "--field-norm";
@@ -396,7 +396,8 @@ int HeadingRun::run() {
   out_->flush();
   output.finish();
   bad_.finish(summary_.rows, "flagged bad_row");
-  std::vector<std::string> hints = evidence_.hints(hint_context(calibration_F));
+  std::vector<std::string> hints;
+  for (PlausibilityHint& h : evidence_.hints(hint_context(calibration_F))) hints.push_back(std::move(h.text));
   if (L_.accelerometer && !calibration_axes_hint_)
     if (auto h = dip_evidence_.hint(pipeline_->settings().calibration, pipeline_->settings().mag_axes))
       hints.push_back(std::move(*h));

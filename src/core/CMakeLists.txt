@@ -15,6 +15,7 @@ maghead_layer(core
     column_names.cpp
     scenario.cpp
     deviation.cpp
+    option_style.cpp
   HEADERS
     types.hpp
     error.hpp
@@ -30,5 +31,6 @@ maghead_layer(core
     column_names.hpp
     scenario.hpp
     deviation.hpp
+    option_style.hpp
 )
 target_link_libraries(maghead_core PUBLIC nlohmann_json::nlohmann_json)

@@ -6,10 +6,12 @@ maghead_layer(pipeline
     geometry.cpp
     heading_stats.cpp
     reference_policy.cpp
+    plausibility.cpp
   HEADERS
     pipeline.hpp
     heading_stats.hpp
     reference_policy.hpp
+    plausibility.hpp
   USES core geomag calibration
 )
 # The block kernels (geometry.cpp, and the checks in pipeline.cpp) are written with selects instead of branches so

@@ -153,6 +153,78 @@ TEST(CliAhrsUnit, BadMagAxesAreRejectedNamingTheSpec) {
   }
 }
 
+// ---- the plausibility hints (maghead/plausibility.hpp), as `heading` gives them ----
+
+// A site whose model inclination (about +64 deg, WMM2025) has the sign of the simulation's dip (+63 deg).
+std::vector<std::string> site(std::vector<std::string> a) {
+  a.insert(a.end(), {"--lat", "48.1", "--lon", "11.6", "--date", "2026.0"});
+  return a;
+}
+
+std::size_t hint_count(const std::string& err) {
+  std::size_t n = 0;
+  for (auto p = err.find("maghead: hint: "); p != std::string::npos; p = err.find("maghead: hint: ", p + 1)) ++n;
+  return n;
+}
+
+// A board mounted z-up (x forward, y left): its readings are the body's with y and z negated. Without
+// --sensor-axes the AHRS runs consistently upside down (roll near 180 deg); the hint names the value, and with it
+// the rows are the body-axes log's byte for byte (negation is exact). An accelerometer reporting gravity instead
+// of specific force is told apart by the dip's sign at a site; a field norm given in uT for data in nT is named.
+TEST(CliAhrsHints, ZUpBoardGravityInsteadOfSpecificForceAndNanoteslaAreNamed) {
+  const auto d = slow_motion();
+  TempFile body(make_csv(d, 1.0), "body.csv");
+  const auto base = run_cli(site({"ahrs", "--input", body.path()}));
+  ASSERT_EQ(base.code, 0) << base.err;
+  EXPECT_EQ(hint_count(base.err), 0u) << base.err;
+
+  const Vec3 flip(1.0, -1.0, -1.0);
+  test::SimData z_up = d;
+  for (auto& s : z_up.samples)
+    for (Vec3* v : {&s.gyr_s, &s.acc_s, &s.mag_s}) *v = v->cwiseProduct(flip);
+  TempFile up(make_csv(z_up, 1.0), "z_up.csv");
+  const auto nosite = run_cli({"ahrs", "--input", up.path()});
+  ASSERT_EQ(nosite.code, 0) << nosite.err;  // a hint never changes the exit code
+  EXPECT_EQ(hint_count(nosite.err), 1u) << nosite.err;
+  EXPECT_NE(nosite.err.find("roll is near 180 deg (beyond +/-90 deg) on 100 % of the rows"), std::string::npos)
+      << nosite.err;
+  EXPECT_NE(nosite.err.find("needs --sensor-axes x,-y,-z"), std::string::npos) << nosite.err;
+  EXPECT_NE(nosite.err.find("gravity instead of specific force"), std::string::npos) << nosite.err;
+  const auto at_site = run_cli(site({"ahrs", "--input", up.path()}));
+  EXPECT_NE(at_site.err.find("with the dip of the right sign: a board mounted z-up needs --sensor-axes x,-y,-z"),
+            std::string::npos)
+      << at_site.err;
+  for (const bool smooth : {false, true}) {
+    std::vector<std::string> a = site({"ahrs", "--input", up.path(), "--sensor-axes", "x,-y,-z"});
+    std::vector<std::string> b = site({"ahrs", "--input", body.path()});
+    if (smooth) a.push_back("--smooth"), b.push_back("--smooth");
+    const auto fixed = run_cli(a);
+    ASSERT_EQ(fixed.code, 0) << fixed.err;
+    EXPECT_EQ(hint_count(fixed.err), 0u) << fixed.err;
+    EXPECT_EQ(fixed.out, smooth ? run_cli(b).out : base.out);
+  }
+
+  test::SimData gravity = d;
+  for (auto& s : gravity.samples) s.acc_s = -s.acc_s;
+  TempFile grav(make_csv(gravity, 1.0), "gravity.csv");
+  const auto g = run_cli(site({"ahrs", "--input", grav.path(), "--smooth"}));
+  ASSERT_EQ(g.code, 0) << g.err;
+  EXPECT_EQ(hint_count(g.err), 1u) << g.err;
+  EXPECT_NE(g.err.find("but the model's inclination at the site is +6"), std::string::npos) << g.err;
+  EXPECT_NE(g.err.find("report gravity instead of specific force"), std::string::npos) << g.err;
+  EXPECT_NE(g.err.find("negate ax,ay,az"), std::string::npos) << g.err;
+
+  test::SimData nT = d;
+  for (auto& s : nT.samples) s.mag_s *= 1000.0;
+  TempFile nano(make_csv(nT, 1.0), "nT.csv");
+  const auto n = run_cli({"ahrs", "--input", nano.path(), "--field-norm", "48"});
+  ASSERT_EQ(n.code, 0) << n.err;
+  EXPECT_EQ(hint_count(n.err), 1u) << n.err;
+  EXPECT_NE(n.err.find("is ~1000x --field-norm (48): the data look like nT"), std::string::npos) << n.err;
+  const auto learned = run_cli({"ahrs", "--input", nano.path()});  // no fixed reference: nothing to compare
+  EXPECT_EQ(hint_count(learned.err), 0u) << learned.err;
+}
+
 // A shared file's first `rows` data rows with the gyro columns (1..3) multiplied by `factor`.
 std::string scaled_copy(const std::string& path, double factor, std::size_t rows) {
   std::ifstream f(path);

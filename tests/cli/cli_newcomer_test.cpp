@@ -15,6 +15,7 @@
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/geomag.hpp"
+#include "maghead/plausibility.hpp"
 #include "synthetic_log.hpp"
 #include "test_support.hpp"
 
@@ -159,13 +160,13 @@ TEST(CliHints, ZUpBoardGetsTheSensorAxesValueThatRecoversTheTruth) {
 }
 
 TEST(CliHints, SuggestedAxesComposeWithTheGivenOnes) {
-  EXPECT_EQ(cli::flipped_about_x("x,y,z"), "x,-y,-z");
-  EXPECT_EQ(cli::flipped_about_x("y,x,-z"), "y,-x,z");
-  EXPECT_EQ(cli::flipped_about_x("x,-y,-z"), "x,y,z");
+  EXPECT_EQ(flipped_about_x("x,y,z"), "x,-y,-z");
+  EXPECT_EQ(flipped_about_x("y,x,-z"), "y,-x,z");
+  EXPECT_EQ(flipped_about_x("x,-y,-z"), "x,y,z");
   // The composition is the board turned over about forward: parse("y,x,-z") then 180 deg about x.
   const Mat3 flip = (Mat3() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
   const Mat3 expected = flip * parse_sensor_axes("y,x,-z").C_b_s;
-  EXPECT_TRUE(parse_sensor_axes(cli::flipped_about_x("y,x,-z")).C_b_s.isApprox(expected));
+  EXPECT_TRUE(parse_sensor_axes(flipped_about_x("y,x,-z")).C_b_s.isApprox(expected));
 }
 
 // The dip check's subsample: every stride-th sample, the stride doubling when kMaxSamples are kept, so that a long

@@ -512,3 +512,34 @@ def test_a_stream_warns_once_when_a_sensor_check_fails():
         warnings.simplefilter("ignore")
         b = maghead.Ahrs(rate_hz=RATE_HZ).update_batch(gyr, acc, chip, t_s=t)
     np.testing.assert_array_equal(a["q"], b["q"])
+
+
+def test_plausibility_warnings_name_the_fix():
+    # The CLI's hints (maghead/plausibility.hpp) as warnings, as heading() gives them: a board mounted z-up (its
+    # readings the body's with y and z negated) runs upside down, and with the suggested sensor_axes the filter's
+    # numbers are the body-axes ones exactly (negation is exact); an accelerometer reporting gravity is told apart by
+    # the dip's sign at a site whose model inclination (about +64 deg) has the simulated dip's sign (+40 deg); a
+    # field norm given in uT for data in nT is named.
+    import warnings
+    gyr, acc, mag, t = hand_turned()
+    flip = np.array([1.0, -1.0, -1.0])
+    site = dict(lat_deg=48.1, lon_deg=11.6, date=2026.0)
+    for smooth in (False, True):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            base = maghead.ahrs(gyr, acc, mag, t_s=t, smooth=smooth)
+            fixed = maghead.ahrs(gyr * flip, acc * flip, mag * flip, t_s=t, sensor_axes="x,-y,-z", smooth=smooth)
+        np.testing.assert_array_equal(fixed["q"], base["q"])
+        with pytest.warns(maghead.FrameWarning, match=r"roll is near 180 deg \(beyond \+/-90 deg\) on 100 % of "
+                          r"the samples .*needs sensor_axes='x,-y,-z'; an accelerometer .* needs acc negated"):
+            up = maghead.ahrs(gyr * flip, acc * flip, mag * flip, t_s=t, smooth=smooth)
+        assert np.all(np.abs(up["roll_deg"]) > 90)
+    with pytest.warns(maghead.FrameWarning, match="with the dip of the right sign: a board mounted z-up needs "
+                                                  "sensor_axes='x,-y,-z'"):
+        maghead.ahrs(gyr * flip, acc * flip, mag * flip, t_s=t, **site)
+    with pytest.warns(maghead.FrameWarning, match=r"the mean dip is -4.* deg but the model's inclination at the "
+                      r"site is \+6.*report gravity instead of specific force.*negate acc"):
+        maghead.ahrs(gyr, -acc, mag, t_s=t, **site)
+    with pytest.warns(maghead.FieldUnitWarning, match=r"~1000x field_norm \(45\): the data look like nT .*flag "
+                                                      r"mag_norm"):
+        maghead.ahrs(gyr, acc, mag * 1000, t_s=t, field_norm=F_uT)

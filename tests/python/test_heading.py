@@ -210,3 +210,36 @@ def test_mag_axes_maps_a_magnetometer_chip(level_data):
         maghead.heading(chip, f_b, mag_axes="x,y")
     with pytest.raises(maghead.InputError, match="mag_axes: expected a string"):
         maghead.HeadingPipeline(mag_axes=None)
+
+
+# A site whose model inclination (WMM2025, about +64 deg) has the sign of the simulated dip (+64 deg).
+SITE = dict(lat_deg=48.1, lon_deg=11.6, date=2026.0)
+
+
+def test_plausibility_warnings_name_the_fix(level_data):
+    # The CLI's hints (maghead/plausibility.hpp) as warnings: a board mounted z-up (its readings the body's with y
+    # and z negated) runs upside down; with the suggested sensor_axes the results are the body-axes ones exactly
+    # (negation is exact). An accelerometer reporting gravity is told apart by the dip's sign at a site; a field
+    # norm given in uT for data in nT is named. Results are not changed by a warning.
+    import warnings
+    _, _, _, m_b, f_b = level_data
+    flip = np.array([1.0, -1.0, -1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        base = maghead.heading(m_b, f_b, **SITE)
+        fixed = maghead.heading(m_b * flip, f_b * flip, sensor_axes="x,-y,-z", **SITE)
+    np.testing.assert_array_equal(fixed["true_heading_deg"], base["true_heading_deg"])
+    with pytest.warns(maghead.FrameWarning, match=r"roll is near 180 deg \(beyond \+/-90 deg\) on 100 % of the "
+                      r"samples .*needs sensor_axes='x,-y,-z'; an accelerometer .* needs acc negated"):
+        up = maghead.heading(m_b * flip, f_b * flip)
+    assert np.all(np.abs(up["roll_deg"]) > 90)
+    with pytest.warns(maghead.FrameWarning, match="with the dip of the right sign: a board mounted z-up needs "
+                                                  "sensor_axes='x,-y,-z'"):
+        maghead.heading(m_b * flip, f_b * flip, **SITE)
+    with pytest.warns(maghead.FrameWarning, match=r"the mean dip is -64\.0 deg but the model's inclination at the "
+                      r"site is \+6.*report gravity instead of specific force.*negate acc"):
+        maghead.heading(m_b, -f_b, **SITE)
+    with pytest.warns(maghead.FieldUnitWarning, match=r"~1000x field_norm \(48\): the data look like nT .*every "
+                                                      r"sample is flagged norm"):
+        nT = maghead.heading(m_b * 1000, f_b, field_norm=F_uT)
+    assert np.all(nT["flags"] & maghead.FLAGS["norm"])
