@@ -875,6 +875,7 @@ class _AhrsConfig:
         self.declination_rad = 0.0
         self.declination_source = "none (true heading = magnetic heading)"
         self.user_field_norm = None
+        self.site_dip_rad = None
         self.declinations_rad = None  # per_sample: (N,) or (1,) array
         self.points = None            # per_sample: lat, lon, height, decimal year arrays
         if not isinstance(model, (str, _os.PathLike)):
@@ -903,12 +904,16 @@ class _AhrsConfig:
             if _np.ndim(f["D_deg"]) != 0:
                 raise InputError("date: the AHRS takes one date")
             self.declination_rad = float(f["D_deg"]) * _DEG
-            self.dip_rad = float(f["I_deg"]) * _DEG
+            self.dip_rad = self.site_dip_rad = float(f["I_deg"]) * _DEG
             self.declination_source = f"model {model}"
         if field_norm is not None:
             self.field_norm = self.user_field_norm = _scalar("field_norm", field_norm, positive=True)
         if dip_deg is not None:
             self.dip_rad = _scalar("dip_deg", dip_deg) * _DEG
+            self.site_dip_rad = None
+        # What the stream's plausibility hints compare with: a fixed norm reference and the model's inclination.
+        self.hint_norm_source = "field_norm" if self.user_field_norm is not None else (
+            "the calibration's field_magnitude" if self.field_norm is not None else "")
         _check_axes(sensor_axes, mag_axes)
         _warn_calibration_axes(cal, mag_axes, 3)
         self.sensor_axes = sensor_axes
@@ -918,7 +923,8 @@ class _AhrsConfig:
 
     def core(self, sensor_checks=True):
         return _core.Ahrs(self.b, self.W, self.sensor_axes, self.mag_axes, self.declination_rad, self.field_norm,
-                          self.dip_rad, self.params, bool(sensor_checks))
+                          self.dip_rad, self.params, bool(sensor_checks), self.field_norm, self.hint_norm_source,
+                          self.site_dip_rad)
 
     def arrays(self, gyr, acc, mag, n_expected=None):
         """gyr, acc, mag as float64 (N, 3) (no copy when they already are; the units are converted in C++ as the
@@ -1042,6 +1048,9 @@ class Ahrs:
     checks of :func:`ahrs` (gyro unit, magnetometer axes) run on the stream's first two minutes too: a stream cannot
     hold its samples until the verdict, so a verdict against the input is a warning (GyroUnitWarning or
     MagAxesWarning, once, from the update that brought it) instead of an InputError; sensor_checks=False skips them.
+    The plausibility warnings of :func:`ahrs` (FrameWarning, FieldUnitWarning) come once too, over the stream's first
+    two minutes (from the update that completes them). ``reset()`` keeps what the checks found: the sensor is the
+    same.
     """
 
     def __init__(self, *, rate_hz=None, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None,
@@ -1108,6 +1117,7 @@ class Ahrs:
             _warnings.warn(message + " (the results so far are computed with the settings given; create the Ahrs "
                            "again with the fix)", MagAxesWarning if kind == "mag_axes" else GyroUnitWarning,
                            stacklevel=3)
+        _warn_plausibility([(k, t + " (over the stream's first two minutes)") for k, t in self._f.take_hints()], 3)
 
     def set_declination_deg(self, declination_deg: float) -> None:
         """Declination (deg, + east) from the next sample."""

@@ -264,14 +264,33 @@ class StreamCheck {
   bool taken_ = false;
 };
 
+// The plausibility hints' context for Python's AHRS (the batch and the stream).
+PlausibilityContext stream_hint_context(std::optional<double> norm, const std::string& norm_source,
+                                        std::optional<double> site_dip_rad, const std::string& sensor_axes) {
+  PlausibilityContext c;
+  c.style = OptionStyle::python;
+  c.reference_norm = norm;
+  c.reference_norm_source = norm_source;
+  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
+  c.site_dip_rad = site_dip_rad;
+  c.sensor_axes = sensor_axes;
+  return c;
+}
+
 // maghead.Ahrs: the causal filter, one sample or a batch at a time, its state kept between calls.
 class Streaming {
  public:
+  // hint_norm / hint_norm_source: a fixed norm reference the plausibility hints compare the field with (a given
+  // field_norm, the calibration's field_magnitude) and its name; site_dip_rad: the model's inclination (not a
+  // given dip_deg).
   Streaming(const F64Array& hard_iron, const F64Array& W, const std::string& sensor_axes, const std::string& mag_axes,
             double declination_rad, std::optional<double> field_norm, std::optional<double> dip_rad,
-            const py::dict& params, bool sensor_checks)
+            const py::dict& params, bool sensor_checks, std::optional<double> hint_norm,
+            const std::string& hint_norm_source, std::optional<double> site_dip_rad)
       : filter_(make_settings(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad, params)),
-        check_(sensor_checks, parse_mag_axes(mag_axes).C_s_m) {}
+        check_(sensor_checks, parse_mag_axes(mag_axes).C_s_m) {
+    hint_context_ = stream_hint_context(hint_norm, hint_norm_source, site_dip_rad, filter_.settings().axes.spec);
+  }
 
   // The whole batch is checked before the filter moves: an InputError leaves the state as it was.
   void update_batch(const py::dict& out_dict, const F64Array& gyr, const F64Array& acc,
@@ -289,7 +308,10 @@ class Streaming {
           check_.add(s[k], gyro_scale);
         }
         filter_.update(std::span<const AhrsSample>(s.data(), len), std::span<AhrsOutput>(r.data(), len));
-        for (std::size_t k = 0; k < len; ++k) out.put(i + k, r[k]);
+        for (std::size_t k = 0; k < len; ++k) {
+          out.put(i + k, r[k]);
+          add_evidence(s[k], r[k]);
+        }
       }
     }
     out.store(out_dict);
@@ -321,7 +343,17 @@ class Streaming {
       throw InputError(fmt::format("dt_s: the time does not increase (dt = {})", dt));
     s.dt_s = dt;
     check_.add(s, gyro_scale);
-    return output_dict(filter_.update(s));
+    const AhrsOutput r = filter_.update(s);
+    add_evidence(s, r);
+    return output_dict(r);
+  }
+
+  // The plausibility hints (maghead/plausibility.hpp) over the stream's first kHintWindow_s, once, as [(kind,
+  // text)] (empty before, after, and when nothing looks wrong).
+  py::list take_hints() {
+    py::list l = hint_list(hints_);
+    hints_.clear();
+    return l;
   }
 
   // A sensor check's verdict against the input, once: (kind "gyro_unit" or "mag_axes", message), else None.
@@ -332,15 +364,33 @@ class Streaming {
     if (!std::isfinite(d)) throw InputError("declination_deg: must be finite");
     filter_.set_declination_rad(d);
   }
-  void reset() { filter_.reset(); }
+  void reset() { filter_.reset(); }  // the sensor checks and hints keep what they saw: the sensor is the same
   py::tuple references() const {
     const AhrsState& st = filter_.get_state();
     return py::make_tuple(st.field_ref, rad_to_deg(st.dip_ref), st.iron_b.x(), st.iron_b.y(), st.iron_b.z());
   }
 
  private:
+  // The stream's plausibility window: the sensor checks' two minutes (a recording's hints are over all of it; a
+  // stream has no end to wait for).
+  static constexpr double kHintWindow_s = SensorCheck::kWindow_s;
+  void add_evidence(const AhrsSample& s, const AhrsOutput& r) {
+    if (hinted_) return;
+    evidence_.add_estimate(r.roll_rad, r.q_n_b, s.has_mag, [&] { return filter_.magnetometer_body(s.mag_s); });
+    if (s.dt_s > 0.0) time_s_ += s.dt_s;
+    if (time_s_ >= kHintWindow_s) {
+      hinted_ = true;
+      hints_ = evidence_.hints(hint_context_);
+    }
+  }
+
   AhrsFilter filter_;
   StreamCheck check_;
+  PlausibilityContext hint_context_;
+  PlausibilityEvidence evidence_;
+  std::vector<PlausibilityHint> hints_;
+  double time_s_ = 0.0;
+  bool hinted_ = false;
 };
 
 // The CLI's sensor checks over the recording's first two minutes, before the filter: throws InputError naming the
@@ -444,24 +494,22 @@ py::list ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Ar
   }
   out.store(out_dict);
   // The plausibility hints (maghead/plausibility.hpp), as the CLI's ahrs gives them.
-  PlausibilityContext c;
-  c.style = OptionStyle::python;
+  std::optional<double> norm, site_dip;
+  std::string norm_source;
   if (field_norm) {
-    c.reference_norm = field_norm;
-    c.reference_norm_source = "field_norm";
+    norm = field_norm;
+    norm_source = "field_norm";
   } else if (calibration_field_magnitude && s.reference.field_norm) {
-    c.reference_norm = s.reference.field_norm;
-    c.reference_norm_source = "the calibration's field_magnitude";
+    norm = s.reference.field_norm;
+    norm_source = "the calibration's field_magnitude";
   }
-  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
   if (!dip_rad) {  // the model's inclination at the (last) point
     if (!changes.empty() && o.per_sample_points)
-      c.site_dip_rad = changes.back().dip_rad;
+      site_dip = changes.back().dip_rad;
     else if (policy.fixed_point())
-      c.site_dip_rad = s.reference.dip_rad;
+      site_dip = s.reference.dip_rad;
   }
-  c.sensor_axes = s.axes.spec;
-  return hint_list(evidence.hints(c));
+  return hint_list(evidence.hints(stream_hint_context(norm, norm_source, site_dip, s.axes.spec)));
 }
 
 }  // namespace
@@ -479,10 +527,11 @@ void bind_ahrs(py::module_& m) {
         py::arg("sensor_checks"));
   py::class_<Streaming>(m, "Ahrs")
       .def(py::init<const F64Array&, const F64Array&, const std::string&, const std::string&, double,
-                    std::optional<double>, std::optional<double>, const py::dict&, bool>(),
+                    std::optional<double>, std::optional<double>, const py::dict&, bool, std::optional<double>,
+                    const std::string&, std::optional<double>>(),
            py::arg("hard_iron"), py::arg("soft_iron"), py::arg("sensor_axes"), py::arg("mag_axes"),
            py::arg("declination_rad"), py::arg("field_norm"), py::arg("dip_rad"), py::arg("params"),
-           py::arg("sensor_checks"))
+           py::arg("sensor_checks"), py::arg("hint_norm"), py::arg("hint_norm_source"), py::arg("site_dip_rad"))
       .def("update", &Streaming::update, py::arg("gyr"), py::arg("acc"), py::arg("mag"), py::arg("dt"),
            py::arg("gyro_scale"), py::arg("acc_scale"))
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("gyr"), py::arg("acc"), py::arg("mag"),
@@ -491,6 +540,7 @@ void bind_ahrs(py::module_& m) {
       .def("set_declination_rad", &Streaming::set_declination_rad, py::arg("declination_rad"))
       .def("reset", &Streaming::reset)
       .def("take_sensor_message", &Streaming::take_sensor_message)
+      .def("take_hints", &Streaming::take_hints)
       .def("references", &Streaming::references);
 }
 

@@ -543,3 +543,30 @@ def test_plausibility_warnings_name_the_fix():
     with pytest.warns(maghead.FieldUnitWarning, match=r"~1000x field_norm \(45\): the data look like nT .*flag "
                                                       r"mag_norm"):
         maghead.ahrs(gyr, acc, mag * 1000, t_s=t, field_norm=F_uT)
+
+
+def test_a_stream_warns_the_plausibility_hints_once_over_its_first_two_minutes():
+    # maghead.Ahrs has no end to wait for: the hints of ahrs() over the stream's first 120 s, once, from the update
+    # that completes them (one-by-one and in batches alike); the body-axes stream gives none.
+    import warnings
+    gyr, acc, mag, t = hand_turned(130.0)
+    flip = np.array([1.0, -1.0, -1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maghead.Ahrs(rate_hz=RATE_HZ).update_batch(gyr, acc, mag, t_s=t)
+    window = int(120.0 * RATE_HZ)  # the update whose interval completes 120 s
+    s = maghead.Ahrs(rate_hz=RATE_HZ)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s.update_batch(gyr[:window] * flip, acc[:window] * flip, mag[:window] * flip, t_s=t[:window])
+    with pytest.warns(maghead.FrameWarning, match=r"needs sensor_axes='x,-y,-z'.* \(over the stream's first two "
+                                                  r"minutes\)") as w:
+        s.update_batch(gyr[window:] * flip, acc[window:] * flip, mag[window:] * flip, t_s=t[window:])
+    assert len(w) == 1 and w[0].filename == __file__
+    one = maghead.Ahrs(rate_hz=RATE_HZ, field_norm=F_uT)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        for i in range(len(t)):
+            one.update(gyr[i], acc[i], mag[i] * 1000)
+    assert [x.category for x in w] == [maghead.FieldUnitWarning], [str(x.message) for x in w]
+    assert "~1000x field_norm (45)" in str(w[0].message) and w[0].filename == __file__
