@@ -27,6 +27,9 @@ struct OrientationError {
   double total_rad = 0.0;
   double heading_rad = 0.0;
   double inclination_rad = 0.0;
+  /// The heading error with its sign, (-pi, pi]: 2 atan2(z, w) with w >= 0, positive when the estimate is turned
+  /// from the reference about the earth frame's third axis (NED: down, the estimate's heading the larger).
+  double heading_signed_rad = 0.0;
 };
 
 /// BROAD's errors of q_est against q_ref (both normalised here; any sign of either).

@@ -25,7 +25,7 @@ __all__ = [
     "GyroUnitWarning", "FieldUnitWarning", "FrameWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
-    "ahrs_flag_names",
+    "ahrs_flag_names", "orientation_error", "nav_from_enu_sensor",
 ]
 
 __version__: str = _core.__version__
@@ -120,7 +120,7 @@ def _array(name: str, x, ndim=None, cols=None) -> _np.ndarray:
         except (TypeError, ValueError) as e:
             raise InputError(f"{name}: not an array of numbers ({e})") from None
     if ndim is not None and a.ndim != ndim:
-        want = "(N, 3)" if cols == 3 else "(N,)" if ndim == 1 else f"{ndim} dimensions"
+        want = f"(N, {cols})" if cols is not None else "(N,)" if ndim == 1 else f"{ndim} dimensions"
         raise InputError(f"{name}: expected an array of shape {want}, got shape {a.shape}")
     if cols is not None and a.shape[-1] != cols:
         raise InputError(f"{name}: expected an array of shape (N, {cols}), got shape {a.shape}")
@@ -983,7 +983,8 @@ def _dt_of(n, t_s, rate_hz, t_prev):
 
 
 _AHRS_DOC_COLUMNS = """roll_deg, pitch_deg (body FRD relative to NED), magnetic_heading_deg and
-    true_heading_deg ([0, 360)), declination_deg, heading_sigma_deg and inclination_sigma_deg (1-sigma, deg), q (N, 4): Hamilton, scalar first,
+    true_heading_deg ([0, 360)), declination_deg, heading_sigma_deg and inclination_sigma_deg (1-sigma, deg),
+    q (N, 4): Hamilton, scalar first,
     q_w >= 0, rotating body FRD vectors into NED with true north (v_n = q v_b q*), gyro_bias_x_rad_s ..
     gyro_bias_z_rad_s (rad/s, body axes), flags (uint32, bits named by :data:`AHRS_FLAGS`); t_s first when given."""
 
@@ -1033,6 +1034,28 @@ def ahrs(gyr, acc, mag=None, *, t_s=None, rate_hz=None, calibration=None, declin
 
 
 ahrs.__doc__ += _AHRS_DOC_COLUMNS
+
+
+def orientation_error(q_est, q_ref) -> dict:
+    """BROAD's orientation error metric (Laidig et al. 2021; ``include/maghead/orientation_error.hpp``) per sample:
+    q_est and q_ref (N, 4) Hamilton quaternions, scalar first, rotating the same body frame into the same earth
+    frame with a vertical third axis (NED as :func:`ahrs`'s ``q``, or ENU; any sign, normalised here). With
+    q_diff = q_est q_ref^-1 = (w, x, y, z): ``total_deg`` 2 acos|w|, ``heading_deg`` 2 atan(|z| / |w|) (the rotation
+    about the vertical), ``heading_signed_deg`` the same with its sign (positive: the estimate turned about the
+    third axis, in NED its heading the larger), ``inclination_deg`` 2 acos sqrt(w^2 + z^2) (the tilt of the
+    vertical). Rows where either quaternion is missing (NaN, zero) are NaN. BROAD's figure for a trial is the RMSE
+    of each over its movement samples, NaN left out: ``numpy.sqrt(numpy.nanmean(e["heading_deg"][moving] ** 2))``.
+    """
+    return _core.orientation_error(_array("q_est", q_est, 2, 4), _array("q_ref", q_ref, 2, 4))
+
+
+def nav_from_enu_sensor(q_enu_s, sensor_axes="x,y,z"):
+    """References that rotate the sensor frame into ENU (BROAD's, and many motion-capture systems') as :func:`ahrs`'s
+    ``q``: body FRD to NED (w >= 0), the body as ``sensor_axes`` maps it (e.g. "x,-y,-z" for a sensor x forward, y
+    left, z up). (N, 4) in, (N, 4) out; missing rows (NaN) stay NaN. The heading is the reference's north: a
+    reference whose "north" is magnetic compares with magnetic_heading_deg."""
+    _check_axes(sensor_axes, "x,y,z")
+    return _core.nav_from_enu_sensor(_array("q_enu_s", q_enu_s, 2, 4), sensor_axes)
 
 
 class Ahrs:

@@ -141,6 +141,12 @@ def ahrs(gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s:
     declination_deg, heading_sigma_deg, inclination_sigma_deg, gyro_bias_{x,y,z}_rad_s (body), flags (uint32, bits
     in AHRS_FLAGS), q (N, 4) Hamilton scalar-first body FRD -> NED (true north), q_w >= 0; t_s when given."""
 
+def orientation_error(q_est: ArrayLike, q_ref: ArrayLike) -> dict[str, np.ndarray]:
+    """BROAD's metric per sample of (N, 4) quaternions (same body, same earth frame with a vertical third axis):
+    total_deg, heading_deg, heading_signed_deg, inclination_deg; NaN where either is missing."""
+def nav_from_enu_sensor(q_enu_s: ArrayLike, sensor_axes: str = ...) -> np.ndarray:
+    """(N, 4) references rotating the sensor frame into ENU as q_n_b (body FRD -> NED, w >= 0)."""
+
 class Ahrs:
     """The AHRS as a stream (state kept between calls); the same numbers as ahrs() on the concatenated samples."""
     def __init__(self, *, rate_hz: Optional[float] = ..., calibration: Union[Calibration, dict, PathLike, None] = ...,

@@ -233,7 +233,8 @@ def calibration(mag, cal=None, *, acc=None, unit="uT", title=None, **calibrate_o
         except maghead.CalibrationRefused as e:
             refused = e
     elif not isinstance(cal, maghead.Calibration):
-        cal = maghead.Calibration.load(cal) if isinstance(cal, (str, os.PathLike)) else maghead.Calibration.from_dict(cal)
+        cal = (maghead.Calibration.load(cal) if isinstance(cal, (str, os.PathLike))
+               else maghead.Calibration.from_dict(cal))
     fig = _figure((13, 8.5))
     gs = fig.add_gridspec(2, 3)
     corrected = None if cal is None else cal.apply(m)
@@ -263,8 +264,10 @@ def calibration(mag, cal=None, *, acc=None, unit="uT", title=None, **calibrate_o
         raw_res = raw_norm - np.mean(raw_norm)
         lim = np.percentile(np.abs(np.concatenate([res, raw_res])), 99.5) or 1.0
         bins = np.linspace(-lim, lim, 81)
-        ax.hist(raw_res, bins=bins, color="tab:gray", alpha=0.5, label=f"raw |m| - mean (RMS {np.std(raw_res):.3g}, all samples)")
-        ax.hist(res, bins=bins, color="tab:blue", alpha=0.7, label=f"corrected |m| - F (RMS {np.sqrt(np.mean(res**2)):.3g}, all samples)")
+        ax.hist(raw_res, bins=bins, color="tab:gray", alpha=0.5,
+                label=f"raw |m| - mean (RMS {np.std(raw_res):.3g}, all samples)")
+        ax.hist(res, bins=bins, color="tab:blue", alpha=0.7,
+                label=f"corrected |m| - F (RMS {np.sqrt(np.mean(res**2)):.3g}, all samples)")
         ax.set_xlabel(f"field norm residual ({unit})")
     else:
         ax.hist(raw_norm, bins=80, color="tab:gray", label="raw |m|")
@@ -288,7 +291,8 @@ def calibration(mag, cal=None, *, acc=None, unit="uT", title=None, **calibrate_o
         else:
             q = []
             for name, fmt in (("residual_rms", "residual RMS {:.3g} " + unit), ("coverage", "coverage {:.0%}"),
-                              ("condition_number", "condition {:.1f}"), ("heading_error_deg", "heading error {:.2f} deg")):
+                              ("condition_number", "condition {:.1f}"),
+                              ("heading_error_deg", "heading error {:.2f} deg")):
                 v = getattr(cal, name)
                 if v is not None:
                     q.append(fmt.format(v))
@@ -308,7 +312,8 @@ def _heading_columns(result, what, required):
         return read_csv(result, required=required,
                         optional=("t_s", "field_norm", "dip_deg", "magnetic_heading_deg", "roll_deg", "pitch_deg",
                                   "heading_sigma_deg", "inclination_sigma_deg", "gyro_bias_x_rad_s",
-                                  "gyro_bias_y_rad_s", "gyro_bias_z_rad_s", "declination_deg"))
+                                  "gyro_bias_y_rad_s", "gyro_bias_z_rad_s", "declination_deg", "q_w", "q_x",
+                                  "q_y", "q_z"))
     if not isinstance(result, dict):
         raise InputError(f"{what}: expected a result dict or a CSV file, got {type(result).__name__}")
     missing = [c for c in required if c not in result]
@@ -404,28 +409,59 @@ def heading(result, *, t_s=None, reference_heading_deg=None, field_norm_ref=None
     return fig
 
 
-def ahrs(result, *, t_s=None, reference=None, title="AHRS") -> Figure:
+def _reference_euler(q):
+    """roll, pitch, heading (deg) of q_n_b (N, 4) quaternions, scalar first (NaN rows stay NaN)."""
+    w, x, y, z = (q[:, k] for k in range(4))
+    roll = np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
+    pitch = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
+    heading = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))) % 360
+    return {"roll_deg": roll, "pitch_deg": pitch, "true_heading_deg": heading}
+
+
+def ahrs(result, *, t_s=None, reference=None, movement=None, title="AHRS") -> Figure:
     """Roll, pitch and heading with their 2-sigma bands (inclination_sigma_deg for roll and pitch,
     heading_sigma_deg for heading), the rejection flags and the gyro bias, from the CSV (or dict) of the AHRS CLI
     columns (roll_deg, pitch_deg, true_heading_deg, heading_sigma_deg, inclination_sigma_deg, gyro_bias_*_rad_s,
-    flags). reference: optional dict of roll_deg / pitch_deg / true_heading_deg arrays drawn in black; with a
-    reference heading, a panel of the heading error against its 1- and 2-sigma bands (how far the sigma is to be
-    trusted: the error should stay inside the 2-sigma band about 95 % of the time), with the RMSE and the share
-    within 2 sigma (NaN reference samples left out)."""
+    flags). reference: optional dict of roll_deg / pitch_deg / true_heading_deg arrays, or of ``q`` (N, 4), q_n_b as
+    :func:`maghead.ahrs` gives it (:func:`maghead.nav_from_enu_sensor` converts ENU references), drawn in black;
+    with a reference heading, a panel of the heading error against its 1- and 2-sigma bands (how far the sigma is to
+    be trusted: the error should stay inside the 2-sigma band about 95 % of the time), with the RMSE and the share
+    within 2 sigma. With ``q`` in both the result and the reference the error is BROAD's metric
+    (:func:`maghead.orientation_error`: signed heading error, and the inclination error's RMSE in the title),
+    otherwise the difference of the headings. movement: optional (N,) bool, the samples the figures are taken over
+    (BROAD's movement phases; default all); NaN reference samples are left out."""
     c = _heading_columns(result, "ahrs", ("roll_deg", "pitch_deg", "true_heading_deg", "flags"))
     n = len(c["true_heading_deg"])
     t = np.asarray(t_s if t_s is not None else c.get("t_s", np.arange(n)), float)
     step = _decimate(n)
     sl = slice(None, None, step)
     td = t[sl]
+    metric = None
+    if reference is not None and "q" in reference:
+        q_ref = maghead._array("reference q", reference["q"], 2, 4)
+        if len(q_ref) != n:
+            raise maghead.InputError(f"reference q: {len(q_ref)} rows, the result has {n}")
+        q_est = c["q"] if "q" in c else (np.column_stack([c[k] for k in ("q_w", "q_x", "q_y", "q_z")])
+                                         if all(k in c for k in ("q_w", "q_x", "q_y", "q_z")) else None)
+        if q_est is not None:
+            metric = maghead.orientation_error(q_est, q_ref)
+        reference = {**_reference_euler(q_ref), **{k: v for k, v in reference.items() if k != "q"}}
+    used = np.ones(n, bool)
+    if movement is not None:
+        used = np.asarray(movement).astype(bool).reshape(-1)
+        if used.shape != (n,):
+            raise maghead.InputError(f"movement: expected {n} values (one per sample), got shape {used.shape}")
     error_panel = reference is not None and "true_heading_deg" in reference
     fig = _figure((12, 13 if error_panel else 11))
     ratios = [1, 1, 1.3] + ([1.1] if error_panel else []) + [0.8, 1]
     axs = list(fig.subplots(len(ratios), 1, sharex=True, height_ratios=ratios))
     if error_panel:
         ax = axs.pop(3)
-        err = _wrap180(np.asarray(c["true_heading_deg"], float) - np.asarray(reference["true_heading_deg"], float))
-        ok = np.isfinite(err)
+        if metric is not None:
+            err = metric["heading_signed_deg"]
+        else:
+            err = _wrap180(np.asarray(c["true_heading_deg"], float) - np.asarray(reference["true_heading_deg"], float))
+        ok = np.isfinite(err) & used
         sig = np.asarray(c["heading_sigma_deg"], float) if "heading_sigma_deg" in c else np.full(n, np.nan)
         for k, alpha in ((2, 0.15), (1, 0.25)):
             ax.fill_between(td, -k * sig[sl], k * sig[sl], color="tab:orange", alpha=alpha, linewidth=0,
@@ -434,7 +470,12 @@ def ahrs(result, *, t_s=None, reference=None, title="AHRS") -> Figure:
         if ok.any():
             rmse = float(np.sqrt(np.mean(err[ok] ** 2)))
             within = float(np.mean(np.abs(err[ok]) <= 2 * sig[ok])) if np.isfinite(sig[ok]).all() else np.nan
-            ax.set_title(f"heading error: RMSE {rmse:.2f} deg, {100 * within:.0f} % within 2 sigma", fontsize=9)
+            what = "BROAD's metric" if metric is not None else "heading difference"
+            over = f"{ok.sum()} movement samples" if movement is not None else f"{ok.sum()} samples"
+            text = f"heading error ({what}, over {over}): RMSE {rmse:.2f} deg, {100 * within:.0f} % within 2 sigma"
+            if metric is not None:
+                text += f"; inclination RMSE {np.sqrt(np.mean(metric['inclination_deg'][ok] ** 2)):.2f} deg"
+            ax.set_title(text, fontsize=9)
         ax.set_ylabel("heading error (deg)")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -19,6 +20,7 @@
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
 #include "maghead/error.hpp"
+#include "maghead/orientation_error.hpp"
 #include "maghead/plausibility.hpp"
 #include "maghead/reference_policy.hpp"
 #include "maghead/sensor_check.hpp"
@@ -512,9 +514,84 @@ py::list ahrs_samples(const py::dict& out_dict, const F64Array& gyr, const F64Ar
   return hint_list(evidence.hints(stream_hint_context(norm, norm_source, site_dip, s.axes.spec)));
 }
 
+// An (N, 4) array of quaternions (w, x, y, z); throws InputError naming `name` otherwise.
+std::size_t rows_of_n4(const F64Array& a, const char* name) {
+  if (a.ndim() != 2 || a.shape(1) != 4)
+    throw InputError(fmt::format("{}: expected an array of shape (N, 4) (w, x, y, z), got {} dimension(s){}", name,
+                                 a.ndim(),
+                                 a.ndim() == 2 ? fmt::format(" of shape ({}, {})", a.shape(0), a.shape(1)) : ""));
+  return static_cast<std::size_t>(a.shape(0));
+}
+
+// Row i as a quaternion, nullopt when it is not finite or has no norm (a missing reference sample).
+std::optional<Quat> quat_row(const F64Array& a, std::size_t i) {
+  const double* p = a.data() + 4 * i;
+  const Quat q(p[0], p[1], p[2], p[3]);
+  const double n = q.norm();
+  if (!(std::isfinite(n) && n > 0.0)) return std::nullopt;
+  return q;
+}
+
+// maghead.orientation_error: BROAD's metric (maghead/orientation_error.hpp) per sample, degrees; NaN where either
+// quaternion is missing (not finite or zero).
+py::dict orientation_errors(const F64Array& q_est, const F64Array& q_ref) {
+  const std::size_t n = rows_of_n4(q_est, "q_est");
+  if (rows_of_n4(q_ref, "q_ref") != n) throw InputError(fmt::format("q_ref: {} rows, q_est has {}", q_ref.shape(0), n));
+  std::array<py::array_t<double>, 4> cols = {new_f64(n), new_f64(n), new_f64(n), new_f64(n)};
+  std::array<double*, 4> c{};
+  for (std::size_t k = 0; k < 4; ++k) c[k] = cols[k].mutable_data();
+  {
+    const py::gil_scoped_release release;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto a = quat_row(q_est, i), b = quat_row(q_ref, i);
+      if (!a || !b) {
+        for (double* col : c) col[i] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
+      const OrientationError e = orientation_error(*a, *b);
+      c[0][i] = rad_to_deg(e.total_rad);
+      c[1][i] = rad_to_deg(e.heading_rad);
+      c[2][i] = rad_to_deg(e.heading_signed_rad);
+      c[3][i] = rad_to_deg(e.inclination_rad);
+    }
+  }
+  py::dict d;
+  d["total_deg"] = cols[0];
+  d["heading_deg"] = cols[1];
+  d["heading_signed_deg"] = cols[2];
+  d["inclination_deg"] = cols[3];
+  return d;
+}
+
+// maghead.nav_from_enu_sensor: references that rotate the sensor frame into ENU (BROAD's, many motion-capture
+// systems') as q_n_b (body FRD to NED, w >= 0) for the sensor axes; NaN rows stay NaN.
+py::array_t<double> nav_from_enu_sensor(const F64Array& q_enu_s, const std::string& sensor_axes) {
+  const std::size_t n = rows_of_n4(q_enu_s, "q_enu_s");
+  const Mat3 C_b_s = parse_sensor_axes(sensor_axes).C_b_s;
+  py::array_t<double> out({static_cast<py::ssize_t>(n), py::ssize_t{4}});
+  double* o = out.mutable_data();
+  const py::gil_scoped_release release;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto q = quat_row(q_enu_s, i);
+    if (!q) {
+      std::fill(o + 4 * i, o + 4 * i + 4, std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    Quat r = nav_from_body_from_enu_sensor(*q, C_b_s);
+    if (r.w() < 0.0) r.coeffs() = -r.coeffs();
+    o[4 * i] = r.w();
+    o[4 * i + 1] = r.x();
+    o[4 * i + 2] = r.y();
+    o[4 * i + 3] = r.z();
+  }
+  return out;
+}
+
 }  // namespace
 
 void bind_ahrs(py::module_& m) {
+  m.def("orientation_error", &orientation_errors, py::arg("q_est"), py::arg("q_ref"));
+  m.def("nav_from_enu_sensor", &nav_from_enu_sensor, py::arg("q_enu_s"), py::arg("sensor_axes"));
   py::dict flags;
   for (int i = 0; i < kAhrsFlagCount; ++i) flags[py::str(ahrs_flag_name(i))] = 1u << i;
   m.attr("AHRS_FLAGS") = flags;

@@ -13,6 +13,7 @@ OrientationError orientation_error(const Quat& q_est, const Quat& q_ref) noexcep
   e.total_rad = 2.0 * std::acos(std::min(1.0, w));
   e.heading_rad = 2.0 * std::atan2(z, w);
   e.inclination_rad = 2.0 * std::acos(std::min(1.0, std::sqrt(w * w + z * z)));
+  e.heading_signed_rad = std::copysign(e.heading_rad, d.w() < 0.0 ? -d.z() : d.z());
   return e;
 }
 

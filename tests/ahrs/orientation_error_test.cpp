@@ -24,6 +24,22 @@ TEST(OrientationError, RotationAboutTheVerticalIsAllHeading) {
   EXPECT_NEAR(e.total_rad, 0.3, kAngleTol_rad);
 }
 
+// The signed heading error: positive for an estimate turned about the earth's third axis (NED down: its heading
+// the larger), either sign of either quaternion, and the heading error's magnitude.
+TEST(OrientationError, SignedHeadingFollowsTheTurnAboutTheThirdAxis) {
+  const Quat ref = axis_angle(0.7, Vec3(1, 2, 3));
+  for (const double a : {0.3, -0.3, 3.0, -3.0}) {
+    const Quat est = axis_angle(0.1, Vec3(1, -1, 0)) * axis_angle(a, Vec3::UnitZ()) * ref;
+    Quat neg = est;
+    neg.coeffs() = -neg.coeffs();
+    for (const Quat& q : {est, neg}) {
+      const auto e = orientation_error(q, ref);
+      EXPECT_NEAR(e.heading_signed_rad, a, kAngleTol_rad) << a;
+      EXPECT_NEAR(std::abs(e.heading_signed_rad), e.heading_rad, kAngleTol_rad) << a;
+    }
+  }
+}
+
 TEST(OrientationError, RotationAboutAHorizontalAxisIsAllInclination) {
   const Quat ref = axis_angle(1.2, Vec3(-1, 0.5, 2));
   const Quat est = axis_angle(0.2, Vec3(1, 1, 0)) * ref;

@@ -570,3 +570,71 @@ def test_a_stream_warns_the_plausibility_hints_once_over_its_first_two_minutes()
             one.update(gyr[i], acc[i], mag[i] * 1000)
     assert [x.category for x in w] == [maghead.FieldUnitWarning], [str(x.message) for x in w]
     assert "~1000x field_norm (45)" in str(w[0].message) and w[0].filename == __file__
+
+
+def _yaw_tilt(yaw_deg, tilt_deg, tilt_axis):
+    """q (4,) = tilt about a horizontal earth axis times a turn about the vertical (Hamilton, scalar first)."""
+    a, b = np.radians(yaw_deg) / 2, np.radians(tilt_deg) / 2
+    u = np.asarray(tilt_axis, float) / np.linalg.norm(tilt_axis)
+    w1, v1, w2, v2 = np.cos(b), np.sin(b) * u, np.cos(a), np.array([0.0, 0.0, np.sin(a)])
+    return np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
+
+
+def _qmul(p, q):
+    return np.r_[p[0] * q[0] - p[1:] @ q[1:], p[0] * q[1:] + q[0] * p[1:] + np.cross(p[1:], q[1:])]
+
+
+def test_orientation_error_is_broads_metric():
+    # Analytic cases: q_est = d q_ref with d a tilt of b about a horizontal axis after a turn of a about the vertical
+    # gives heading |a| (signed a), inclination b, total 2 acos(cos(a/2) cos(b/2)); either quaternion's sign and
+    # norm do not matter; a missing row is NaN.
+    rng = np.random.default_rng(4)
+    q_ref = rng.normal(size=(6, 4))
+    q_ref /= np.linalg.norm(q_ref, axis=1)[:, None]
+    a = np.array([3.0, -3.0, 40.0, -170.0, 0.0, 10.0])
+    b = np.array([0.0, 1.0, 5.0, 2.0, 7.0, 0.0])
+    q_est = np.array([_qmul(_yaw_tilt(a[i], b[i], [1.0, -2.0, 0.0]), q_ref[i]) for i in range(6)])
+    q_est[1] *= -3.0  # sign and scale
+    e = maghead.orientation_error(q_est, q_ref)
+    tol = 1e-9  # degrees: double-precision trigonometry, acos near 1 resolved to ~1e-8 rad only where b = 0
+    np.testing.assert_allclose(e["heading_signed_deg"], a, atol=tol)
+    np.testing.assert_allclose(e["heading_deg"], np.abs(a), atol=tol)
+    np.testing.assert_allclose(e["inclination_deg"], b, atol=1e-6)
+    total = np.degrees(2 * np.arccos(np.cos(np.radians(a) / 2) * np.cos(np.radians(b) / 2)))
+    np.testing.assert_allclose(e["total_deg"], total, atol=1e-6)
+    q_ref[2] = np.nan
+    q_est[3] = 0.0
+    e = maghead.orientation_error(q_est, q_ref)
+    assert np.isnan(e["heading_deg"][[2, 3]]).all() and np.isfinite(e["heading_deg"][[0, 1, 4, 5]]).all()
+    with pytest.raises(maghead.InputError, match=r"q_ref: expected an array of shape \(N, 4\)"):
+        maghead.orientation_error(q_est, q_ref[:, :3])
+    with pytest.raises(maghead.InputError, match="q_ref: 5 rows, q_est has 6"):
+        maghead.orientation_error(q_est, q_ref[:5])
+
+
+def test_nav_from_enu_sensor_and_the_filter_against_its_truth():
+    # A level FLU sensor (x forward, y left, z up) whose x points east: q_enu_s is the identity, and the body
+    # (FRD: sensor x, -y, -z) has heading 90 deg: q_n_b = a turn of +90 deg about down. A missing row stays NaN.
+    q = maghead.nav_from_enu_sensor(np.array([[1.0, 0, 0, 0], [np.nan] * 4]), "x,-y,-z")
+    np.testing.assert_allclose(q[0], [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], atol=1e-15)
+    assert np.isnan(q[1]).all()
+    with pytest.raises(maghead.InputError, match="sensor axes"):
+        maghead.nav_from_enu_sensor(np.array([[1.0, 0, 0, 0]]), "x,x,z")
+    # The filter on the hand-turned board against the simulation's own attitude, through the ENU round trip: after
+    # convergence, heading and inclination errors within the bounds derived for the turn before its horizontal bias
+    # is learned (kHeadingEarlyTol_deg, kTiltEarlyTol_deg: the same bias, rates of the same size).
+    gyr, acc, mag, t = hand_turned()
+    o = maghead.ahrs(gyr, acc, mag, t_s=t, declination_deg=D_deg)
+    r, p, y = 0.4 * np.sin(0.7 * t), 0.3 * np.sin(0.45 * t), 0.2 * t  # M_N carries the declination: y is true
+    cr, sr, cp, sp, cy, sy = np.cos(r / 2), np.sin(r / 2), np.cos(p / 2), np.sin(p / 2), np.cos(y / 2), np.sin(y / 2)
+    q_n_b = np.column_stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                             cr * cp * sy - sr * sp * cy])  # yaw-pitch-roll, Groves (2.22)
+    # The same truth as an ENU reference of the FRD sensor (q_enu_b = q_enu_ned q_n_b), converted back.
+    q_enu_ned = np.array([0.0, np.sqrt(0.5), np.sqrt(0.5), 0.0])  # swaps x and y, flips z: 180 deg about (1, 1, 0)
+    q_enu = np.array([_qmul(q_enu_ned, q) for q in q_n_b])
+    back = maghead.nav_from_enu_sensor(q_enu, "x,y,z")
+    np.testing.assert_allclose(np.abs(np.sum(back * q_n_b, axis=1)), 1.0, atol=1e-12)
+    e = maghead.orientation_error(o["q"], back)
+    late = t > kConvergedAfter_s
+    assert np.max(e["heading_deg"][late]) < kHeadingEarlyTol_deg
+    assert np.max(e["inclination_deg"][late]) < kTiltEarlyTol_deg

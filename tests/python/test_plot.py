@@ -170,6 +170,21 @@ def test_ahrs_columns(tmp_path):
     fig = mp.ahrs(tmp_path / "a.csv", reference=ref)
     assert len(fig.axes) == 6
     render(fig, tmp_path, "ahrs_error", ["heading error (deg)", "RMSE 1.00 deg, 100 % within 2 sigma"])
+    # A quaternion reference: BROAD's metric against the CSV's q (the identity). The reference turned 2 deg about
+    # down and tilted 0.5 deg about north: heading error -2 deg (the estimate's heading the smaller), inclination
+    # 0.5 deg; the figures over the movement samples only (here the second half, the first half's reference 5 deg
+    # off does not count).
+    a, b = np.radians(2.0) / 2, np.radians(0.5) / 2
+    q_ref = np.tile([np.cos(b) * np.cos(a), np.sin(b) * np.cos(a), -np.sin(b) * np.sin(a), np.cos(b) * np.sin(a)],
+                    (n, 1))  # tilt(b about north) * yaw(2a about down)
+    q_ref[: n // 2] = [np.cos(np.radians(2.5)), 0, 0, np.sin(np.radians(2.5))]
+    fig = mp.ahrs(tmp_path / "a.csv", reference={"q": q_ref}, movement=t >= t[n // 2])
+    render(fig, tmp_path, "ahrs_metric", [f"BROAD's metric, over {n // 2} movement samples): RMSE 2.00 deg, 100 % "
+                                          "within 2 sigma; inclination RMSE 0.50 deg"])
+    with pytest.raises(maghead.InputError, match="movement: expected 2000 values"):
+        mp.ahrs(tmp_path / "a.csv", reference={"q": q_ref}, movement=np.ones(3, bool))
+    with pytest.raises(maghead.InputError, match=r"reference q: expected an array of shape \(N, 4\)"):
+        mp.ahrs(tmp_path / "a.csv", reference={"q": q_ref[:, :3]})
 
 
 def test_field_map(tmp_path):

@@ -87,24 +87,19 @@ def broad_ahrs():
         print(f"skipped ahrs_broad_magnet.png: {path} not found")
         return
     cols = ("t_s", "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2",
-            "mag_x_uT", "mag_y_uT", "mag_z_uT", "opt_qw", "opt_qx", "opt_qy", "opt_qz")
+            "mag_x_uT", "mag_y_uT", "mag_z_uT", "opt_qw", "opt_qx", "opt_qy", "opt_qz", "movement")
     c = mp.read_csv(path, required=cols)
     def triple(name, unit):
         return np.column_stack([c[f"{name}_{axis}_{unit}"] for axis in "xyz"])
 
     a = maghead.ahrs(triple("gyr", "rad_s"), triple("acc", "m_s2"), triple("mag", "uT"), t_s=c["t_s"],
                      sensor_axes="x,-y,-z")
-    # The reference (sensor to ENU, magnetic north: no declination) as body FRD (sensor x,-y,-z) to NED angles.
-    w, x, y, z = (c[k] for k in ("opt_qw", "opt_qx", "opt_qy", "opt_qz"))
-    R = np.empty((len(w), 3, 3))  # R_enu_s
-    R[:, 0] = np.column_stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)])
-    R[:, 1] = np.column_stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)])
-    R[:, 2] = np.column_stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
-    C = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]]) @ R @ np.diag([1.0, -1.0, -1.0])  # C_n_b
-    ref = {"roll_deg": np.degrees(np.arctan2(C[:, 2, 1], C[:, 2, 2])),
-           "pitch_deg": np.degrees(-np.arcsin(np.clip(C[:, 2, 0], -1, 1))),
-           "true_heading_deg": np.degrees(np.arctan2(C[:, 1, 0], C[:, 0, 0])) % 360}
-    save(mp.ahrs(a, t_s=c["t_s"], reference=ref, title="BROAD trial 36 (magnet attached ~40-100 s), real time"),
+    # The reference (sensor to ENU, magnetic north: no declination) as q_n_b of the body FRD (sensor x,-y,-z); the
+    # error panel is then BROAD's metric over the movement samples, the figures of docs/ahrs.md's table.
+    q_ref = maghead.nav_from_enu_sensor(np.column_stack([c[k] for k in ("opt_qw", "opt_qx", "opt_qy", "opt_qz")]),
+                                        "x,-y,-z")
+    save(mp.ahrs(a, t_s=c["t_s"], reference={"q": q_ref}, movement=c["movement"] == 1,
+                 title="BROAD trial 36 (magnet attached ~40-100 s), real time"),
          "ahrs_broad_magnet.png")
 
 
