@@ -526,10 +526,9 @@ std::size_t rows_of_n4(const F64Array& a, const char* name) {
 // Row i as a quaternion, nullopt when it is not finite or has no norm (a missing reference sample).
 std::optional<Quat> quat_row(const F64Array& a, std::size_t i) {
   const double* p = a.data() + 4 * i;
-  const Quat q(p[0], p[1], p[2], p[3]);
-  const double n = q.norm();
-  if (!(std::isfinite(n) && n > 0.0)) return std::nullopt;
-  return q;
+  const double s = std::max({std::abs(p[0]), std::abs(p[1]), std::abs(p[2]), std::abs(p[3])});
+  if (!(std::isfinite(s) && s > 0.0)) return std::nullopt;
+  return Quat(p[0] / s, p[1] / s, p[2] / s, p[3] / s);  // scaled first: any finite size is normalised without overflow
 }
 
 // maghead.orientation_error: BROAD's metric (maghead/orientation_error.hpp) per sample, degrees; NaN where either

@@ -595,13 +595,16 @@ def test_orientation_error_is_broads_metric():
     b = np.array([0.0, 1.0, 5.0, 2.0, 7.0, 0.0])
     q_est = np.array([_qmul(_yaw_tilt(a[i], b[i], [1.0, -2.0, 0.0]), q_ref[i]) for i in range(6)])
     q_est[1] *= -3.0  # sign and scale
+    q_est[5] *= 1e300  # normalised without overflow
     e = maghead.orientation_error(q_est, q_ref)
-    tol = 1e-9  # degrees: double-precision trigonometry, acos near 1 resolved to ~1e-8 rad only where b = 0
+    tol = 1e-9  # degrees: double-precision trigonometry
+    # 2 acos(x) near x = 1: a rounding error of a few ulps (4e-16) in x is 2 sqrt(2 * 4e-16) rad = 3.2e-6 deg.
+    acos_tol = np.degrees(2 * np.sqrt(2 * 4e-16))
     np.testing.assert_allclose(e["heading_signed_deg"], a, atol=tol)
     np.testing.assert_allclose(e["heading_deg"], np.abs(a), atol=tol)
-    np.testing.assert_allclose(e["inclination_deg"], b, atol=1e-6)
+    np.testing.assert_allclose(e["inclination_deg"], b, atol=acos_tol)
     total = np.degrees(2 * np.arccos(np.cos(np.radians(a) / 2) * np.cos(np.radians(b) / 2)))
-    np.testing.assert_allclose(e["total_deg"], total, atol=1e-6)
+    np.testing.assert_allclose(e["total_deg"], total, atol=acos_tol)
     q_ref[2] = np.nan
     q_est[3] = 0.0
     e = maghead.orientation_error(q_est, q_ref)
