@@ -43,7 +43,8 @@ struct PlausibilityHint {
   std::string text;
 };
 
-/// Sums over the computed samples; add() is a few additions and comparisons (no trigonometry).
+/// Sums over the computed samples: add() is a few additions and comparisons (no trigonometry); add_estimate() adds a
+/// rotation and an atan2 on every kFieldStride-th magnetometer sample.
 class PlausibilityEvidence {
  public:
   /// One sample: its roll, the calibrated field's norm (data unit; <= 0 or NaN: not known for this sample) and dip
