@@ -30,11 +30,12 @@ namespace maghead {
 struct PlausibilityContext {
   std::optional<double> reference_norm;  ///< a fixed reference field norm the norm check uses, data units
   std::string reference_norm_source;     ///< how the user gave it ("the calibration's field_magnitude")
-  std::string norm_effect = "every row is flagged norm";  ///< what a reference in the wrong unit does to the run
-  std::optional<double> site_dip_rad;                     ///< the geomagnetic model's inclination at the site
-  bool accelerometer = true;                              ///< roll and pitch from the accelerometer (else given)
-  std::string sensor_axes = "x,y,z";                      ///< the sensor axes in effect
-  OptionStyle style = OptionStyle::cli;                   ///< how the fix is spelled
+  std::optional<double> site_dip_rad;    ///< the geomagnetic model's inclination at the site
+  bool accelerometer = true;             ///< roll and pitch from the accelerometer (else given)
+  bool ahrs = false;                     ///< the AHRS's run (its norm check rejects the magnetometer; heading's
+                                         ///< flags the rows norm): what a reference in the wrong unit does
+  std::string sensor_axes = "x,y,z";     ///< the sensor axes in effect
+  OptionStyle style = OptionStyle::cli;  ///< how the fix is spelled
 };
 
 /// One hint: what it is about, and its text (without a prefix).

@@ -273,7 +273,7 @@ PlausibilityContext stream_hint_context(std::optional<double> norm, const std::s
   c.style = OptionStyle::python;
   c.reference_norm = norm;
   c.reference_norm_source = norm_source;
-  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
+  c.ahrs = true;
   c.site_dip_rad = site_dip_rad;
   c.sensor_axes = sensor_axes;
   return c;

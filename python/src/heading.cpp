@@ -264,7 +264,6 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
     c.reference_norm = pipeline.reference_field_norm();
     c.reference_norm_source = "the calibration's field_magnitude";
   }
-  c.norm_effect = "every sample is flagged norm";
   if (policy.uses_model() && !dip_rad) c.site_dip_rad = pipeline.reference_dip_rad();
   c.accelerometer = acc.has_value();
   c.sensor_axes = s.axes.spec;

@@ -254,7 +254,7 @@ PlausibilityContext AhrsRun::hint_context() const {
     c.reference_norm = o_.field_norm;
     c.reference_norm_source = "--field-norm";
   }
-  c.norm_effect = "the magnetometer is rejected as disturbed, flag mag_norm";
+  c.ahrs = true;
   c.site_dip_rad = site_dip_rad_;
   c.sensor_axes = settings_.axes.spec;
   return c;

@@ -30,15 +30,16 @@ std::string percent(std::size_t k, std::size_t n) {
 
 // The words that differ between the front ends.
 struct Words {
-  const char* rows;           // what a sample is called
+  const char* row;  // what a sample is called
+  const char* rows;
   const char* accelerometer;  // the accelerometer's three values
   const char* mag_z;          // the magnetometer's z reading
   const char* site;           // the options that give the site
   const char* roll_given;     // where a given roll comes from
 };
 Words words(OptionStyle s) {
-  if (s == OptionStyle::cli) return {"rows", "ax,ay,az", "mz", "--lat/--lon/--date", "from the roll_deg column"};
-  return {"samples", "acc", "mag[:, 2]", "lat_deg/lon_deg/date", "from roll_deg"};
+  if (s == OptionStyle::cli) return {"row", "rows", "ax,ay,az", "mz", "--lat/--lon/--date", "from the roll_deg column"};
+  return {"sample", "samples", "acc", "mag[:, 2]", "lat_deg/lon_deg/date", "from roll_deg"};
 }
 
 }  // namespace
@@ -75,6 +76,8 @@ std::vector<PlausibilityHint> PlausibilityEvidence::hints(const PlausibilityCont
   if (n_ == 0) return out;
   const Words w = words(c.style);
   const std::string field_norm = option_name(c.style, "field_norm");
+  const std::string norm_effect = c.ahrs ? std::string("the magnetometer is rejected as disturbed, flag mag_norm")
+                                         : fmt::format("every {} is flagged norm", w.row);
 
   if (c.reference_norm && *c.reference_norm > 0 && n_norm_ > 0) {
     const double mean = sum_norm_ / static_cast<double>(n_norm_);
@@ -83,12 +86,12 @@ std::vector<PlausibilityHint> PlausibilityEvidence::hints(const PlausibilityCont
       unit(fmt::format(
           "the mean field norm {:.6g} is ~{:.0f}x {} ({:.6g}): the data look like nT and the reference like uT "
           "({}); give {} in the data's unit or a calibration fitted on data in it",
-          mean, ratio, c.reference_norm_source, *c.reference_norm, c.norm_effect, field_norm));
+          mean, ratio, c.reference_norm_source, *c.reference_norm, norm_effect, field_norm));
     else if (ratio < kUnitSlack / kUnitRatio && ratio > 1.0 / (kUnitRatio * kUnitSlack))
       unit(fmt::format(
           "the mean field norm {:.6g} is ~1/{:.0f} of {} ({:.6g}): the data look like uT and the reference like "
           "nT ({}); give {} in the data's unit or a calibration fitted on data in it",
-          mean, 1.0 / ratio, c.reference_norm_source, *c.reference_norm, c.norm_effect, field_norm));
+          mean, 1.0 / ratio, c.reference_norm_source, *c.reference_norm, norm_effect, field_norm));
   }
 
   const bool upside_down = static_cast<double>(n_upside_down_) >= kMostSamples * static_cast<double>(n_);
