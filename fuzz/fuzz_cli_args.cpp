@@ -4,8 +4,9 @@
 //
 // To keep one run short and free of side effects outside the directory, inputs are skipped when an argument
 // names a path elsewhere ('/'), standard input ('-'), or holds a number of 5 or more digits or an exponent
-// (a Monte Carlo of 10^9 trials or a grid with a 1e-9 deg step is not a bug, just slow); `grid` is left out for
-// the same reason (its range parser is covered by the tests).
+// (a Monte Carlo of 10^9 trials or a grid with a 1e-9 deg step is not a bug, just slow); `grid` and `simulate`
+// are left out for the same reason (a grid's range, or a simulation's 9999 s at 9999 Hz: 1e8 rows, 19 GB of
+// text; their parsers are covered by the tests).
 #include <unistd.h>
 
 #include <cctype>
@@ -25,7 +26,7 @@ namespace {
 
 bool acceptable(const std::string& a) {
   if (a == "-" || a.find('/') != std::string::npos || a.find("=-") != std::string::npos) return false;
-  if (a == "grid") return false;
+  if (a == "grid" || a == "simulate") return false;
   int run = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
     const bool digit = std::isdigit(static_cast<unsigned char>(a[i])) != 0;

@@ -90,7 +90,7 @@ add_test(NAME ahrs.vqf_peer_broad COMMAND validate_ahrs --vqf-check)
 set_tests_properties(ahrs.vqf_peer_broad PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 maghead_add_test(ahrs_tests ahrs/orientation_error_test.cpp ahrs/ahrs_test.cpp ahrs/ahrs_mag_test.cpp ahrs/ahrs_stream_test.cpp ahrs/cli_ahrs_test.cpp
-                 ahrs/cli_ahrs_refs_test.cpp ahrs/cli_ahrs_unit_test.cpp)
+                 ahrs/cli_ahrs_refs_test.cpp ahrs/cli_ahrs_unit_test.cpp ahrs/simulate_test.cpp)
 target_compile_definitions(ahrs_tests PRIVATE MAGHEAD_BINARY="$<TARGET_FILE:maghead_app>")
 add_dependencies(ahrs_tests maghead_app)
 

@@ -121,6 +121,8 @@ struct AhrsParams {
   double rest_filter_tau_s = 0.5;  ///< low-pass of the rest detector, s
   double rest_confirm_s = 0.5;     ///< a rest epoch measures the bias only once rest still holds this much later, s
                                    ///< (the low-passed detector lags the onset of motion)
+  double rest_gate_sigma = 3.0;    ///< a rest epoch's rate beyond this many sigma of b_g's covariance and the noise
+                                   ///< is down-weighted to that many sigma (a slow motion's onset; 0: never)
   // --- initialisation and timing ---
   double init_tilt_sigma_rad = 0.035;    ///< 2 deg
   double init_heading_sigma_rad = 0.17;  ///< 10 deg

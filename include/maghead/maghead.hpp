@@ -24,4 +24,5 @@
 #include "maghead/scenario_io.hpp"
 #include "maghead/sensor_check.hpp"
 #include "maghead/sensor_model.hpp"
+#include "maghead/simulate.hpp"
 #include "maghead/types.hpp"

@@ -8,10 +8,12 @@ maghead_layer(ahrs
     smoother.cpp
     orientation_error.cpp
     sensor_check.cpp
+    simulate.cpp
   HEADERS
     ahrs.hpp
     orientation_error.hpp
     sensor_check.hpp
+    simulate.hpp
   USES core pipeline
 )
 # The pipeline layer's internal fast atan2 (src/pipeline/fast_trig.hpp, header-only, 1e-11 rad): the AHRS output

@@ -234,7 +234,16 @@ void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
   const double R = coeff_.q_theta_white / dt + 3e-8;
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
-  for (int i = 0; i < 3; ++i) scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), R);
+  // A rest epoch whose mean rate is further from the bias than rest_gate_sigma times what the bias's covariance and
+  // the noise allow is no reading of a constant bias: the onset of a slow motion (the detector passes a turn for
+  // its first 2 s while its rate is under 2 deg/s), or handling. Its variance is raised so that it counts as that
+  // many sigma: it cannot pull the bias after the motion, and a real bias change still moves the estimate.
+  const double k2 = settings_.params.rest_gate_sigma * settings_.params.rest_gate_sigma;
+  for (int i = 0; i < 3; ++i) {
+    const double Pb = state_.P(3 + i, 3 + i), z2 = z(i) * z(i);
+    const double Ri = k2 > 0.0 && z2 > k2 * (Pb + R) ? z2 / k2 - Pb : R;
+    scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), Ri);
+  }
   correct(dx);
 }
 

@@ -122,6 +122,7 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.rest_time_s, "rest_time_s");
   require_positive(p.rest_filter_tau_s, "rest_filter_tau_s");
   require_nonnegative(p.rest_confirm_s, "rest_confirm_s");
+  require_nonnegative(p.rest_gate_sigma, "rest_gate_sigma");
   require_nonnegative(p.smooth_consistency_s, "smooth_consistency_s");
   require_positive(p.init_tilt_sigma_rad, "init_tilt_sigma_rad");
   require_positive(p.init_heading_sigma_rad, "init_heading_sigma_rad");
@@ -198,6 +199,7 @@ constexpr AhrsParamField kParamFields[] = {
     {"rest_time_s", &AhrsParams::rest_time_s},
     {"rest_filter_tau_s", &AhrsParams::rest_filter_tau_s},
     {"rest_confirm_s", &AhrsParams::rest_confirm_s},
+    {"rest_gate_sigma", &AhrsParams::rest_gate_sigma},
     {"smooth_consistency_s", &AhrsParams::smooth_consistency_s},
     {"init_tilt_sigma_rad", &AhrsParams::init_tilt_sigma_rad},
     {"init_heading_sigma_rad", &AhrsParams::init_heading_sigma_rad},

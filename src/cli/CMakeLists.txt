@@ -18,6 +18,8 @@ add_library(maghead_cli STATIC
   cmd_calibrate.cpp
   cmd_ahrs.cpp
   ahrs_input.cpp
+  cmd_simulate.cpp
+  vector_option.cpp
 )
 target_include_directories(maghead_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(maghead_cli PUBLIC maghead::maghead CLI11::CLI11 fmt::fmt-header-only PRIVATE maghead_build_flags)

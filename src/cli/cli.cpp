@@ -87,7 +87,7 @@ int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
   std::ostream& out = ctx.out;
   std::ostream& err = ctx.err;
   try {
-    CLI::App app{"maghead: magnetometer and accelerometer readings to true heading, with the error to expect",
+    CLI::App app{"maghead: magnetometer, accelerometer and gyro readings to true heading, with the error to expect",
                  "maghead"};
     app.set_version_flag("--version", std::string("maghead ") + MAGHEAD_VERSION);
     app.require_subcommand(1);
@@ -99,6 +99,7 @@ int run_unflushed(const std::vector<std::string>& args, Context& ctx) {
     register_budget_command(app, ctx);
     register_calibrate_command(app, ctx);
     register_ahrs_command(app, ctx);
+    register_simulate_command(app, ctx);
 
     if (!args.empty() && !args.front().empty() && args.front()[0] != '-' && !is_command(app, args.front())) {
       err << "maghead: usage error: " << unknown_command_message(app, args.front()) << " (see 'maghead --help')\n";

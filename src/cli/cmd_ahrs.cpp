@@ -402,12 +402,8 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   c->add_option("--output", o->output, "Output CSV (default: standard output)");
   c->add_option("--calibration", o->calibration, "Calibration file (maghead calibrate)");
   o->declination_opt = c->add_option("--declination-deg", o->declination_deg, "Declination, deg, positive east");
-  o->lat_opt = c->add_option("--lat", o->lat_deg, "Latitude, deg (geomagnetic model)");
-  o->lon_opt = c->add_option("--lon", o->lon_deg, "Longitude, deg");
-  c->add_option("--height-km", o->height_km, "Height above WGS84, km (also for rows without a height_km column)");
-  o->date_opt = c->add_option("--date", o->date, "Date, decimal year or YYYY-MM-DD");
-  o->model_opt = c->add_option("--model,--geomag-model", o->model, "Geomagnetic model (name or coefficient file)");
-  c->add_flag("--extrapolate", o->extrapolate, "Allow a date outside the model's validity");
+  add_site_options(c, *o, "Latitude, deg (geomagnetic model)",
+                   "Height above WGS84, km (also for rows without a height_km column)");
   o->field_norm_opt = c->add_option("--field-norm", o->field_norm, "Reference field norm, data unit (else learned)");
   o->dip_opt = c->add_option("--dip-deg", o->dip_deg, "Reference dip, deg (else the model's, or learned)");
   c->add_option("--sensor-axes", o->sensor_axes, "Sensor axes along body forward,right,down (e.g. x,-y,-z)");

@@ -23,6 +23,7 @@
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
 #include "output.hpp"
+#include "vector_option.hpp"
 
 namespace maghead::cli {
 
@@ -49,15 +50,7 @@ struct Recording {
 };
 
 Vec3 parse_field_ned(const std::string& text) {
-  std::vector<std::string_view> parts;
-  std::string storage;
-  split_csv_line(text, parts, storage);
-  Vec3 v;
-  if (parts.size() != 3) throw InputError("--field-ned: expected N,E,D (three numbers), got '" + text + "'");
-  for (int i = 0; i < 3; ++i) {
-    const NumberStatus s = parse_number(parts[static_cast<std::size_t>(i)], v(i));
-    if (s != NumberStatus::ok) throw InputError("--field-ned: component " + std::to_string(i + 1) + ": " + describe(s));
-  }
+  const Vec3 v = parse_vector_option(text, "--field-ned", "N,E,D");
   if (!(v.norm() > 0.0)) throw InputError("--field-ned: the field vector is zero");
   return v;
 }

@@ -28,5 +28,7 @@ void register_field_command(CLI::App& app, Context& ctx);
 void register_grid_command(CLI::App& app, Context& ctx);
 /// Registers `ahrs`.
 void register_ahrs_command(CLI::App& app, Context& ctx);
+/// Registers `simulate`.
+void register_simulate_command(CLI::App& app, Context& ctx);
 
 }  // namespace maghead::cli

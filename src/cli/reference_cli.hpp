@@ -2,6 +2,7 @@
 // The reference options that `heading` and `ahrs` share (--declination-deg, --field-norm, --dip-deg, the
 // calibration's field_magnitude, --model/--extrapolate, --lat/--lon/--height-km/--date), read from a command's
 // option struct (the same member names in both) into the library's ReferenceOptions.
+#include <CLI/CLI.hpp>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,6 +12,20 @@
 #include "maghead/reference_policy.hpp"
 
 namespace maghead::cli {
+
+/// Adds the site options of the geomagnetic model (--lat, --lon, --height-km, --date, --model/--geomag-model,
+/// --extrapolate) to a command whose option struct has the members lat_deg, lon_deg, height_km, date, model,
+/// extrapolate and lat_opt, lon_opt, date_opt, model_opt. lat_help and height_help say what the command uses them
+/// for.
+template <class Options>
+void add_site_options(CLI::App* c, Options& o, const char* lat_help, const char* height_help) {
+  o.lat_opt = c->add_option("--lat", o.lat_deg, lat_help);
+  o.lon_opt = c->add_option("--lon", o.lon_deg, "Longitude, deg");
+  c->add_option("--height-km", o.height_km, height_help);
+  o.date_opt = c->add_option("--date", o.date, "Date, decimal year or YYYY-MM-DD");
+  o.model_opt = c->add_option("--model,--geomag-model", o.model, "Geomagnetic model (name or coefficient file)");
+  c->add_flag("--extrapolate", o.extrapolate, "Allow a date outside the model's validity");
+}
 
 /// calibration_F: the calibration file's field_magnitude, if any; per_row: the input has lat_deg/lon_deg/date.
 template <class Options>
