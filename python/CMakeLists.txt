@@ -26,7 +26,7 @@ message(STATUS "maghead Python package: ${Python3_EXECUTABLE} (Python ${Python3_
 
 set(package_dir ${CMAKE_CURRENT_BINARY_DIR}/maghead)
 
-pybind11_add_module(_maghead src/module.cpp src/field.cpp src/heading.cpp src/output_arrays.cpp src/models.cpp src/ahrs.cpp src/per_sample.cpp)
+pybind11_add_module(_maghead src/module.cpp src/field.cpp src/heading.cpp src/output_arrays.cpp src/models.cpp src/ahrs.cpp src/per_sample.cpp src/simulate.cpp)
 target_link_libraries(_maghead PRIVATE maghead::maghead fmt::fmt-header-only maghead_build_flags)
 target_compile_definitions(_maghead PRIVATE MAGHEAD_VERSION="${PROJECT_VERSION}")
 # pybind11 headers trip -Wshadow/-Wconversion; the project's own code is checked by the other targets.

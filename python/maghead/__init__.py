@@ -25,7 +25,7 @@ __all__ = [
     "GyroUnitWarning", "FieldUnitWarning", "FrameWarning", "HeadingUndefined", "FLAGS", "flag_names",
     "example_6_1", "scenario", "field", "heading", "HeadingResult", "calibrate", "Calibration", "budget",
     "budget_samples", "decimal_year", "HeadingPipeline", "ahrs", "Ahrs", "AHRS_FLAGS", "AHRS_PARAMS",
-    "ahrs_flag_names", "orientation_error", "nav_from_enu_sensor",
+    "ahrs_flag_names", "orientation_error", "nav_from_enu_sensor", "simulate",
 ]
 
 __version__: str = _core.__version__
@@ -1047,6 +1047,82 @@ def orientation_error(q_est, q_ref) -> dict:
     of each over its movement samples, NaN left out: ``numpy.sqrt(numpy.nanmean(e["heading_deg"][moving] ** 2))``.
     """
     return _core.orientation_error(_array("q_est", q_est, 2, 4), _array("q_ref", q_ref, 2, 4))
+
+
+def _vec3(name: str, x) -> _np.ndarray:
+    a = _array(name, x)
+    if a.shape != (3,):
+        raise InputError(f"{name}: expected three numbers (X, Y, Z), got shape {a.shape}")
+    if not _np.all(_np.isfinite(a)):
+        raise InputError(f"{name}: the components must be finite numbers")
+    return a
+
+
+def simulate(motion="tour", *, duration_s=120.0, rate_hz=100.0, mag_rate_hz=None, mag_hold=False, heading_deg=30.0,
+             field_norm=None, dip_deg=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
+             date=None, model="wmm2025", extrapolate=False, gyro_bias_deg_s=(0.2, -0.3, 0.25),
+             gyro_noise_deg_s_sqrt_hz=0.01, acc_noise_m_s2=0.02, mag_noise_uT=0.3, hard_iron_uT=(0, 0, 0),
+             magnet_uT=(0, 0, 0), anomaly_uT=(0, 0, 0), disturbance_s=None, sensor_axes="x,y,z", seed=1,
+             **unknown) -> dict:
+    """A recording simulated from a known motion (``maghead simulate``; ``include/maghead/simulate.hpp``): readings
+    from the project's measurement models with the truth beside them, for trying :func:`ahrs`, :func:`heading` and
+    :func:`calibrate` on data whose answer is known.
+
+    motion: "tour" (default: rest, two full turns, coning, shaking translation, rests between; 120 s period),
+    "turns", "coning", "shaking", "tumble" (a calibration swing: two rolls, a turn, the pitch +-60 deg; each after a
+    10 s rest, 40 s period) or "rest". The Earth field: field_norm
+    (uT), dip_deg and declination_deg (default: Example 6.1's 45 uT, 40 deg, 10 deg), or the model's at lat_deg,
+    lon_deg, height_km and date (as :func:`field`). Sensor errors: gyro_bias_deg_s (sensor axes),
+    gyro_noise_deg_s_sqrt_hz (white-noise density), acc_noise_m_s2 and mag_noise_uT (per sample and axis),
+    hard_iron_uT (sensor axes, always present: what :func:`calibrate` should find). Disturbances inside
+    disturbance_s = (from, to) s (default 40 % to 70 % of the duration), faded in and out over 1 s: magnet_uT (a
+    magnet attached to the body, body axes) and anomaly_uT (an environmental field, N, E, D). mag_rate_hz: the
+    magnetometer's own rate (rows between its samples are NaN, or repeat the last reading with mag_hold=True).
+    sensor_axes: the sensor's mounting, as :func:`ahrs` reads it. seed: of the noise (the same on every platform).
+
+    Returns a dict: t_s (N,), gyr (N, 3) rad/s, acc (N, 3) m/s^2, mag (N, 3) uT (NaN rows: no reading), all in
+    sensor axes; the truth q (N, 4) body FRD to NED with true north, scalar first (the form of :func:`ahrs`'s
+    ``q``), roll_rad, pitch_rad, heading_rad (true, [0, 2 pi)), disturbed (N,) bool; field_ned_uT (3,),
+    disturbance_s (from, to), declination_deg, dip_deg, field_norm (the field used).
+    """
+    if unknown:
+        _check_kwargs("simulate", unknown, ())
+    if not isinstance(motion, str):
+        raise InputError(f"motion: expected one of tour, turns, coning, shaking, tumble, rest, got {motion!r}")
+    _check_axes(sensor_axes, "x,y,z")
+    place = lat_deg is not None or lon_deg is not None or date is not None
+    given = field_norm is not None or dip_deg is not None or declination_deg is not None
+    if place:
+        if given:
+            raise InputError("give either lat_deg/lon_deg/date or field_norm/dip_deg/declination_deg, not both")
+        if lat_deg is None or lon_deg is None or date is None:
+            raise InputError("the geomagnetic model needs all of lat_deg, lon_deg and date")
+        f = field(_scalar("lat_deg", lat_deg), _scalar("lon_deg", lon_deg), _scalar("height_km", height_km), date,
+                  model=model, extrapolate=extrapolate)
+        F, I, D = float(f["F_nT"]) / 1000.0, float(f["I_deg"]), float(f["D_deg"])
+    else:
+        F = 45.0 if field_norm is None else _scalar("field_norm", field_norm, positive=True)
+        I = 40.0 if dip_deg is None else _scalar("dip_deg", dip_deg)
+        D = 10.0 if declination_deg is None else _scalar("declination_deg", declination_deg)
+    if disturbance_s is None:
+        window = (float("nan"), float("nan"))
+    else:
+        w = _array("disturbance_s", disturbance_s)
+        if w.shape != (2,):
+            raise InputError(f"disturbance_s: expected (from, to) in s, got shape {w.shape}")
+        window = (float(w[0]), float(w[1]))
+    if isinstance(seed, bool) or not isinstance(seed, (int, _np.integer)) or not 0 <= int(seed) < 2 ** 64:
+        raise InputError(f"seed: expected an integer in [0, 2**64), got {seed!r}")
+    mag_rate = 0.0 if mag_rate_hz is None else _scalar("mag_rate_hz", mag_rate_hz, positive=True)
+    r = _core.simulate(motion, _scalar("duration_s", duration_s), _scalar("rate_hz", rate_hz), mag_rate,
+                       bool(mag_hold), _np.radians(_scalar("heading_deg", heading_deg)), F, _np.radians(D),
+                       _np.radians(I), _np.radians(_vec3("gyro_bias_deg_s", gyro_bias_deg_s)),
+                       _np.radians(_scalar("gyro_noise_deg_s_sqrt_hz", gyro_noise_deg_s_sqrt_hz)),
+                       _scalar("acc_noise_m_s2", acc_noise_m_s2), _scalar("mag_noise_uT", mag_noise_uT),
+                       _vec3("hard_iron_uT", hard_iron_uT), _vec3("magnet_uT", magnet_uT),
+                       _vec3("anomaly_uT", anomaly_uT), window[0], window[1], sensor_axes, int(seed))
+    r["declination_deg"], r["dip_deg"], r["field_norm"] = D, I, F
+    return r
 
 
 def nav_from_enu_sensor(q_enu_s, sensor_axes="x,y,z"):

@@ -144,6 +144,16 @@ def ahrs(gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = ..., *, t_s:
 def orientation_error(q_est: ArrayLike, q_ref: ArrayLike) -> dict[str, np.ndarray]:
     """BROAD's metric per sample of (N, 4) quaternions (same body, same earth frame with a vertical third axis):
     total_deg, heading_deg, heading_signed_deg, inclination_deg; NaN where either is missing."""
+def simulate(motion: str = ..., *, duration_s: float = ..., rate_hz: float = ..., mag_rate_hz: Optional[float] = ...,
+             mag_hold: bool = ..., heading_deg: float = ..., field_norm: Optional[float] = ...,
+             dip_deg: Optional[float] = ..., declination_deg: Optional[float] = ..., lat_deg: Optional[float] = ...,
+             lon_deg: Optional[float] = ..., height_km: float = ..., date: Optional[DateLike] = ...,
+             model: str = ..., extrapolate: bool = ..., gyro_bias_deg_s: ArrayLike = ...,
+             gyro_noise_deg_s_sqrt_hz: float = ..., acc_noise_m_s2: float = ..., mag_noise_uT: float = ...,
+             hard_iron_uT: ArrayLike = ..., magnet_uT: ArrayLike = ..., anomaly_uT: ArrayLike = ...,
+             disturbance_s: Optional[ArrayLike] = ..., sensor_axes: str = ..., seed: int = ...) -> dict[str, Any]:
+    """A recording simulated from a known motion: t_s, gyr, acc, mag (sensor axes) and the truth q, roll_rad,
+    pitch_rad, heading_rad, disturbed."""
 def nav_from_enu_sensor(q_enu_s: ArrayLike, sensor_axes: str = ...) -> np.ndarray:
     """(N, 4) references rotating the sensor frame into ENU as q_n_b (body FRD -> NED, w >= 0)."""
 

@@ -777,6 +777,19 @@ def _renamed_csv(path, mapping, required, optional=()):
     return {inv.get(k, k): v for k, v in c.items()}
 
 
+_REF_Q = ("ref_q_w", "ref_q_x", "ref_q_y", "ref_q_z")
+
+
+def _reference_q(input_path, reference_path):
+    """The plot CLI's reference for ``ahrs``: {"q": (N, 4)} from --reference (its ref_q_* columns required) or from
+    the input's own ref_q_* columns when it has them; else None."""
+    path = reference_path if reference_path else input_path
+    cols = read_csv(path, required=_REF_Q if reference_path else (), optional=() if reference_path else _REF_Q)
+    if not all(k in cols for k in _REF_Q):
+        return None
+    return {"q": np.column_stack([cols[k] for k in _REF_Q])}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python3 -m maghead.plot", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="kind", required=True)
@@ -809,6 +822,8 @@ def main(argv=None) -> int:
     common(p)
     p = sub.add_parser("ahrs", help="roll, pitch, heading with 2-sigma bands, flags, gyro bias")
     p.add_argument("--input", required=True, help="CSV written by the AHRS command")
+    p.add_argument("--reference", help="CSV with the true attitude in ref_q_w, ref_q_x, ref_q_y, ref_q_z (q_n_b, same "
+                   "rows; default: the input's own ref_q_* columns, which maghead simulate's logs carry through)")
     common(p)
     p = sub.add_parser("field-map", help="world map of a geomagnetic element")
     p.add_argument("--grid", help="CSV of maghead grid (default: compute with the package)")
@@ -844,7 +859,7 @@ def main(argv=None) -> int:
             fig = heading(a.input, reference_heading_deg=ref, field_norm_ref=a.field_norm, dip_ref_deg=a.dip_deg,
                           unit=a.unit, **({"title": a.title} if a.title else {}))
         elif a.kind == "ahrs":
-            fig = ahrs(a.input, **({"title": a.title} if a.title else {}))
+            fig = ahrs(a.input, reference=_reference_q(a.input, a.reference), **({"title": a.title} if a.title else {}))
         elif a.kind == "field-map":
             fig = field_map(a.element, grid=a.grid, date=a.date, model=a.model, step_deg=a.step_deg,
                             point=_parse_point(a.point) if a.point else None, title=a.title)

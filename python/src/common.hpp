@@ -49,7 +49,8 @@ inline py::array_t<double> new_f64(std::size_t n) { return py::array_t<double>(s
 
 void bind_field(py::module_& m);
 void bind_heading(py::module_& m);
-void bind_models(py::module_& m);  // scenario, budget, calibration
-void bind_ahrs(py::module_& m);    // AHRS: Ahrs (streaming), ahrs_samples (whole recordings)
+void bind_models(py::module_& m);    // scenario, budget, calibration
+void bind_ahrs(py::module_& m);      // AHRS: Ahrs (streaming), ahrs_samples (whole recordings)
+void bind_simulate(py::module_& m);  // simulate: a recording from a known motion
 
 }  // namespace maghead::python

@@ -89,4 +89,5 @@ PYBIND11_MODULE(_maghead, m) {
   bind_heading(m);
   bind_models(m);
   bind_ahrs(m);
+  bind_simulate(m);
 }

@@ -187,6 +187,35 @@ def test_ahrs_columns(tmp_path):
         mp.ahrs(tmp_path / "a.csv", reference={"q": q_ref[:, :3]})
 
 
+def test_ahrs_command_line_takes_the_truth_of_a_simulated_log(tmp_path):
+    # The plot's command line on an AHRS output that carries maghead simulate's ref_q_* columns (here written from
+    # maghead.simulate and maghead.ahrs as the CLI writes them): the error panel is BROAD's metric against them,
+    # and the figures in its title are those of maghead.orientation_error over the same rows.
+    s = maghead.simulate("turns", duration_s=40)
+    out = maghead.ahrs(s["gyr"], s["acc"], s["mag"], t_s=s["t_s"], declination_deg=10)
+    cols = {k: out[k] for k in ("t_s", "roll_deg", "pitch_deg", "true_heading_deg", "heading_sigma_deg",
+                                "inclination_sigma_deg", "gyro_bias_x_rad_s", "gyro_bias_y_rad_s",
+                                "gyro_bias_z_rad_s")}
+    for i, k in enumerate(("q_w", "q_x", "q_y", "q_z")):
+        cols[k] = out["q"][:, i]
+        cols["ref_" + k] = s["q"][:, i]
+    with open(tmp_path / "est.csv", "w") as f:
+        f.write(",".join(cols) + ",flags\n")
+        for i in range(len(s["t_s"])):
+            f.write(",".join(repr(float(cols[k][i])) for k in cols) + ",\n")
+    e = maghead.orientation_error(out["q"], s["q"])["heading_deg"]
+    svg = tmp_path / "est.svg"
+    assert mp.main(["ahrs", "--input", str(tmp_path / "est.csv"), "-o", str(svg)]) == 0
+    text = " ".join(ET.parse(svg).getroot().itertext())
+    assert f"RMSE {np.sqrt(np.mean(e ** 2)):.2f} deg" in text and "BROAD's metric" in text
+    # --reference names another file; one without the columns is refused.
+    assert mp.main(["ahrs", "--input", str(tmp_path / "est.csv"), "--reference", str(tmp_path / "est.csv"),
+                    "-o", str(svg)]) == 0
+    (tmp_path / "bad.csv").write_text("t_s\n0\n")
+    assert mp.main(["ahrs", "--input", str(tmp_path / "est.csv"), "--reference", str(tmp_path / "bad.csv"),
+                    "-o", str(svg)]) == 2
+
+
 def test_field_map(tmp_path):
     fig = mp.field_map("D", date=2026.5, step_deg=5, point=(48.85, 2.35))
     render(fig, tmp_path, "map", ["latitude (deg", "longitude (deg", "(deg, + east)", "blackout", "2000 nT"])

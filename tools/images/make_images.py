@@ -7,6 +7,8 @@
   heading_broad_magnet.png   BROAD trial 30 (a magnet near the course) with its flags and the optical reference
   ahrs_broad_magnet.png      BROAD trial 36 (a magnet attached to the board from ~40 s to ~100 s) through the
                              AHRS in real time, its heading error against the optical reference and its sigma
+  ahrs_simulated_magnet.png  maghead.simulate's tour with a 18 uT magnet attached from 45 to 75 s (the coning), through
+                             the AHRS in real time against the simulation's truth
   declination_map.png        WMM2025 declination, 2026.0, with Berlin marked
   budget_example_6_1.png     the error budget of Groves Example 6.1 with its Monte Carlo
   deviation_example_6_1.png  Example 6.1's yaw sweep and the fitted deviation curve
@@ -103,7 +105,16 @@ def broad_ahrs():
          "ahrs_broad_magnet.png")
 
 
+def simulated():
+    s = maghead.simulate(magnet_uT=(15, 0, -10), disturbance_s=(45, 75))
+    a = maghead.ahrs(s["gyr"], s["acc"], s["mag"], t_s=s["t_s"], declination_deg=s["declination_deg"])
+    save(mp.ahrs(a, reference={"q": s["q"]},
+                 title="maghead.simulate: the tour, a magnet attached 45-75 s (during the coning), real time"),
+         "ahrs_simulated_magnet.png")
+
+
 def examples():
+    simulated()
     save(mp.field_map("D", date=2026.0, point=(52.51, 13.32)), "declination_map.png")
     s = os.path.join(ROOT, "examples", "scenarios", "budget_example_6_1.json")
     save(mp.budget(s, monte_carlo=100000, seed=1, title="Groves Example 6.1: heading error budget"),
