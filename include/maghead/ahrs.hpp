@@ -121,8 +121,10 @@ struct AhrsParams {
   double rest_filter_tau_s = 0.5;  ///< low-pass of the rest detector, s
   double rest_confirm_s = 0.5;     ///< a rest epoch measures the bias only once rest still holds this much later, s
                                    ///< (the low-passed detector lags the onset of motion)
-  double rest_gate_sigma = 3.0;    ///< a rest epoch's rate beyond this many sigma of b_g's covariance and the noise
-                                   ///< is down-weighted to that many sigma (a slow motion's onset; 0: never)
+  double rest_gate_sigma = 4.0;    ///< a rest epoch's mean rate further than this many sigma from the bias (its
+                                   ///< covariance and the larger of the noise and the rest's scatter) is dropped with
+                                   ///< the waiting epochs: a slow motion's onset is not a bias (5 s of it in a row:
+                                   ///< the bias moved, measured again; 0: off)
   // --- initialisation and timing ---
   double init_tilt_sigma_rad = 0.035;    ///< 2 deg
   double init_heading_sigma_rad = 0.17;  ///< 10 deg
@@ -217,6 +219,11 @@ struct AhrsState {
   /// the time (w), oldest at rest_ring_head. Motion discards them: the detector's low-pass lags the onset of motion.
   std::array<Eigen::Vector4d, kAhrsRestRing> rest_ring{};
   int rest_ring_head = 0, rest_ring_count = 0;
+  /// The accepted epochs of the current rest (their mean rates: sum, sum of squares, count) and how long epochs
+  /// have failed rest_gate_sigma in a row, s.
+  Vec3 rest_win_sum = Vec3::Zero(), rest_win_sq = Vec3::Zero();
+  int rest_win_n = 0;
+  double rest_gate_fail_s = 0.0;
   Vec3 mag_pending = Vec3::Zero();        ///< the newest magnetometer sample (body axes, calibrated) not yet fused
   Quat mag_pending_q = Quat::Identity();  ///< the attitude when it arrived (it is fused against that attitude)
   /// The last attitudes after each sample's strapdown and the sample intervals (mag_delay_s > 0), newest at att_head.
@@ -326,6 +333,8 @@ class AhrsFilter {
   void correct(const Eigen::Matrix<double, 9, 1>& dx) noexcept;
   void rest_update(const Vec3& w_b, double dt) noexcept;
   void confirm_rest() noexcept;
+  /// rest_gate_sigma: whether a rest epoch (mean rate w_mean over dt) reads the bias (and adds it to the rest's).
+  bool rest_epoch_steady(const Vec3& w_mean, double dt) noexcept;
   void mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept;
   Quat delayed_attitude(double delay_s) const noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;

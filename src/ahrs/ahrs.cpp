@@ -234,17 +234,45 @@ void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
   const double R = coeff_.q_theta_white / dt + 3e-8;
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
-  // A rest epoch whose mean rate is further from the bias than rest_gate_sigma times what the bias's covariance and
-  // the noise allow is no reading of a constant bias: the onset of a slow motion (the detector passes a turn for
-  // its first 2 s while its rate is under 2 deg/s), or handling. Its variance is raised so that it counts as that
-  // many sigma: it cannot pull the bias after the motion, and a real bias change still moves the estimate.
-  const double k2 = settings_.params.rest_gate_sigma * settings_.params.rest_gate_sigma;
-  for (int i = 0; i < 3; ++i) {
-    const double Pb = state_.P(3 + i, 3 + i), z2 = z(i) * z(i);
-    const double Ri = k2 > 0.0 && z2 > k2 * (Pb + R) ? z2 / k2 - Pb : R;
-    scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), Ri);
-  }
+  for (int i = 0; i < 3; ++i) scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), R);
   correct(dx);
+}
+
+bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
+  // At rest the gyro reads its bias. An epoch whose mean rate is further from the bias estimate than
+  // rest_gate_sigma sigma is motion the detector has not caught yet: a turn whose rate rises from zero stays under
+  // its 2 deg/s for seconds, and fused as bias readings those epochs took 0.15 deg/s of a simulated turn. Such an
+  // epoch, and the ones still waiting for confirmation, are dropped. sigma per axis: sqrt(P_bb + the epoch's
+  // variance), that variance the larger of the noise's (N_g^2 / T + the residual-motion floor) and the scatter of
+  // this rest's accepted epochs (a gyro noisier than N_g does not fail every epoch). Failures that persist for
+  // kHoldS are no onset (the detector would have ended the rest): the bias itself has moved, and is measured again.
+  constexpr int kMinEpochs = 10;
+  constexpr double kHoldS = 5.0;
+  auto& st = state_;
+  const double k = settings_.params.rest_gate_sigma;
+  if (k <= 0.0) return true;
+  const double n = st.rest_win_n;
+  const double R = coeff_.q_theta_white / std::max(dt, 1e-6) + 3e-8;
+  bool steady = true;
+  for (int i = 0; i < 3 && steady; ++i) {
+    double var = R;
+    if (st.rest_win_n >= kMinEpochs) {
+      const double mean = st.rest_win_sum(i) / n;
+      var = std::max(R, st.rest_win_sq(i) / n - mean * mean);
+    }
+    const double z = w_mean(i) - st.bias_b(i);
+    steady = z * z <= k * k * (st.P(3 + i, 3 + i) + var);
+  }
+  if (steady) {
+    st.rest_gate_fail_s = 0.0;
+  } else {
+    st.rest_gate_fail_s += dt;
+    if (st.rest_gate_fail_s < kHoldS) return false;
+  }
+  st.rest_win_sum += w_mean;
+  st.rest_win_sq += w_mean.cwiseProduct(w_mean);
+  ++st.rest_win_n;
+  return true;
 }
 
 void AhrsFilter::confirm_rest() noexcept {
@@ -334,7 +362,13 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     const bool still = state_.rest_gyro_dev2 < p.rest_gyro_rad_s * p.rest_gyro_rad_s &&
                        state_.rest_acc_dev2 < p.rest_acc_m_s2 * p.rest_acc_m_s2;
     state_.rest_time_s = still ? state_.rest_time_s + dt : 0.0;
-    if (!still) state_.rest_ring_count = 0;  // the last epochs' "rest" may already have been motion
+    if (!still) {  // the last epochs' "rest" may already have been motion
+      state_.rest_ring_count = 0;
+      state_.rest_win_n = 0;
+      state_.rest_win_sum.setZero();
+      state_.rest_win_sq.setZero();
+      state_.rest_gate_fail_s = 0.0;
+    }
     if (state_.rest_time_s >= p.rest_time_s) {
       sample_flags_ |= kAhrsRest;
       state_.rest_gyro_sum += w_b * dt;
@@ -354,7 +388,10 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     flush_propagation();
     acc_measurement(state_.epoch_s);
     if (state_.rest_sum_s > 0.0) {
-      confirm_rest();
+      if (rest_epoch_steady(state_.rest_gyro_sum / state_.rest_sum_s, state_.rest_sum_s))
+        confirm_rest();
+      else
+        state_.rest_ring_count = 0;  // motion after all: this epoch and the waiting ones are no bias readings
       state_.rest_gyro_sum.setZero();
       state_.rest_sum_s = 0.0;
     }

@@ -211,9 +211,9 @@ TEST(Simulate, BadSettingsAreRefusedNamingTheOption) {
 }
 
 // The AHRS on the default tour, from 5 s on (after its initialisation): the heading RMSE stays within twice the
-// median heading sigma the filter reports for itself (0.55 deg here: a consistent filter's RMSE is about its
+// median heading sigma the filter reports for itself (0.58 deg here: a consistent filter's RMSE is about its
 // sigma), and the gyro bias is found to a tenth of its size. Without the rest gate (rest_gate_sigma 0) the slow
-// start of each turn, which the rest detector passes for its first 2 s, is taken for a bias of 0.14 deg/s and the
+// start of each turn, which the rest detector passes for its first 2 s, is taken for a bias of 0.15 deg/s and the
 // heading drifts by several degrees: the test sees the difference.
 TEST(Simulate, AhrsFollowsTheTourWithinItsOwnSigma) {
   SimSettings s;
@@ -287,6 +287,44 @@ double heading_rmse_deg(const std::string& path, std::size_t from) {
   }
   EXPECT_GT(n, 0u);
   return std::sqrt(ss / double(std::max<std::size_t>(n, 1)));
+}
+
+// The gate cannot lock the rest out: a gyro bias that steps by 0.3 deg/s about z in the middle of a 60 s rest (a
+// temperature step; every epoch after it fails the gate against the old estimate) is measured again once the
+// failures have lasted 5 s. How fast a filter that has sat at rest for 30 s follows a step is its own small gain,
+// gate or not: the bound is the filter without the gate on the same data, which the gated one may trail by 5 s of
+// that convergence (at the end: 1.6e-4 against 1.4e-4 rad/s, 3 % of the step); both within 5 % of the step.
+TEST(Simulate, RestGateMeasuresABiasThatMovedAtRest) {
+  SimSettings a;
+  a.motion = SimMotion::rest;
+  a.duration_s = 30.0;
+  SimSettings b = a;
+  b.gyro_bias_rad_s.z() += deg_to_rad(0.3);
+  b.seed = 2;
+  std::vector<AhrsSample> in;
+  for (const SimSettings* s : {&a, &b}) {
+    for (const SimRow& r : rows_of(*s)) {
+      AhrsSample x;
+      x.gyr_s = r.gyr_s;
+      x.acc_s = r.acc_s;
+      x.mag_s = r.mag_s;
+      x.dt_s = in.empty() ? 0.0 : 0.01;
+      in.push_back(x);
+    }
+  }
+  const auto final_error = [&](double gate) {
+    AhrsSettings settings;
+    settings.params.rest_gate_sigma = gate;
+    AhrsFilter f(settings);
+    std::vector<AhrsOutput> out(in.size());
+    f.update(in, out);
+    EXPECT_LT(std::abs(out[2999].gyro_bias_b.z() - a.gyro_bias_rad_s.z()), 1e-4);  // before the step
+    return std::abs(out.back().gyro_bias_b.z() - b.gyro_bias_rad_s.z());
+  };
+  const double step = deg_to_rad(0.3), gated = final_error(4.0), ungated = final_error(0.0);
+  EXPECT_LT(gated, 0.05 * step);
+  EXPECT_LT(ungated, 0.05 * step);
+  EXPECT_LT(gated, ungated + 0.01 * step);
 }
 
 // `maghead simulate` writes a log that `ahrs` reads without --columns; the truth passes through beside the
