@@ -224,6 +224,11 @@ struct AhrsState {
   Vec3 rest_win_sum = Vec3::Zero(), rest_win_sq = Vec3::Zero();
   int rest_win_n = 0;
   double rest_gate_fail_s = 0.0;
+  /// The gyro's noise at rest: half the pooled squared differences of consecutive rest epochs (times their length),
+  /// their number (three per epoch), the last epoch's mean rate; gyro_noise_scale2 = max(1, that estimate of N^2 /
+  /// N_g^2) scales the gyro's white noise once 300 differences are in.
+  double rest_noise_m2 = 0.0, rest_noise_dof = 0.0, gyro_noise_scale2 = 1.0;
+  Vec3 rest_prev_epoch = Vec3::Zero();
   Vec3 mag_pending = Vec3::Zero();        ///< the newest magnetometer sample (body axes, calibrated) not yet fused
   Quat mag_pending_q = Quat::Identity();  ///< the attitude when it arrived (it is fused against that attitude)
   /// The last attitudes after each sample's strapdown and the sample intervals (mag_delay_s > 0), newest at att_head.

@@ -75,8 +75,9 @@ void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
   // exactly I + sum N_k: the sum of A_k and of the noise is applied to P once per epoch (flush_propagation).
   state_.prop_A += C_n_b() * dt;
   const double w2 = w.squaredNorm();
-  state_.prop_q_theta += (coeff_.q_theta_white + coeff_.q_theta_rate * w2) * dt;
-  state_.prop_q_heading += (coeff_.q_theta_white + coeff_.q_heading_rate * w2) * dt;
+  const double q_white = coeff_.q_theta_white * state_.gyro_noise_scale2;
+  state_.prop_q_theta += (q_white + coeff_.q_theta_rate * w2) * dt;
+  state_.prop_q_heading += (q_white + coeff_.q_heading_rate * w2) * dt;
   state_.prop_dt += dt;
   state_.q_n_b = detail::renormalized(state_.q_n_b * quat_exp(w * dt));
   C_valid_ = false;
@@ -231,7 +232,7 @@ void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
 
 template <int N>
 void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
-  const double R = coeff_.q_theta_white / dt + 3e-8;
+  const double R = coeff_.q_theta_white * state_.gyro_noise_scale2 / dt + 3e-8;
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
   for (int i = 0; i < 3; ++i) scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), R);
@@ -248,11 +249,12 @@ bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
   // kHoldS are no onset (the detector would have ended the rest): the bias itself has moved, and is measured again.
   constexpr int kMinEpochs = 10;
   constexpr double kHoldS = 5.0;
+  constexpr double kNoiseDof = 300.0;  // 100 epochs (2 s) of rest on 3 axes: the noise to about 6 %
   auto& st = state_;
   const double k = settings_.params.rest_gate_sigma;
   if (k <= 0.0) return true;
   const double n = st.rest_win_n;
-  const double R = coeff_.q_theta_white / std::max(dt, 1e-6) + 3e-8;
+  const double R = coeff_.q_theta_white * st.gyro_noise_scale2 / std::max(dt, 1e-6) + 3e-8;
   bool steady = true;
   for (int i = 0; i < 3 && steady; ++i) {
     double var = R;
@@ -268,7 +270,24 @@ bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
   } else {
     st.rest_gate_fail_s += dt;
     if (st.rest_gate_fail_s < kHoldS) return false;
+    // The bias moved: the rest starts over from this epoch (its scatter is about the new bias).
+    st.rest_win_n = 0;
+    st.rest_win_sum.setZero();
+    st.rest_win_sq.setZero();
+    st.rest_gate_fail_s = 0.0;
   }
+  // The gyro's noise as the rest shows it, from the differences of consecutive rest epochs (each epoch mean
+  // scatters by N^2 / T; a difference by twice that, and the slow tail of a motion or a drifting bias cancels in
+  // it), pooled over rests and axes. A gyro noisier than gyro_noise_rad_s_sqrt_hz says so here, and its noise then
+  // enters the propagation and the rest readings (never below the parameter), so that the filter neither
+  // over-trusts the gyro nor reports a sigma too small for it.
+  if (st.rest_win_n > 0) {
+    st.rest_noise_m2 += 0.5 * (w_mean - st.rest_prev_epoch).squaredNorm() * dt;
+    st.rest_noise_dof += 3.0;
+    if (st.rest_noise_dof >= kNoiseDof)
+      st.gyro_noise_scale2 = std::max(1.0, st.rest_noise_m2 / st.rest_noise_dof / coeff_.q_theta_white);
+  }
+  st.rest_prev_epoch = w_mean;
   st.rest_win_sum += w_mean;
   st.rest_win_sq += w_mean.cwiseProduct(w_mean);
   ++st.rest_win_n;

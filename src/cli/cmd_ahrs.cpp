@@ -106,6 +106,8 @@ void check_options(const AhrsOptions& o) {
   if (o.threads < 1 || o.threads > 2) throw InputError("--threads: use 1 or 2");
 }
 
+// The padding before rows_ (alignas(64), below) is what keeps the two threads' members on separate cache lines.
+// NOLINTNEXTLINE(clang-analyzer-optin.performance.Padding)
 class AhrsRun {
  public:
   AhrsRun(const AhrsOptions& o, Context& ctx)
@@ -305,7 +307,10 @@ nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) co
            {{"true_heading_deg", rad_to_deg(last.true_heading_rad)},
             {"heading_sigma_deg", rad_to_deg(last.heading_sigma_rad)},
             {"gyro_bias_rad_s", {last.gyro_bias_b.x(), last.gyro_bias_b.y(), last.gyro_bias_b.z()}},
-            {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}}}},
+            {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}},
+            {"gyro_noise_at_rest_rad_s_sqrt_hz", st.rest_noise_dof > 0
+                                                     ? nlohmann::json(std::sqrt(st.rest_noise_m2 / st.rest_noise_dof))
+                                                     : nlohmann::json(nullptr)}}},
           {"settings", settings}};
 }
 

@@ -50,7 +50,7 @@ struct Recording {
 };
 
 Vec3 parse_field_ned(const std::string& text) {
-  const Vec3 v = parse_vector_option(text, "--field-ned", "N,E,D");
+  Vec3 v = parse_vector_option(text, "--field-ned", "N,E,D");
   if (!(v.norm() > 0.0)) throw InputError("--field-ned: the field vector is zero");
   return v;
 }

@@ -291,9 +291,9 @@ double heading_rmse_deg(const std::string& path, std::size_t from) {
 
 // The gate cannot lock the rest out: a gyro bias that steps by 0.3 deg/s about z in the middle of a 60 s rest (a
 // temperature step; every epoch after it fails the gate against the old estimate) is measured again once the
-// failures have lasted 5 s. How fast a filter that has sat at rest for 30 s follows a step is its own small gain,
-// gate or not: the bound is the filter without the gate on the same data, which the gated one may trail by 5 s of
-// that convergence (at the end: 1.6e-4 against 1.4e-4 rad/s, 3 % of the step); both within 5 % of the step.
+// failures have lasted 5 s. How fast a filter that has sat at rest for 30 s follows a step is its own small gain
+// (the rest's measured noise, 1.75 times N_g here, weighs each epoch): 25 s later the bias is within 10 % of the
+// step (6 % here; the filter without the gate, which also skips the noise measurement, 4 %).
 TEST(Simulate, RestGateMeasuresABiasThatMovedAtRest) {
   SimSettings a;
   a.motion = SimMotion::rest;
@@ -321,10 +321,45 @@ TEST(Simulate, RestGateMeasuresABiasThatMovedAtRest) {
     EXPECT_LT(std::abs(out[2999].gyro_bias_b.z() - a.gyro_bias_rad_s.z()), 1e-4);  // before the step
     return std::abs(out.back().gyro_bias_b.z() - b.gyro_bias_rad_s.z());
   };
-  const double step = deg_to_rad(0.3), gated = final_error(4.0), ungated = final_error(0.0);
-  EXPECT_LT(gated, 0.05 * step);
-  EXPECT_LT(ungated, 0.05 * step);
-  EXPECT_LT(gated, ungated + 0.01 * step);
+  const double step = deg_to_rad(0.3);
+  EXPECT_LT(final_error(4.0), 0.1 * step);
+}
+
+// A gyro five times noisier than the filter's gyro_noise_rad_s_sqrt_hz (0.05 deg/s/sqrt(Hz), a cheap MEMS part): the
+// rests measure its noise (1275 degrees of freedom from the first rest: 4 % at 1 sigma, so 15 % is 3.7 sigma), the
+// filter takes it from there, and the heading stays within twice its own median sigma (with the parameter's noise
+// throughout it was 1.8 deg RMS against a 0.6 deg sigma, 67 % of the errors within 2 sigma).
+TEST(Simulate, AhrsMeasuresANoisierGyroAtRest) {
+  SimSettings s;
+  s.gyro_noise_rad_s_sqrt_hz = deg_to_rad(0.05);
+  s.declination_rad = 0.0;
+  std::vector<AhrsSample> in;
+  std::vector<SimRow> truth;
+  for (const SimRow& r : rows_of(s)) {
+    AhrsSample a;
+    a.gyr_s = r.gyr_s;
+    a.acc_s = r.acc_s;
+    a.mag_s = r.mag_s;
+    a.dt_s = in.empty() ? 0.0 : 1.0 / s.rate_hz;
+    in.push_back(a);
+    truth.push_back(r);
+  }
+  AhrsFilter f{AhrsSettings{}};
+  std::vector<AhrsOutput> out(in.size());
+  f.update(in, out);
+  const AhrsState& st = f.get_state();
+  ASSERT_GT(st.rest_noise_dof, 1000.0);
+  EXPECT_NEAR(std::sqrt(st.rest_noise_m2 / st.rest_noise_dof), s.gyro_noise_rad_s_sqrt_hz,
+              0.15 * s.gyro_noise_rad_s_sqrt_hz);
+  double ss = 0;
+  std::vector<double> sig;
+  for (std::size_t i = 500; i < in.size(); ++i) {
+    const double e = wrap_difference_rad(out[i].true_heading_rad - truth[i].heading_rad);
+    ss += e * e;
+    sig.push_back(out[i].heading_sigma_rad);
+  }
+  std::nth_element(sig.begin(), sig.begin() + std::ptrdiff_t(sig.size() / 2), sig.end());
+  EXPECT_LT(std::sqrt(ss / double(sig.size())), 2.0 * sig[sig.size() / 2]);
 }
 
 // `maghead simulate` writes a log that `ahrs` reads without --columns; the truth passes through beside the
