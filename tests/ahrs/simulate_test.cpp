@@ -40,6 +40,19 @@ std::vector<SimRow> rows_of(const SimSettings& s) {
   return rows;
 }
 
+// The rows as the AHRS's samples (appended to `in`, so that recordings can be joined), dt from the rate.
+void append_samples(const std::vector<SimRow>& rows, double rate_hz, std::vector<AhrsSample>& in) {
+  for (const SimRow& r : rows) {
+    AhrsSample a;
+    a.gyr_s = r.gyr_s;
+    a.acc_s = r.acc_s;
+    a.mag_s = r.mag_s;
+    a.has_mag = r.has_mag;
+    a.dt_s = in.empty() ? 0.0 : 1.0 / rate_hz;
+    in.push_back(a);
+  }
+}
+
 // Every row of the tour outside the shaking phase (80-105 s): the accelerometer reads gravity alone, so its norm
 // is g and the angle between it and the field is 90 deg + dip, whatever the attitude (the dip is the field's angle
 // below the horizontal: sin(dip) = m . down / |m|, down = -f / |f|); the field's norm is F; the gyro at rest reads
@@ -218,19 +231,9 @@ TEST(Simulate, BadSettingsAreRefusedNamingTheOption) {
 TEST(Simulate, AhrsFollowsTheTourWithinItsOwnSigma) {
   SimSettings s;
   s.declination_rad = 0.0;
-  RecordingSimulator sim(s);
+  const std::vector<SimRow> truth = rows_of(s);
   std::vector<AhrsSample> in;
-  std::vector<SimRow> truth;
-  SimRow r;
-  while (sim.next(r)) {
-    AhrsSample a;
-    a.gyr_s = r.gyr_s;
-    a.acc_s = r.acc_s;
-    a.mag_s = r.mag_s;
-    a.dt_s = in.empty() ? 0.0 : 1.0 / s.rate_hz;
-    in.push_back(a);
-    truth.push_back(r);
-  }
+  append_samples(truth, s.rate_hz, in);
   const auto heading_rmse = [&](const AhrsSettings& settings, double* median_sigma, Vec3* bias) {
     AhrsFilter f(settings);
     std::vector<AhrsOutput> out(in.size());
@@ -302,16 +305,7 @@ TEST(Simulate, RestGateMeasuresABiasThatMovedAtRest) {
   b.gyro_bias_rad_s.z() += deg_to_rad(0.3);
   b.seed = 2;
   std::vector<AhrsSample> in;
-  for (const SimSettings* s : {&a, &b}) {
-    for (const SimRow& r : rows_of(*s)) {
-      AhrsSample x;
-      x.gyr_s = r.gyr_s;
-      x.acc_s = r.acc_s;
-      x.mag_s = r.mag_s;
-      x.dt_s = in.empty() ? 0.0 : 0.01;
-      in.push_back(x);
-    }
-  }
+  for (const SimSettings* s : {&a, &b}) append_samples(rows_of(*s), s->rate_hz, in);
   const auto final_error = [&](double gate) {
     AhrsSettings settings;
     settings.params.rest_gate_sigma = gate;
@@ -333,17 +327,9 @@ TEST(Simulate, AhrsMeasuresANoisierGyroAtRest) {
   SimSettings s;
   s.gyro_noise_rad_s_sqrt_hz = deg_to_rad(0.05);
   s.declination_rad = 0.0;
+  const std::vector<SimRow> truth = rows_of(s);
   std::vector<AhrsSample> in;
-  std::vector<SimRow> truth;
-  for (const SimRow& r : rows_of(s)) {
-    AhrsSample a;
-    a.gyr_s = r.gyr_s;
-    a.acc_s = r.acc_s;
-    a.mag_s = r.mag_s;
-    a.dt_s = in.empty() ? 0.0 : 1.0 / s.rate_hz;
-    in.push_back(a);
-    truth.push_back(r);
-  }
+  append_samples(truth, s.rate_hz, in);
   AhrsFilter f{AhrsSettings{}};
   std::vector<AhrsOutput> out(in.size());
   f.update(in, out);
