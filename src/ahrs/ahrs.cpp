@@ -284,8 +284,17 @@ bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
   if (st.rest_win_n > 0) {
     st.rest_noise_m2 += 0.5 * (w_mean - st.rest_prev_epoch).squaredNorm() * dt;
     st.rest_noise_dof += 3.0;
-    if (st.rest_noise_dof >= kNoiseDof)
-      st.gyro_noise_scale2 = std::max(1.0, st.rest_noise_m2 / st.rest_noise_dof / coeff_.q_theta_white);
+    if (st.rest_noise_dof >= kNoiseDof) {
+      const double scale2 = std::max(1.0, st.rest_noise_m2 / st.rest_noise_dof / coeff_.q_theta_white);
+      if (scale2 > st.gyro_noise_scale2) {
+        // The bias's covariance came from rest readings weighed with the smaller noise: it is as much too small
+        // (P_bb -> D P_bb D, D = sqrt of the ratio on the bias rows and columns; a congruence keeps P positive).
+        const double r = std::sqrt(scale2 / st.gyro_noise_scale2);
+        st.P.middleRows<3>(3) *= r;
+        st.P.middleCols<3>(3) *= r;
+      }
+      st.gyro_noise_scale2 = scale2;
+    }
   }
   st.rest_prev_epoch = w_mean;
   st.rest_win_sum += w_mean;
