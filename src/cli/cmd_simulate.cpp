@@ -37,7 +37,7 @@ struct SimulateOptions {
   bool extrapolate = false;
   std::string gyro_bias = "0.2,-0.3,0.25", hard_iron = "0,0,0", magnet = "0,0,0", anomaly = "0,0,0", window;
   double gyro_noise = 0.01, acc_noise = 0.02, mag_noise = 0.3;
-  std::uint64_t seed = 1;
+  std::string seed = "1";
   CLI::Option *field_norm_opt = nullptr, *dip_opt = nullptr, *declination_opt = nullptr, *lat_opt = nullptr,
               *lon_opt = nullptr, *date_opt = nullptr, *model_opt = nullptr;
 };
@@ -89,7 +89,12 @@ SimSettings make_settings(const SimulateOptions& o, std::string& field_source) {
     s.disturbance_to_s = to;
   }
   s.C_b_s = parse_sensor_axes(o.sensor_axes).C_b_s;
-  s.seed = o.seed;
+  // The seed: digits only (CLI11 would take "-1" as 2^64 - 1 for an unsigned option).
+  const bool digits = !o.seed.empty() && o.seed.size() <= 20 &&
+                      o.seed.find_first_not_of("0123456789") == std::string::npos &&
+                      (o.seed.size() < 20 || o.seed <= "18446744073709551615");
+  if (!digits) throw InputError(fmt::format("--seed: '{}' is not an integer in [0, 2^64)", excerpt(o.seed)));
+  s.seed = std::stoull(o.seed);
   return s;
 }
 
@@ -139,11 +144,11 @@ int run_simulate(Context& ctx, const SimulateOptions& o) {
   output.finish();
   const Vec3& m = sim.field_n();
   ctx.err << fmt::format(
-      "maghead: simulated {} rows ({} motion, {} s at {} Hz); Earth field ({}) F {} uT, declination {} deg, dip {} "
-      "deg (NED {}, {}, {} uT)",
-      sim.size(), sim_motion_name(s.motion), round_trip(o.duration_s), round_trip(o.rate_hz), field_source,
-      fixed(s.F_uT, 3), fixed(rad_to_deg(s.declination_rad), 3), fixed(rad_to_deg(s.dip_rad), 3), fixed(m.x(), 3),
-      fixed(m.y(), 3), fixed(m.z(), 3));
+      "maghead: simulated {} row{} ({} motion, {} s at {} Hz); Earth field ({}) F {} uT, declination {} deg, dip "
+      "{} deg (NED {}, {}, {} uT)",
+      sim.size(), sim.size() == 1 ? "" : "s", sim_motion_name(s.motion), round_trip(o.duration_s),
+      round_trip(o.rate_hz), field_source, fixed(s.F_uT, 3), fixed(rad_to_deg(s.declination_rad), 3),
+      fixed(rad_to_deg(s.dip_rad), 3), fixed(m.x(), 3), fixed(m.y(), 3), fixed(m.z(), 3));
   if (s.magnet_b_uT.norm() > 0 || s.anomaly_n_uT.norm() > 0)
     ctx.err << fmt::format("; disturbance from {} to {} s", round_trip(sim.disturbance_from_s()),
                            round_trip(sim.disturbance_to_s()));
@@ -170,7 +175,7 @@ void register_simulate_command(CLI::App& app, Context& ctx) {
       c->add_option("--declination-deg", o->declination_deg, "Declination, deg, positive east (default 10)");
   add_site_options(c, *o, "Latitude, deg: the field from the geomagnetic model", "Height above WGS84, km (default 0)");
   c->add_option("--gyro-bias-deg-s", o->gyro_bias, "Gyro bias X,Y,Z, deg/s, sensor axes (default 0.2,-0.3,0.25)");
-  c->add_option("--gyro-noise-deg-s-sqrt-hz", o->gyro_noise, "Gyro white noise density (default 0.01)");
+  c->add_option("--gyro-noise-deg-s-sqrt-hz", o->gyro_noise, "Gyro white noise density, deg/s/sqrt(Hz) (default 0.01)");
   c->add_option("--acc-noise-m-s2", o->acc_noise, "Accelerometer noise per sample and axis, m/s^2 (default 0.02)");
   c->add_option("--mag-noise-uT", o->mag_noise, "Magnetometer noise per sample and axis, uT (default 0.3)");
   c->add_option("--hard-iron-uT", o->hard_iron, "Hard iron X,Y,Z, uT, sensor axes, always present (default 0,0,0)");
@@ -180,7 +185,7 @@ void register_simulate_command(CLI::App& app, Context& ctx) {
   c->add_option("--disturbance-s", o->window, "The disturbance window FROM,TO, s (default 40 % to 70 % of the length)");
   c->add_option("--sensor-axes", o->sensor_axes,
                 "The sensor's mounting as ahrs --sensor-axes reads it (e.g. x,-y,-z: a z-up board); default x,y,z");
-  c->add_option("--seed", o->seed, "Seed of the noise (default 1)");
+  c->add_option("--seed", o->seed, "Seed of the noise, an integer >= 0 (default 1)");
   c->callback([o, &ctx] { ctx.exit_code = run_simulate(ctx, *o); });
 }
 

@@ -379,7 +379,9 @@ TEST(CliSimulate, LogRunsThroughAhrsWithTheTruthBeside) {
            {"simulate", "--gyro-bias-deg-s", "1,2"},
            {"simulate", "--lat", "50"},
            {"simulate", "--lat", "50", "--lon", "0", "--date", "2026-01-01", "--dip-deg", "60"},
-           {"simulate", "--disturbance-s", "5"}}) {
+           {"simulate", "--disturbance-s", "5"},
+           {"simulate", "--seed", "-1"},
+           {"simulate", "--seed", "18446744073709551616"}}) {
     r = run_cli(bad);
     EXPECT_EQ(r.code, 2) << bad[1] << ": " << r.err;
     EXPECT_TRUE(r.out.empty());
