@@ -305,6 +305,9 @@ class AhrsFilter {
   void set_references(std::optional<double> field_norm, std::optional<double> dip_rad) noexcept;
 
   const AhrsState& get_state() const noexcept { return state_; }
+  /// The gyro's white noise as the rests have measured it, rad/s/sqrt(Hz) (AhrsState::rest_noise_m2); none before
+  /// the first two accepted rest epochs.
+  std::optional<double> gyro_noise_at_rest() const noexcept;
   void set_state(const AhrsState& s) noexcept;
   const AhrsCoefficients& coefficients() const noexcept { return coeff_; }
   const AhrsSettings& settings() const noexcept { return settings_; }
@@ -340,6 +343,9 @@ class AhrsFilter {
   void confirm_rest() noexcept;
   /// rest_gate_sigma: whether a rest epoch (mean rate w_mean over dt) reads the bias (and adds it to the rest's).
   bool rest_epoch_steady(const Vec3& w_mean, double dt) noexcept;
+  /// The variance of a rest epoch's mean rate over dt (rest readings and rest_gate_sigma).
+  double rest_reading_variance(double dt) const noexcept;
+  void reset_rest_window() noexcept;
   void mag_update_at(const Vec3& m_b, double dt, const Quat& q_n_b) noexcept;
   Quat delayed_attitude(double delay_s) const noexcept;
   void iron_update(const Vec3& m_c, const Mat3& C_b_n, double dt) noexcept;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "maghead/conventions.hpp"
 
@@ -232,11 +233,29 @@ void AhrsFilter::rest_update(const Vec3& w_b, double dt) noexcept {
 
 template <int N>
 void AhrsFilter::rest_update_n(const Vec3& w_b, double dt) noexcept {
-  const double R = coeff_.q_theta_white * state_.gyro_noise_scale2 / dt + 3e-8;
+  const double R = rest_reading_variance(dt);
   Vec9 dx = Vec9::Zero();
   const Vec3 z = w_b - state_.bias_b;
   for (int i = 0; i < 3; ++i) scalar_update<N>(state_.P, dx, 3 + i, 1.0, Vec3::Zero(), z(i), R);
   correct(dx);
+}
+
+double AhrsFilter::rest_reading_variance(double dt) const noexcept {
+  // The variance of a rest epoch's mean rate over dt: the gyro's white noise (the parameter's, or the larger one
+  // the rests measured) over dt, plus a floor of (1.7e-4 rad/s)^2 for residual motion (0.01 deg/s).
+  return coeff_.q_theta_white * state_.gyro_noise_scale2 / std::max(dt, 1e-6) + 3e-8;
+}
+
+void AhrsFilter::reset_rest_window() noexcept {
+  state_.rest_win_n = 0;
+  state_.rest_win_sum.setZero();
+  state_.rest_win_sq.setZero();
+  state_.rest_gate_fail_s = 0.0;
+}
+
+std::optional<double> AhrsFilter::gyro_noise_at_rest() const noexcept {
+  if (!(state_.rest_noise_dof > 0.0)) return std::nullopt;
+  return std::sqrt(state_.rest_noise_m2 / state_.rest_noise_dof);
 }
 
 bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
@@ -254,7 +273,7 @@ bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
   const double k = settings_.params.rest_gate_sigma;
   if (k <= 0.0) return true;
   const double n = st.rest_win_n;
-  const double R = coeff_.q_theta_white * st.gyro_noise_scale2 / std::max(dt, 1e-6) + 3e-8;
+  const double R = rest_reading_variance(dt);
   bool steady = true;
   for (int i = 0; i < 3 && steady; ++i) {
     double var = R;
@@ -270,11 +289,7 @@ bool AhrsFilter::rest_epoch_steady(const Vec3& w_mean, double dt) noexcept {
   } else {
     st.rest_gate_fail_s += dt;
     if (st.rest_gate_fail_s < kHoldS) return false;
-    // The bias moved: the rest starts over from this epoch (its scatter is about the new bias).
-    st.rest_win_n = 0;
-    st.rest_win_sum.setZero();
-    st.rest_win_sq.setZero();
-    st.rest_gate_fail_s = 0.0;
+    reset_rest_window();  // the bias moved: the rest starts over from this epoch (its scatter is about the new bias)
   }
   // The gyro's noise as the rest shows it, from the differences of consecutive rest epochs (each epoch mean
   // scatters by N^2 / T; a difference by twice that, and the slow tail of a motion or a drifting bias cancels in
@@ -392,10 +407,7 @@ AhrsOutput AhrsFilter::update(const AhrsSample& s) noexcept {
     state_.rest_time_s = still ? state_.rest_time_s + dt : 0.0;
     if (!still) {  // the last epochs' "rest" may already have been motion
       state_.rest_ring_count = 0;
-      state_.rest_win_n = 0;
-      state_.rest_win_sum.setZero();
-      state_.rest_win_sq.setZero();
-      state_.rest_gate_fail_s = 0.0;
+      reset_rest_window();
     }
     if (state_.rest_time_s >= p.rest_time_s) {
       sample_flags_ |= kAhrsRest;

@@ -299,19 +299,19 @@ nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) co
     settings["model"] = refs_->model_name();
     settings["model_evaluations"] = refs_->model_evaluations();
   }
-  return {{"rows", rows_},
-          {"bad_rows", bad_.count()},
-          {"flags", flags},
-          {"mode", o_.smooth ? "smoothed" : "real-time"},
-          {"final",
-           {{"true_heading_deg", rad_to_deg(last.true_heading_rad)},
-            {"heading_sigma_deg", rad_to_deg(last.heading_sigma_rad)},
-            {"gyro_bias_rad_s", {last.gyro_bias_b.x(), last.gyro_bias_b.y(), last.gyro_bias_b.z()}},
-            {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}},
-            {"gyro_noise_at_rest_rad_s_sqrt_hz", st.rest_noise_dof > 0
-                                                     ? nlohmann::json(std::sqrt(st.rest_noise_m2 / st.rest_noise_dof))
-                                                     : nlohmann::json(nullptr)}}},
-          {"settings", settings}};
+  return {
+      {"rows", rows_},
+      {"bad_rows", bad_.count()},
+      {"flags", flags},
+      {"mode", o_.smooth ? "smoothed" : "real-time"},
+      {"final",
+       {{"true_heading_deg", rad_to_deg(last.true_heading_rad)},
+        {"heading_sigma_deg", rad_to_deg(last.heading_sigma_rad)},
+        {"gyro_bias_rad_s", {last.gyro_bias_b.x(), last.gyro_bias_b.y(), last.gyro_bias_b.z()}},
+        {"hard_iron_change", {st.iron_b.x(), st.iron_b.y(), st.iron_b.z()}},
+        {"gyro_noise_at_rest_rad_s_sqrt_hz",
+         filter_->gyro_noise_at_rest() ? nlohmann::json(*filter_->gyro_noise_at_rest()) : nlohmann::json(nullptr)}}},
+      {"settings", settings}};
 }
 
 int AhrsRun::run() {

@@ -13,7 +13,6 @@
 #include "io.hpp"
 #include "maghead/axes.hpp"
 #include "maghead/conventions.hpp"
-#include "maghead/csv.hpp"
 #include "maghead/error.hpp"
 #include "maghead/geomag.hpp"
 #include "maghead/simulate.hpp"
@@ -80,13 +79,9 @@ SimSettings make_settings(const SimulateOptions& o, std::string& field_source) {
   s.magnet_b_uT = parse_vector_option(o.magnet, "--magnet-uT", "X,Y,Z (body axes)");
   s.anomaly_n_uT = parse_vector_option(o.anomaly, "--anomaly-uT", "N,E,D");
   if (!o.window.empty()) {
-    const auto c = o.window.find(',');
-    double from = 0, to = 0;
-    if (c == std::string::npos || parse_number(std::string_view(o.window).substr(0, c), from) != NumberStatus::ok ||
-        parse_number(std::string_view(o.window).substr(c + 1), to) != NumberStatus::ok)
-      throw InputError(fmt::format("--disturbance-s: expected FROM,TO (s), got '{}'", excerpt(o.window)));
-    s.disturbance_from_s = from;
-    s.disturbance_to_s = to;
+    const std::vector<double> w = parse_numbers_option(o.window, "--disturbance-s", "FROM,TO in s", 2);
+    s.disturbance_from_s = w[0];
+    s.disturbance_to_s = w[1];
   }
   s.C_b_s = parse_sensor_axes(o.sensor_axes).C_b_s;
   // The seed: digits only (CLI11 would take "-1" as 2^64 - 1 for an unsigned option).
