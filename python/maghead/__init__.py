@@ -756,6 +756,24 @@ def _model_points(lat_deg, lon_deg, height_km, date):
             _array("height_km", height_km).reshape(-1), _array("date", decimal_year(date, "date")).reshape(-1))
 
 
+#: HeadingPipeline's plausibility warnings and magnetometer-axes check look at the stream's first this many samples
+#: (a stream has no end to wait for; the samples carry no time): enough for the means the hints take and for the
+#: board to turn through orientations the axes check can tell apart, early enough in a live loop (41 s at 100 Hz).
+_STREAM_CHECK_SAMPLES = 4096
+
+
+def _stream_window_checks(b, W, mag_axes, axes_warned):
+    """HeadingPipeline's checks over its first _STREAM_CHECK_SAMPLES samples, called once by the pipeline with the
+    plausibility hints of their results, the samples (mag, acc or None) and the Python frames between this function
+    and the user's call: the warnings of heading() (FrameWarning, FieldUnitWarning, MagAxesWarning)."""
+    def on_window(hints, mag, acc, callers):
+        suffix = f" (over the stream's first {_STREAM_CHECK_SAMPLES} samples)"
+        _warn_plausibility([(k, t + suffix) for k, t in hints], 1 + callers)
+        if acc is not None and not axes_warned:
+            _dip_axes_check(mag, acc, b, W, mag_axes, 1 + callers)
+    return on_window
+
+
 class HeadingPipeline:
     """The heading pipeline as a stream: one sample (or a batch) at a time, keeping its state between calls (the
     previous sample for ``stale``, the running references), as a real-time loop needs.
@@ -764,7 +782,9 @@ class HeadingPipeline:
     ``update(mag, acc=None, roll_deg=None, pitch_deg=None)`` takes one sample (3 values each; roll/pitch in deg) and
     returns a dict of floats with the keys of heading()'s columns (``flags`` an int); ``update_batch(mag, acc=None,
     roll_deg=None, pitch_deg=None)`` takes (N, 3) arrays and returns a :class:`HeadingResult`, continuing the same
-    state; ``set_declination_deg(d)`` changes the declination for the following samples.
+    state; ``set_declination_deg(d)`` changes the declination for the following samples. The warnings of
+    :func:`heading` (FrameWarning, FieldUnitWarning, and MagAxesWarning from the dip's steadiness) come once, over
+    the stream's first 4096 samples, from the update that completes them (a stream has no end to wait for).
     """
 
     def __init__(self, *, calibration=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
@@ -794,12 +814,13 @@ class HeadingPipeline:
                 raise InputError("date: HeadingPipeline takes one date")
             point = (float(lat[0]), float(lon[0]), float(hgt[0]), float(yr[0]))
         _check_axes(sensor_axes, mag_axes)
-        _warn_calibration_axes(cal, mag_axes, 2)
+        axes_warned = _warn_calibration_axes(cal, mag_axes, 2)
         self._p = _core.Pipeline(b, W, sensor_axes, mag_axes, decl, field_norm, None if dip is None else dip * _DEG,
                                  None if cal is None else cal.field_magnitude, point, _os.fspath(model),
                                  bool(thresholds.get("extrapolate", False)), gravity, o["norm_tol"],
                                  o["dip_tol_deg"] * _DEG, o["tilt_tol"], o["weak_h"])
         self._sources = self._p.sources()
+        self._p.set_on_window(_stream_window_checks(b, W, mag_axes, axes_warned), _STREAM_CHECK_SAMPLES)
         #: One sample: update(mag (3,), acc (3,) = None, roll_deg = None, pitch_deg = None) -> dict of floats.
         self.update = self._p.update
 

@@ -138,6 +138,35 @@ PipelineSettings make_settings(const F64Array& hard_iron, const F64Array& W, con
   return s;
 }
 
+// The plausibility hints' context for Python's heading (the batch and the stream): a given field_norm, else the
+// calibration's field_magnitude (as the pipeline holds it, in the data's unit), is the fixed norm reference;
+// site_dip: the model's inclination is the reference dip (no dip_deg given).
+PlausibilityContext heading_hint_context(std::optional<double> field_norm, bool calibration_norm,
+                                         const HeadingPipeline& pipeline, bool site_dip, const std::string& axes) {
+  PlausibilityContext c;
+  c.style = OptionStyle::python;
+  if (field_norm) {
+    c.reference_norm = field_norm;
+    c.reference_norm_source = "field_norm";
+  } else if (calibration_norm) {
+    c.reference_norm = pipeline.reference_field_norm();
+    c.reference_norm_source = "the calibration's field_magnitude";
+  }
+  if (site_dip) c.site_dip_rad = pipeline.reference_dip_rad();
+  c.sensor_axes = axes;
+  return c;
+}
+
+// The first `count` rows of heading()'s output columns (out_dict) as plausibility evidence.
+void add_column_evidence(PlausibilityEvidence& evidence, const py::dict& out_dict, std::size_t count) {
+  const F64Array roll = out_dict["roll_deg"].cast<F64Array>(), norm = out_dict["field_norm"].cast<F64Array>(),
+                 dip = out_dict["dip_deg"].cast<F64Array>();
+  std::optional<py::gil_scoped_release> release;
+  if (count >= kReleaseGilSamples) release.emplace();
+  for (std::size_t i = 0; i < count; ++i)
+    evidence.add(deg_to_rad(roll.data()[i]), norm.data()[i], deg_to_rad(dip.data()[i]));
+}
+
 // Model positions and dates (decimal years), one each or one per sample.
 // Runs the samples through `pipeline` (continuing its state), fills out_dict with the columns (the keys of the
 // heading CLI) and returns the references after the last sample (field norm, dip in deg, gravity).
@@ -248,25 +277,10 @@ py::tuple heading_samples(const py::dict& out_dict, const F64Array& mag, const s
   sources["dip"] = d.dip;
   // The plausibility hints (maghead/plausibility.hpp) over the columns, as the CLI's heading gives them.
   PlausibilityEvidence evidence;
-  {
-    const F64Array roll = out_dict["roll_deg"].cast<F64Array>(), norm = out_dict["field_norm"].cast<F64Array>(),
-                   dip = out_dict["dip_deg"].cast<F64Array>();
-    const py::gil_scoped_release release;
-    for (std::size_t i = 0; i < n; ++i)
-      evidence.add(deg_to_rad(roll.data()[i]), norm.data()[i], deg_to_rad(dip.data()[i]));
-  }
-  PlausibilityContext c;
-  c.style = OptionStyle::python;
-  if (field_norm) {
-    c.reference_norm = field_norm;
-    c.reference_norm_source = "field_norm";
-  } else if (calibration_field_magnitude) {
-    c.reference_norm = pipeline.reference_field_norm();
-    c.reference_norm_source = "the calibration's field_magnitude";
-  }
-  if (policy.uses_model() && !dip_rad) c.site_dip_rad = pipeline.reference_dip_rad();
+  add_column_evidence(evidence, out_dict, n);
+  PlausibilityContext c = heading_hint_context(field_norm, calibration_field_magnitude.has_value(), pipeline,
+                                               policy.uses_model() && !dip_rad, s.axes.spec);
   c.accelerometer = acc.has_value();
-  c.sensor_axes = s.axes.spec;
   return py::make_tuple(refs, sources, hint_list(evidence.hints(c)));
 }
 
@@ -281,7 +295,19 @@ class Streaming {
             double dip_tol_rad, double tilt_tol, double weak_h)
       : pipeline_(make(hard_iron, W, sensor_axes, mag_axes, declination_rad, field_norm, dip_rad,
                        calibration_field_magnitude, point, model, extrapolate, gravity, norm_tol, dip_tol_rad, tilt_tol,
-                       weak_h, sources_)) {}
+                       weak_h, sources_, hint_context_)) {}
+
+  // The stream's first `samples` samples (mag as given, acc, and the plausibility evidence of their results) are
+  // handed once to on_window(hints [(kind, text)], mag (n, 3), acc (n, 3) or None where roll and pitch were given,
+  // callers), from the update that completes them; callers: the Python frames between on_window and the user's
+  // call (for the warnings' stacklevel). A stream has no end to wait for, as a recording has.
+  void set_on_window(py::object on_window, std::size_t samples) {
+    if (samples == 0) throw InputError("set_on_window: samples must be positive");
+    on_window_ = std::move(on_window);
+    window_samples_ = samples;
+    window_mag_.reserve(samples);
+    window_acc_.reserve(samples);
+  }
 
   // One sample: mag (3,), and acc (3,) or roll/pitch in deg. A dict of floats (flags an int), the columns' keys.
   py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
@@ -299,6 +325,15 @@ class Streaming {
     }
     if (!(std::isfinite(r.field_norm) && std::isfinite(r.horizontal_field)))
       throw InputError("mag: values too large (the calibrated field norm overflows)");
+    if (window_open()) {
+      evidence_.add(r.roll_rad, r.field_norm, r.dip_rad);
+      window_mag_.push_back(m);
+      if (acc)
+        window_acc_.push_back(vec3_of(*acc, "acc"));
+      else
+        attitude_given_ = true;
+      close_window_when_full(1);
+    }
     py::dict d;
     const double v[8] = {rad_to_deg(r.roll_rad),
                          rad_to_deg(r.pitch_rad),
@@ -315,7 +350,21 @@ class Streaming {
 
   py::tuple update_batch(const py::dict& out_dict, const F64Array& mag, const std::optional<F64Array>& acc,
                          const std::optional<F64Array>& roll_rad, const std::optional<F64Array>& pitch_rad) {
-    return run_samples(pipeline_, out_dict, mag, acc, roll_rad, pitch_rad, {}, nullptr, {});
+    py::tuple refs = run_samples(pipeline_, out_dict, mag, acc, roll_rad, pitch_rad, {}, nullptr, {});
+    if (window_open()) {
+      const std::size_t n = std::min(rows_of_n3(mag, "mag"), window_samples_ - window_mag_.size());
+      add_column_evidence(evidence_, out_dict, n);
+      const Vec3* m = as_vec3(mag);
+      window_mag_.insert(window_mag_.end(), m, m + n);
+      if (acc) {
+        const Vec3* f = as_vec3(*acc);
+        window_acc_.insert(window_acc_.end(), f, f + n);
+      } else if (n > 0) {
+        attitude_given_ = true;
+      }
+      close_window_when_full(2);  // called by HeadingPipeline.update_batch
+    }
+    return refs;
   }
 
   void set_declination_rad(double d) {
@@ -348,7 +397,7 @@ class Streaming {
                               std::optional<double> calibration_field_magnitude,
                               std::optional<std::array<double, 4>> point, const std::string& model, bool extrapolate,
                               std::optional<double> gravity, double norm_tol, double dip_tol_rad, double tilt_tol,
-                              double weak_h, ReferencePolicy::Description& sources) {
+                              double weak_h, ReferencePolicy::Description& sources, PlausibilityContext& hints) {
     ReferenceOptions o;
     o.declination_rad = declination_rad;
     o.field_norm = field_norm;
@@ -364,11 +413,37 @@ class Streaming {
     HeadingPipeline p(s);
     policy.start(p);
     sources = policy.describe({"declination_deg", "field_norm", "dip_deg", "lat_deg/lon_deg/date"});
+    hints = heading_hint_context(field_norm, calibration_field_magnitude.has_value(), p,
+                                 policy.uses_model() && !dip_rad, s.axes.spec);
     return p;
   }
 
-  ReferencePolicy::Description sources_;  // before pipeline_: make() fills it
+  bool window_open() const noexcept { return window_samples_ > 0 && !window_done_; }
+  void close_window_when_full(int callers) {
+    if (window_mag_.size() < window_samples_) return;
+    window_done_ = true;
+    hint_context_.accelerometer = !attitude_given_;
+    const py::list hints = hint_list(evidence_.hints(hint_context_));
+    const auto array = [](const std::vector<Vec3>& v) {
+      py::array_t<double> a({static_cast<py::ssize_t>(v.size()), py::ssize_t{3}});
+      std::copy_n(v.front().data(), 3 * v.size(), a.mutable_data());
+      return a;
+    };
+    const py::object mag = array(window_mag_);
+    const py::object acc = attitude_given_ ? py::object(py::none()) : py::object(array(window_acc_));
+    std::vector<Vec3>().swap(window_mag_);
+    std::vector<Vec3>().swap(window_acc_);
+    on_window_(hints, mag, acc, callers);
+  }
+
+  ReferencePolicy::Description sources_;  // before pipeline_: make() fills these two
+  PlausibilityContext hint_context_;
   HeadingPipeline pipeline_;
+  py::object on_window_;
+  std::size_t window_samples_ = 0;  // 0: no window (set_on_window not called)
+  bool window_done_ = false, attitude_given_ = false;
+  PlausibilityEvidence evidence_;
+  std::vector<Vec3> window_mag_, window_acc_;
 };
 
 }  // namespace
@@ -413,6 +488,7 @@ void bind_heading(py::module_& m) {
            py::arg("calibration_field_magnitude"), py::arg("point"), py::arg("model"), py::arg("extrapolate"),
            py::arg("gravity"), py::arg("norm_tol"), py::arg("dip_tol_rad"), py::arg("tilt_tol"), py::arg("weak_h"))
       .def("sources", &Streaming::sources)
+      .def("set_on_window", &Streaming::set_on_window, py::arg("on_window"), py::arg("samples"))
       .def("update", &Streaming::update, py::arg("mag"), py::arg("acc") = py::none(), py::arg("roll_deg") = py::none(),
            py::arg("pitch_deg") = py::none())
       .def("update_batch", &Streaming::update_batch, py::arg("out"), py::arg("mag"), py::arg("acc"),

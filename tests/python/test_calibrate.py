@@ -302,6 +302,19 @@ def test_a_chips_axes_are_named_by_the_dips_steadiness(tmp_path):
     # (the one made with mag_axes: the same fit, no mag_axes_fit).
     with pytest.warns(maghead.MagAxesWarning, match=r"mean dip 6[45]\.\d deg.*give mag_axes='y,x,-z'"):
         maghead.heading(raw, f, calibration=mapped)
+    # The stream runs the same check over its first 4096 samples, once, from the update that completes them.
+    raw2, f2 = tumbling(n=5000, C_s_m=MPU9250, seed=13)
+    stream = maghead.HeadingPipeline(calibration=mapped)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        stream.update_batch(raw2[:4095], f2[:4095])
+    with pytest.warns(maghead.MagAxesWarning, match=r"mean dip 6[45]\.\d deg.*give mag_axes='y,x,-z'") as w:
+        stream.update(raw2[4095], f2[4095])
+    assert len(w) == 1 and w[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        stream.update_batch(raw2[4096:], f2[4096:])
+        maghead.HeadingPipeline(calibration=mapped, mag_axes="y,x,-z").update_batch(raw2, f2)
 
 
 def test_a_poor_fit_raises_unless_accepted():

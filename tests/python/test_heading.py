@@ -243,3 +243,45 @@ def test_plausibility_warnings_name_the_fix(level_data):
                                                       r"sample is flagged norm"):
         nT = maghead.heading(m_b * 1000, f_b, field_norm=F_uT)
     assert np.all(nT["flags"] & maghead.FLAGS["norm"])
+
+
+def test_the_stream_warns_as_the_batch_over_its_first_samples(level_data):
+    # HeadingPipeline gives heading()'s warnings over its first 4096 samples (a stream has no end to wait for),
+    # once, from the call that completes them, pointing at the caller's line; the results are the batch's.
+    import warnings
+    _, _, _, m_b, f_b = level_data
+    window = 4096
+    flip = np.array([1.0, -1.0, -1.0])
+    up_m, up_f = m_b * flip, f_b * flip
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        p = maghead.HeadingPipeline()
+        first = p.update_batch(up_m[:1000], up_f[:1000])
+        assert not w
+        singles = [p.update(up_m[i], up_f[i]) for i in range(1000, window - 1)]
+        assert not w
+        p.update(up_m[window - 1], up_f[window - 1])  # the window's last sample
+        assert len(w) == 1 and w[0].category is maghead.FrameWarning and w[0].filename == __file__
+        assert "sensor_axes='x,-y,-z'" in str(w[0].message)
+        assert "(over the stream's first 4096 samples)" in str(w[0].message)
+        rest = p.update_batch(up_m[window:], up_f[window:])
+        assert len(w) == 1  # once
+    heading = np.concatenate([first["true_heading_deg"], [o["true_heading_deg"] for o in singles]])
+    with pytest.warns(maghead.FrameWarning):
+        whole = maghead.heading(up_m, up_f)
+    # The span path and the single-sample path agree to 1e-13 rad (pipeline.hpp), as in the test above.
+    assert np.max(np.abs(angle_diff_deg(heading, whole["true_heading_deg"][:window - 1]))) < 1e-9
+    assert np.array_equal(rest["true_heading_deg"], whole["true_heading_deg"][window:])
+    # A batch that completes the window warns from update_batch's caller; field_norm given in uT for nT data.
+    with pytest.warns(maghead.FieldUnitWarning, match=r"~1000x field_norm \(48\).*over the stream's first") as w:
+        maghead.HeadingPipeline(field_norm=F_uT).update_batch(m_b * 1000, f_b)
+    assert w[0].filename == __file__
+    # Given roll and pitch (here a z-up frame's): the hint speaks of them, as heading()'s does.
+    roll, pitch = np.full(len(m_b), 180.0), np.zeros(len(m_b))
+    with pytest.warns(maghead.FrameWarning, match=r"\(from roll_deg\): attitudes of a z-up frame"):
+        maghead.HeadingPipeline().update_batch(m_b, roll_deg=roll, pitch_deg=pitch)
+    # Nothing to say: no warning, before the window, at it or after; a shorter stream says nothing either.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maghead.HeadingPipeline(**SITE).update_batch(m_b, f_b)
+        maghead.HeadingPipeline().update_batch(up_m[:window - 1], up_f[:window - 1])
