@@ -81,6 +81,11 @@ struct AhrsParams {
   double gyro_heading_scale_sigma = 0.0015;     ///< k_sf for the heading (vertical) axis: the gyro's own error
                                                 ///< (BROAD: gyro against the optical reference over 2-10 s of
                                                 ///< motion, 0.0013-0.0015; docs/ahrs.md)
+  double gyro_delay_s = 0.0;  ///< the gyro's latency, s: its samples give the attitude this long before their time
+                              ///< stamps (an IMU's internal low-pass, or its clock against the time base); the
+                              ///< output is that attitude extrapolated by the last rate over this time (the filter
+                              ///< itself runs in the gyro's time). 0: unknown hardware; at most 0.1 s. BROAD:
+                              ///< 0.0023 (docs/ahrs.md)
   // --- accelerometer ---
   double acc_tau_s = 3.0;         ///< low-pass time constant in the gyro-held frame, s; larger = trust acc less
   int acc_lowpass_order = 2;      ///< 2: second-order Butterworth (as VQF's), cutoff f_c = sqrt(2) / (2 pi acc_tau_s)
@@ -195,8 +200,9 @@ struct AhrsState {
   Mat3 lag_A = Mat3::Zero(), lag_lp = Mat3::Zero(), lag_s1 = Mat3::Zero(), lag_s2 = Mat3::Zero();
   Vec3 rest_acc_lp = Vec3::Zero();  ///< rest detector: low-passed f_b
   double rest_gyro_dev2 = 0.0, rest_acc_dev2 = 0.0, rest_time_s = 0.0;
-  double lin_acc_lp = 0.0;                                         ///< low-passed | |f| - g |, m/s^2
-  double rate_lp = 0.0;                                            ///< low-passed |w|, rad/s
+  double lin_acc_lp = 0.0;     ///< low-passed | |f| - g |, m/s^2
+  double rate_lp = 0.0;        ///< low-passed |w|, rad/s
+  Vec3 rate_b = Vec3::Zero();  ///< the last sample's rate minus the bias, rad/s, body (gyro_delay_s's extrapolation)
   double field_ref = 0.0, dip_ref = 0.0;                           ///< references (0 until known)
   double ref_sum_norm = 0.0, ref_sum_dip = 0.0, ref_time_s = 0.0;  ///< learning the references
   double disturbed_s = 0.0;              ///< time the field has been continuously disturbed (and steady)

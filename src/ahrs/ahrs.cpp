@@ -71,6 +71,7 @@ const Mat3& AhrsFilter::C_n_b() const noexcept {
 
 void AhrsFilter::strapdown(const Vec3& w_b, double dt) noexcept {
   const Vec3 w = w_b - state_.bias_b;
+  state_.rate_b = w;
   // Error propagation: d(delta_theta)/dt = -C_n_b delta_b_g (+ noise); bias and iron are random walks. Each step is
   // F_k = I + N_k with N_k = [[0, -A_k, 0], 0, 0], A_k = C_n_b dt; N_j N_k = 0, so the product over an epoch is
   // exactly I + sum N_k: the sum of A_k and of the noise is applied to P once per epoch (flush_propagation).

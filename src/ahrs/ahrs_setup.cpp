@@ -94,6 +94,9 @@ AhrsFilter::AhrsFilter(const AhrsSettings& settings) : settings_(settings) {
   require_nonnegative(p.gyro_scale_tau_s, "gyro_scale_tau_s");
   require_nonnegative(p.gyro_heading_scale_sigma, "gyro_heading_scale_sigma");
   require_nonnegative(p.mag_delay_s, "mag_delay_s");
+  require_nonnegative(p.gyro_delay_s, "gyro_delay_s");
+  // Beyond 0.1 s a constant rate no longer predicts a hand-held motion: that is no latency to extrapolate over.
+  if (p.gyro_delay_s > 0.1) throw InputError("AHRS parameter gyro_delay_s: must be <= 0.1 s");
   require_nonnegative(p.acc_tau_s, "acc_tau_s");
   if (p.acc_lowpass_order != 1 && p.acc_lowpass_order != 2)
     throw InputError("AHRS parameter acc_lowpass_order: must be 1 or 2");
@@ -192,6 +195,7 @@ constexpr AhrsParamField kParamFields[] = {
     {"mag_bias_gain", &AhrsParams::mag_bias_gain},
     {"mag_lag_s", &AhrsParams::mag_lag_s},
     {"mag_delay_s", &AhrsParams::mag_delay_s},
+    {"gyro_delay_s", &AhrsParams::gyro_delay_s},
     {"mag_iron_observable_rel", &AhrsParams::mag_iron_observable_rel},
     {"mag_reference_time_s", &AhrsParams::mag_reference_time_s},
     {"rest_gyro_rad_s", &AhrsParams::rest_gyro_rad_s},
@@ -327,6 +331,12 @@ AhrsOutput AhrsFilter::output() const noexcept {
   P_tt(0, 0) += state_.prop_q_theta;
   P_tt(1, 1) += state_.prop_q_theta;
   P_tt(2, 2) += state_.prop_q_heading;
+  if (const double tau = settings_.params.gyro_delay_s; tau > 0.0 && state_.initialized) {
+    // The attitude the latest sample gives is tau old: now's is it turned on by the last rate (the sample's rate
+    // over its interval, the newest one known).
+    const Quat q = detail::renormalized(state_.q_n_b * detail::quat_exp(state_.rate_b * tau));
+    return detail::ahrs_output(q, P_tt, state_.bias_b, declination_, sample_flags_);
+  }
   return detail::ahrs_output(state_.q_n_b, C_n_b(), P_tt, state_.bias_b, declination_, sample_flags_);
 }
 

@@ -104,9 +104,13 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     f.set_declination_rad(c.declination_rad);
     f.set_references(c.field_norm, c.dip_rad);
   };
+  // Both passes run in the gyro's time; the combination is extrapolated over gyro_delay_s at the end, with the rate
+  // of the interval that follows each sample (known offline).
+  AhrsSettings fwd = settings;
+  fwd.params.gyro_delay_s = 0.0;
   std::vector<ForwardCov> cov(n);
   {
-    AhrsFilter f(settings);
+    AhrsFilter f(fwd);
     std::size_t next = 0;
     for (std::size_t i = 0; i < n; ++i) {
       for (; next < changes.size() && changes[next].index <= i; ++next) apply(f, changes[next]);
@@ -117,7 +121,7 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
   }
   // The backward filter cannot look back for the attitude a late reading belongs to (that attitude comes later in
   // its time): it is handed each reading at the sample it was measured at, mag_delay_s before its arrival.
-  AhrsSettings back = settings;
+  AhrsSettings back = fwd;
   back.params.mag_delay_s = 0.0;
   // The passes' disagreement, normalised by its covariance per degree of freedom (heading, tilt), at [i + 1]; summed
   // into prefix sums once the backward pass is done.
@@ -151,14 +155,17 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     const Mat3 Pd = Pf_tt + Pb_tt;  // the covariance of delta, were both passes right
     const Mat3 K = Pf_tt * Pd.inverse();
     const Vec3 ds = K * delta;
-    const Quat qs =
-        (Eigen::AngleAxisd(ds.norm(), ds.norm() > 0 ? Vec3(ds.normalized()) : Vec3::UnitZ()) * qf).normalized();
+    Quat qs = (Eigen::AngleAxisd(ds.norm(), ds.norm() > 0 ? Vec3(ds.normalized()) : Vec3::UnitZ()) * qf).normalized();
     const Mat3 Ps = Pf_tt - K * Pf_tt;
     nis_h[i + 1] = delta.z() * delta.z() / Pd(2, 2);
     nis_t[i + 1] = 0.5 * delta.head<2>().dot(Pd.topLeftCorner<2, 2>().inverse() * delta.head<2>());
     // Bias: the reversed gyro reads -w - b_g, so the backward filter estimates -b_g.
     const Mat3 Kb = Pf_bb * (Pf_bb + Pb_bb).inverse();
     const Vec3 bs = out[i].gyro_bias_b + Kb * (-ob.gyro_bias_b - out[i].gyro_bias_b);
+    if (const double tau = settings.params.gyro_delay_s; tau > 0.0) {
+      const Vec3 w_b = settings.axes.C_b_s * in[std::min(i + 1, n - 1)].gyr_s - bs;
+      qs = detail::renormalized(qs * detail::quat_exp(w_b * tau));
+    }
     out[i] = detail::ahrs_output(qs, Mat3(0.5 * (Ps + Ps.transpose())), bs, out[i].declination_rad, out[i].flags);
   }
   inflate_by_disagreement(settings.params.smooth_consistency_s, in.first(n), nis_h, nis_t, out.first(n));

@@ -276,5 +276,48 @@ TEST(Ahrs, MagnetometerLatencyIsCompensated) {
   EXPECT_GT(rms(sl), 2.0 * rms(sk));
 }
 
+// A whole IMU 20 ms late (its readings at t are the motion's at t - 20 ms) in a 1.5 rad/s turn with coning: the
+// filter's attitude is then 20 ms old, off the truth by the rotation over that time, |w| tau = 1.7 deg and more. With
+// gyro_delay_s set, the output is extrapolated by the last rate over tau: what is left is the rate's change over
+// the extrapolation (|dw/dt| ~ 0.3 rad/s^2 here, times tau and the half sample the rate lags: 1e-4 rad) and the
+// filter's own error (the 0.5 deg of the heading tests). The smoother (both passes in the gyro's time, extrapolated
+// with the following interval's rate) likewise.
+TEST(Ahrs, GyroLatencyIsExtrapolatedOver) {
+  SimConfig c;
+  c.duration_s = 40.0;
+  constexpr double kDelay_s = 0.02;
+  const auto motion = [](double t) {
+    return quat_from_euler(0.2 * std::sin(0.5 * t), 0.15 * std::cos(0.4 * t), 1.5 * t);
+  };
+  const auto d = simulate(c, [&](double t) { return motion(t - kDelay_s); });
+  const std::size_t n = d.samples.size(), from = std::size_t(10.0 * c.rate_hz);
+  const auto rms_deg = [&](const std::vector<AhrsOutput>& o) {
+    double e2 = 0.0;
+    for (std::size_t i = from; i < n; ++i) {
+      const double t = double(i) / c.rate_hz;
+      e2 += attitude_error_n(o[i].q_n_b, motion(t).normalized()).squaredNorm();
+    }
+    return rad_to_deg(std::sqrt(e2 / double(n - from)));
+  };
+  AhrsSettings late, known;
+  known.params.gyro_delay_s = kDelay_s;
+  constexpr double kFilterTol_deg = 0.5;
+  const double lag_deg = rad_to_deg(1.5 * kDelay_s);  // the heading rate's part of the rotation over tau
+  const double rt_known = rms_deg(run(known, d.samples)), rt_late = rms_deg(run(late, d.samples));
+  // Late, the error is the rotation over tau, give or take the filter's own error (which may cancel some of it).
+  EXPECT_LT(rt_known, kFilterTol_deg);
+  EXPECT_GT(rt_late, lag_deg - kFilterTol_deg);
+  EXPECT_GT(rt_late, 10.0 * rt_known);  // measured: 0.045 against 1.70 deg
+  std::vector<AhrsOutput> sk(n), sl(n);
+  smooth_ahrs(known, d.samples, sk);
+  smooth_ahrs(late, d.samples, sl);
+  EXPECT_LT(rms_deg(sk), kFilterTol_deg);
+  EXPECT_GT(rms_deg(sl), lag_deg - kFilterTol_deg);
+  // Only the output moves: the filter runs in the gyro's time, so its bias and sigma are those without the delay.
+  const auto a = run(known, d.samples), b = run(late, d.samples);
+  EXPECT_EQ(a.back().gyro_bias_b, b.back().gyro_bias_b);
+  EXPECT_EQ(a.back().heading_sigma_rad, b.back().heading_sigma_rad);
+}
+
 }  // namespace
 }  // namespace maghead

@@ -123,6 +123,7 @@ TEST(CliAhrs, ParamSetsAFilterParameterByName) {
                                                      {"mag_delay_s=abc", "--param mag_delay_s"},
                                                      {"mag_delay_s=nan", "--param mag_delay_s"},
                                                      {"mag_delay_s=-1", "mag_delay_s"},
+                                                     {"gyro_delay_s=0.2", "gyro_delay_s: must be <= 0.1 s"},
                                                      {"acc_lowpass_order=3", "acc_lowpass_order"}};
   for (const auto& [arg, message] : bad) {
     const auto r = run_cli({"ahrs", "--input", in.path(), "--param", arg});

@@ -269,7 +269,7 @@ bool set_param(maghead::AhrsParams& p, const std::string& kv) {
       {"iron_after", &maghead::AhrsParams::mag_iron_open_after_s},
       {"mag_lag", &maghead::AhrsParams::mag_lag_s},
       {"mag_delay", &maghead::AhrsParams::mag_delay_s},
-      {"mag_delay", &maghead::AhrsParams::mag_delay_s},
+      {"gyro_delay", &maghead::AhrsParams::gyro_delay_s},
       {"iron_rot", &maghead::AhrsParams::mag_iron_rotation_rad},
       {"mag_bias_gain", &maghead::AhrsParams::mag_bias_gain},
       {"rest_confirm", &maghead::AhrsParams::rest_confirm_s},
