@@ -68,7 +68,10 @@ struct SimSettings {
   double disturbance_from_s = std::numeric_limits<double>::quiet_NaN();
   double disturbance_to_s = std::numeric_limits<double>::quiet_NaN();
   Mat3 C_b_s = Mat3::Identity();  ///< the sensor's mounting, v_b = C_b_s v_s (a --sensor-axes mapping)
-  std::uint64_t seed = 1;         ///< of the noise: the same settings and seed give the same recording
+  /// The IMU's latency, s, in [0, 1]: the readings of the row at t are the motion's (attitude, rate, acceleration,
+  /// field) at t - latency_s, the truth the motion's at t (what `ahrs --param gyro_delay_s` undoes)
+  double latency_s = 0.0;
+  std::uint64_t seed = 1;  ///< of the noise: the same settings and seed give the same recording
 };
 
 /// One simulated row: the readings in sensor axes and the truth.
@@ -80,7 +83,7 @@ struct SimRow {
   bool has_mag = true;            ///< a magnetometer reading in this row (a held one counts)
   Quat q_n_b = Quat::Identity();  ///< true attitude, body FRD to NED with true north
   double roll_rad = 0.0, pitch_rad = 0.0, heading_rad = 0.0;  ///< its Euler angles, heading in [0, 2 pi)
-  bool disturbed = false;  ///< the magnet or the anomaly is present (any part of the fade)
+  bool disturbed = false;  ///< the row's readings carry the magnet or the anomaly (any part of the fade)
 };
 
 /// The attitude of a motion at time t (periodic; any finite t), starting at true heading heading_rad, with its
@@ -97,7 +100,8 @@ class RecordingSimulator {
 
   /// Checks the settings (InputError naming the option as `style` spells it: finite values, rate_hz in
   /// (0, 100 kHz], mag_rate_hz in [0, rate_hz], duration_s > 0 and at most kMaxRows rows, F_uT > 0, dip in
-  /// [-90, 90] deg, noises >= 0, a window with from < to; C_b_s must be a rotation, as parse_sensor_axes makes it).
+  /// [-90, 90] deg, noises >= 0, a window with from < to, latency_s in [0, 1]; C_b_s must be a rotation, as
+  /// parse_sensor_axes makes it).
   explicit RecordingSimulator(const SimSettings& s, OptionStyle style = OptionStyle::python);
 
   std::size_t size() const { return n_; }

@@ -1083,8 +1083,8 @@ def simulate(motion="tour", *, duration_s=120.0, rate_hz=100.0, mag_rate_hz=None
              field_norm=None, dip_deg=None, declination_deg=None, lat_deg=None, lon_deg=None, height_km=0.0,
              date=None, model="wmm2025", extrapolate=False, gyro_bias_deg_s=(0.2, -0.3, 0.25),
              gyro_noise_deg_s_sqrt_hz=0.01, acc_noise_m_s2=0.02, mag_noise_uT=0.3, hard_iron_uT=(0, 0, 0),
-             magnet_uT=(0, 0, 0), anomaly_uT=(0, 0, 0), disturbance_s=None, sensor_axes="x,y,z", seed=1,
-             **unknown) -> dict:
+             magnet_uT=(0, 0, 0), anomaly_uT=(0, 0, 0), disturbance_s=None, sensor_axes="x,y,z", latency_s=0.0,
+             seed=1, **unknown) -> dict:
     """A recording simulated from a known motion (``maghead simulate``; ``include/maghead/simulate.hpp``): readings
     from the project's measurement models with the truth beside them, for trying :func:`ahrs`, :func:`heading` and
     :func:`calibrate` on data whose answer is known.
@@ -1099,11 +1099,14 @@ def simulate(motion="tour", *, duration_s=120.0, rate_hz=100.0, mag_rate_hz=None
     disturbance_s = (from, to) s (default 40 % to 70 % of the duration), faded in and out over 1 s: magnet_uT (a
     magnet attached to the body, body axes) and anomaly_uT (an environmental field, N, E, D). mag_rate_hz: the
     magnetometer's own rate (rows between its samples are NaN, or repeat the last reading with mag_hold=True).
-    sensor_axes: the sensor's mounting, as :func:`ahrs` reads it. seed: of the noise (the same on every platform).
+    sensor_axes: the sensor's mounting, as :func:`ahrs` reads it. latency_s: the IMU's latency (s, at most 1): each
+    row's readings are the motion's that long before its time, the truth now's (``ahrs(..., gyro_delay_s=...)``
+    undoes it). seed: of the noise (the same on every platform).
 
     Returns a dict: t_s (N,), gyr (N, 3) rad/s, acc (N, 3) m/s^2, mag (N, 3) uT (NaN rows: no reading), all in
     sensor axes; the truth q (N, 4) body FRD to NED with true north, scalar first (the form of :func:`ahrs`'s
-    ``q``), roll_rad, pitch_rad, heading_rad (true, [0, 2 pi)), disturbed (N,) bool; field_ned_uT (3,),
+    ``q``), roll_rad, pitch_rad, heading_rad (true, [0, 2 pi)), disturbed (N,) bool (the row's readings carry the
+    magnet or the anomaly); field_ned_uT (3,),
     disturbance_s (from, to), declination_deg, dip_deg, field_norm (the field used).
     """
     if unknown:
@@ -1141,7 +1144,8 @@ def simulate(motion="tour", *, duration_s=120.0, rate_hz=100.0, mag_rate_hz=None
                        _np.radians(_scalar("gyro_noise_deg_s_sqrt_hz", gyro_noise_deg_s_sqrt_hz)),
                        _scalar("acc_noise_m_s2", acc_noise_m_s2), _scalar("mag_noise_uT", mag_noise_uT),
                        _vec3("hard_iron_uT", hard_iron_uT), _vec3("magnet_uT", magnet_uT),
-                       _vec3("anomaly_uT", anomaly_uT), window[0], window[1], sensor_axes, int(seed))
+                       _vec3("anomaly_uT", anomaly_uT), window[0], window[1], sensor_axes,
+                       _scalar("latency_s", latency_s), int(seed))
     r["declination_deg"], r["dip_deg"], r["field_norm"] = D, I, F
     return r
 

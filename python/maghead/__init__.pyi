@@ -151,7 +151,8 @@ def simulate(motion: str = ..., *, duration_s: float = ..., rate_hz: float = ...
              model: str = ..., extrapolate: bool = ..., gyro_bias_deg_s: ArrayLike = ...,
              gyro_noise_deg_s_sqrt_hz: float = ..., acc_noise_m_s2: float = ..., mag_noise_uT: float = ...,
              hard_iron_uT: ArrayLike = ..., magnet_uT: ArrayLike = ..., anomaly_uT: ArrayLike = ...,
-             disturbance_s: Optional[ArrayLike] = ..., sensor_axes: str = ..., seed: int = ...) -> dict[str, Any]:
+             disturbance_s: Optional[ArrayLike] = ..., sensor_axes: str = ..., latency_s: float = ...,
+             seed: int = ...) -> dict[str, Any]:
     """A recording simulated from a known motion: t_s, gyr, acc, mag (sensor axes) and the truth q, roll_rad,
     pitch_rad, heading_rad, disturbed."""
 def nav_from_enu_sensor(q_enu_s: ArrayLike, sensor_axes: str = ...) -> np.ndarray:

@@ -24,7 +24,7 @@ py::dict simulate(const std::string& motion, double duration_s, double rate_hz, 
                   double heading_rad, double F_uT, double declination_rad, double dip_rad, const F64Array& gyro_bias,
                   double gyro_noise, double acc_noise, double mag_noise, const F64Array& hard_iron,
                   const F64Array& magnet, const F64Array& anomaly, double from_s, double to_s,
-                  const std::string& sensor_axes, std::uint64_t seed) {
+                  const std::string& sensor_axes, double latency_s, std::uint64_t seed) {
   SimSettings s;
   s.motion = parse_sim_motion(motion);
   s.duration_s = duration_s;
@@ -45,6 +45,7 @@ py::dict simulate(const std::string& motion, double duration_s, double rate_hz, 
   s.disturbance_from_s = from_s;
   s.disturbance_to_s = to_s;
   s.C_b_s = parse_sensor_axes(sensor_axes).C_b_s;
+  s.latency_s = latency_s;
   s.seed = seed;
   RecordingSimulator sim(s, OptionStyle::python);
   const std::size_t n = sim.size();
@@ -100,7 +101,8 @@ void bind_simulate(py::module_& m) {
         py::arg("mag_hold"), py::arg("heading_rad"), py::arg("F_uT"), py::arg("declination_rad"), py::arg("dip_rad"),
         py::arg("gyro_bias_rad_s"), py::arg("gyro_noise_rad_s_sqrt_hz"), py::arg("acc_noise_m_s2"),
         py::arg("mag_noise_uT"), py::arg("hard_iron_uT"), py::arg("magnet_uT"), py::arg("anomaly_uT"),
-        py::arg("disturbance_from_s"), py::arg("disturbance_to_s"), py::arg("sensor_axes"), py::arg("seed"));
+        py::arg("disturbance_from_s"), py::arg("disturbance_to_s"), py::arg("sensor_axes"), py::arg("latency_s"),
+        py::arg("seed"));
 }
 
 }  // namespace maghead::python

@@ -234,6 +234,8 @@ RecordingSimulator::RecordingSimulator(const SimSettings& s, OptionStyle style) 
   if (!std::isfinite(from_) || !std::isfinite(to_) || !(from_ < to_))
     throw InputError(
         fmt::format("{}: the window {} to {} s needs finite times, start < end", name("disturbance_s"), from_, to_));
+  if (!std::isfinite(s.latency_s) || s.latency_s < 0 || s.latency_s > 1.0)
+    throw InputError(fmt::format("{}: {} s is not in [0, 1]", name("latency_s"), s.latency_s));
   if (!s.C_b_s.allFinite() || !(s.C_b_s * s.C_b_s.transpose()).isIdentity(1e-9) ||
       std::abs(s.C_b_s.determinant() - 1.0) > 1e-9)
     throw InputError(name("sensor_axes") + ": the mounting is not a rotation");
@@ -241,7 +243,7 @@ RecordingSimulator::RecordingSimulator(const SimSettings& s, OptionStyle style) 
   gyro_sigma_ = s.gyro_noise_rad_s_sqrt_hz * std::sqrt(s.rate_hz);
   std::uint64_t x = s.seed;
   for (auto& w : rng_.state) w = splitmix64(x);
-  q_prev_ = sim_attitude(s.motion, s.heading_rad, -1.0 / s.rate_hz);
+  q_prev_ = sim_attitude(s.motion, s.heading_rad, -1.0 / s.rate_hz - s.latency_s);
 }
 
 double RecordingSimulator::fade(double t) const noexcept {
@@ -259,20 +261,23 @@ bool RecordingSimulator::next(SimRow& row) {
   const double dt = 1.0 / s_.rate_hz, t = double(k_) * dt;
   Vec3 e;
   const Quat q = sim_attitude(s_.motion, s_.heading_rad, t, &e);
-  Quat dq = q_prev_.conjugate() * q;
+  // The sensors read the motion latency_s ago (ts); the truth is now's.
+  const double ts = t - s_.latency_s;
+  const Quat q_s = s_.latency_s > 0.0 ? sim_attitude(s_.motion, s_.heading_rad, ts) : q;
+  Quat dq = q_prev_.conjugate() * q_s;
   if (dq.w() < 0) dq.coeffs() = -dq.coeffs();
   const Eigen::AngleAxisd aa(dq);
   const Vec3 w_b = aa.angle() * aa.axis() / dt;
   const Mat3 C_s_b = s_.C_b_s.transpose();
-  const Mat3 C_b_n = q.toRotationMatrix().transpose();
+  const Mat3 C_b_n = q_s.toRotationMatrix().transpose();
   const auto noise = [this](double sigma) {
     const double x = rng_.normal(), y = rng_.normal(), z = rng_.normal();
     return Vec3(sigma * x, sigma * y, sigma * z);
   };
   row.t_s = t;
   row.gyr_s = C_s_b * w_b + s_.gyro_bias_rad_s + noise(gyro_sigma_);
-  row.acc_s = C_s_b * (C_b_n * (sim_acceleration_n(s_.motion, t) - Vec3(0, 0, kG))) + noise(s_.acc_noise_m_s2);
-  const double f = fade(t);
+  row.acc_s = C_s_b * (C_b_n * (sim_acceleration_n(s_.motion, ts) - Vec3(0, 0, kG))) + noise(s_.acc_noise_m_s2);
+  const double f = fade(ts);
   row.disturbed = f > 0.0 && (s_.magnet_b_uT.squaredNorm() > 0.0 || s_.anomaly_n_uT.squaredNorm() > 0.0);
   const Vec3 m_s = s_.hard_iron_s_uT + C_s_b * (C_b_n * (m_E_n_ + f * s_.anomaly_n_uT) + f * s_.magnet_b_uT) +
                    noise(s_.mag_noise_uT);
@@ -288,7 +293,7 @@ bool RecordingSimulator::next(SimRow& row) {
   row.roll_rad = e.x();
   row.pitch_rad = e.y();
   row.heading_rad = wrap_heading_rad(e.z());
-  q_prev_ = q;
+  q_prev_ = q_s;
   ++k_;
   return true;
 }

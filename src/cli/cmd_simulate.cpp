@@ -35,7 +35,7 @@ struct SimulateOptions {
   std::string date, model{geomag::kDefaultModel};
   bool extrapolate = false;
   std::string gyro_bias = "0.2,-0.3,0.25", hard_iron = "0,0,0", magnet = "0,0,0", anomaly = "0,0,0", window;
-  double gyro_noise = 0.01, acc_noise = 0.02, mag_noise = 0.3;
+  double gyro_noise = 0.01, acc_noise = 0.02, mag_noise = 0.3, latency_s = 0.0;
   std::string seed = "1";
   CLI::Option *field_norm_opt = nullptr, *dip_opt = nullptr, *declination_opt = nullptr, *lat_opt = nullptr,
               *lon_opt = nullptr, *date_opt = nullptr, *model_opt = nullptr;
@@ -50,6 +50,7 @@ SimSettings make_settings(const SimulateOptions& o, std::string& field_source) {
   s.mag_rate_hz = o.mag_rate_hz;
   s.mag_hold = o.mag_hold;
   s.heading_rad = deg_to_rad(o.heading_deg);
+  s.latency_s = o.latency_s;
   const bool place = o.lat_opt->count() || o.lon_opt->count() || o.date_opt->count();
   if (place) {
     if (o.field_norm_opt->count() || o.dip_opt->count() || o.declination_opt->count())
@@ -147,6 +148,7 @@ int run_simulate(Context& ctx, const SimulateOptions& o) {
   if (s.magnet_b_uT.norm() > 0 || s.anomaly_n_uT.norm() > 0)
     ctx.err << fmt::format("; disturbance from {} to {} s", round_trip(sim.disturbance_from_s()),
                            round_trip(sim.disturbance_to_s()));
+  if (s.latency_s > 0) ctx.err << fmt::format("; readings {} s late", round_trip(s.latency_s));
   ctx.err << '\n';
   return kExitOk;
 }
@@ -180,6 +182,8 @@ void register_simulate_command(CLI::App& app, Context& ctx) {
   c->add_option("--disturbance-s", o->window, "The disturbance window FROM,TO, s (default 40 % to 70 % of the length)");
   c->add_option("--sensor-axes", o->sensor_axes,
                 "The sensor's mounting as ahrs --sensor-axes reads it (e.g. x,-y,-z: a z-up board); default x,y,z");
+  c->add_option("--latency-s", o->latency_s,
+                "The IMU's latency, s: each row's readings are the motion's this long before its time (default 0)");
   c->add_option("--seed", o->seed, "Seed of the noise, an integer >= 0 (default 1)");
   c->callback([o, &ctx] { ctx.exit_code = run_simulate(ctx, *o); });
 }

@@ -97,6 +97,29 @@ TEST(Simulate, GyroIntegratesToTheTruth) {
   EXPECT_GT(max_rate, deg_to_rad(45.0));
 }
 
+// A latency: the row at t reads the motion at t - latency_s, so the gyro integrates to the truth of latency_s
+// earlier (the same 1e-9 rad as above; 0.05 s = 5 rows at 100 Hz), while the truth column stays now's.
+TEST(Simulate, LatencyDelaysTheReadingsNotTheTruth) {
+  SimSettings s = noise_free();
+  s.latency_s = 0.05;
+  const auto rows = rows_of(s), now = rows_of(noise_free());
+  const std::size_t late = 5;
+  ASSERT_EQ(rows.size(), now.size());
+  Quat q = sim_attitude(s.motion, s.heading_rad, -s.latency_s);
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const Vec3 w = rows[k].gyr_s - s.gyro_bias_rad_s;
+    const double a = w.norm() / s.rate_hz;
+    if (a > 0) q = (q * Quat(Eigen::AngleAxisd(a, w.normalized()))).normalized();
+    if (k >= late && k % 1000 == 0) {
+      // The angle from the vector part (acos of a dot product near 1 resolves only ~3e-8 rad).
+      EXPECT_LT(2.0 * std::asin(std::min(1.0, (q.conjugate() * rows[k - late].q_n_b).vec().norm())), 1e-9) << k;
+      EXPECT_EQ(rows[k].q_n_b.coeffs(), now[k].q_n_b.coeffs()) << k;
+      EXPECT_LT((rows[k].acc_s - now[k - late].acc_s).norm(), 1e-9) << k;
+      EXPECT_LT((rows[k].mag_s - now[k - late].mag_s).norm(), 1e-9) << k;
+    }
+  }
+}
+
 // Shaking: the linear acceleration is the second derivative of a position that starts and ends at rest, so its
 // integral (the velocity change) and its second integral over the phase vanish. Trapezoid rule at 10 kHz on a
 // signal of up to 2.3 Hz: error ~ (2 pi 2.3)^2 dt^2 / 12 of the 7 m/s^2 amplitude over 25 s, below 1e-6.
@@ -220,6 +243,11 @@ TEST(Simulate, BadSettingsAreRefusedNamingTheOption) {
   s = {};
   s.C_b_s(0, 0) = 2;
   refused(s, "--sensor-axes");
+  s = {};
+  s.latency_s = -0.001;
+  refused(s, "--latency-s");
+  s.latency_s = 2.0;
+  refused(s, "--latency-s");
   EXPECT_THROW(parse_sim_motion("spin"), InputError);
 }
 
@@ -346,6 +374,39 @@ TEST(Simulate, AhrsMeasuresANoisierGyroAtRest) {
   }
   std::nth_element(sig.begin(), sig.begin() + std::ptrdiff_t(sig.size() / 2), sig.end());
   EXPECT_LT(std::sqrt(ss / double(sig.size())), 2.0 * sig[sig.size() / 2]);
+}
+
+// An IMU 20 ms late on the tour: the AHRS's attitude is then 20 ms old, off the truth by the rotation over that
+// time in the turns and the coning (up to 48 deg/s: 1 deg); with gyro_delay_s set to the latency the output is
+// extrapolated over it and the error is the filter's own again (within 1.2 times the run without latency: the
+// extrapolation's residual, the rate's change over 20 ms, is 1e-4 rad).
+TEST(Simulate, AhrsWithTheLatencyGivenUndoesIt) {
+  SimSettings s;
+  const auto rms_deg = [](const std::vector<SimRow>& truth, const AhrsParams& p) {
+    std::vector<AhrsSample> in;
+    append_samples(truth, 100.0, in);
+    AhrsSettings settings;
+    settings.params = p;
+    settings.declination_rad = deg_to_rad(10.0);
+    AhrsFilter f(settings);
+    std::vector<AhrsOutput> out(in.size());
+    f.update(in, out);
+    double ss = 0;
+    for (std::size_t i = 500; i < in.size(); ++i) {
+      const Quat d = out[i].q_n_b * truth[i].q_n_b.conjugate();
+      const double e = 2.0 * std::acos(std::min(1.0, std::abs(d.w())));
+      ss += e * e;
+    }
+    return rad_to_deg(std::sqrt(ss / double(in.size() - 500)));
+  };
+  const double clean = rms_deg(rows_of(s), {});
+  s.latency_s = 0.02;
+  const auto late = rows_of(s);
+  AhrsParams known;
+  known.gyro_delay_s = s.latency_s;
+  const double with = rms_deg(late, known), without = rms_deg(late, {});
+  EXPECT_LT(with, 1.2 * clean);
+  EXPECT_GT(without, 5.0 * with);
 }
 
 // `maghead simulate` writes a log that `ahrs` reads without --columns; the truth passes through beside the

@@ -37,6 +37,21 @@ def test_ahrs_on_the_tour_against_the_truth():
     assert np.linalg.norm(found - bias) < 0.1 * np.linalg.norm(bias)
 
 
+def test_latency_is_undone_by_the_ahrs_given_it():
+    # An IMU 20 ms late: its readings are the motion's 20 ms ago, the truth now's. The AHRS's attitude is 20 ms old
+    # (the rotation over 20 ms in the turns: up to 1 deg); with gyro_delay_s it is extrapolated over the latency and
+    # within 1.2 times the run without latency (the C++ test's bound, simulate_test.cpp).
+    def rms(s, **kw):
+        out = maghead.ahrs(s["gyr"], s["acc"], s["mag"], t_s=s["t_s"], declination_deg=10.0, **kw)
+        e = maghead.orientation_error(out["q"], s["q"])["total_deg"][s["t_s"] >= 5]
+        return np.sqrt(np.mean(e ** 2))
+    late = maghead.simulate(latency_s=0.02)
+    clean = rms(maghead.simulate())
+    assert rms(late, gyro_delay_s=0.02) < 1.2 * clean
+    assert rms(late) > 5 * rms(late, gyro_delay_s=0.02)
+    assert np.array_equal(late["q"], maghead.simulate()["q"])  # the truth is now's
+
+
 def test_model_field_multi_rate_magnetometer_and_mounting():
     f = maghead.field(50.0, -1.0, 0.0, "2026-06-01")
     s = maghead.simulate("rest", duration_s=1, lat_deg=50.0, lon_deg=-1.0, date="2026-06-01", mag_rate_hz=20,
@@ -76,6 +91,8 @@ def test_magnet_window_is_flagged_in_the_truth():
     (dict(lat_deg=50), "needs all of lat_deg"),
     (dict(lat_deg=50, lon_deg=0, date="2026-01-01", dip_deg=60), "not both"),
     (dict(seed=-1), "seed"),
+    (dict(latency_s=1.5), "latency_s"),
+    (dict(latency_s="late"), "latency_s"),
     (dict(sensor_axes="x,y,y"), "sensor axes"),
     (dict(speed=3), "unknown keyword"),
 ])
