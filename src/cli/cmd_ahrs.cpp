@@ -295,6 +295,14 @@ nlohmann::json AhrsRun::summary(const AhrsOutput& last, const char* acc_unit) co
         {"dip_deg", rad_to_deg(st.dip_ref)},
         {"field_norm_source", d.field_norm},
         {"dip_source", d.dip}}}};
+  // The filter parameters that differ from their defaults (--param), so that a summary says how it was run.
+  nlohmann::json params = nlohmann::json::object();
+  const AhrsParams defaults;
+  for (const AhrsParamField& f : ahrs_param_fields())
+    if (settings_.params.*(f.member) != defaults.*(f.member)) params[f.name] = settings_.params.*(f.member);
+  if (settings_.params.acc_lowpass_order != defaults.acc_lowpass_order)
+    params["acc_lowpass_order"] = settings_.params.acc_lowpass_order;
+  settings["params"] = params;
   if (refs_->uses_model()) {
     settings["model"] = refs_->model_name();
     settings["model_evaluations"] = refs_->model_evaluations();
@@ -426,7 +434,7 @@ void register_ahrs_command(CLI::App& app, Context& ctx) {
   c->add_flag("--smooth", o->smooth, "Offline: forward filter and backward pass over the whole recording");
   c->add_flag("--json-summary", o->json_summary, "Print a JSON summary instead of the rows (unless --output)");
   c->add_option("--param", o->params,
-                "NAME=VALUE, repeatable: an AHRS parameter by its name in docs/ahrs.md (e.g. mag_delay_s=0.0105)");
+                "NAME=VALUE, repeatable: an AHRS parameter by its name in docs/ahrs.md (e.g. gyro_delay_s=0.0023)");
   c->add_option("--max-messages", o->max_messages, "Bad rows reported individually (default 20)");
   c->add_option("--threads", o->threads, "1: read and compute in turn; 2 (default): reading on its own thread");
   c->callback([o, &ctx] { ctx.exit_code = AhrsRun(*o, ctx).run(); });

@@ -118,6 +118,12 @@ TEST(CliAhrs, ParamSetsAFilterParameterByName) {
   constexpr std::size_t kHeadingSigma = 7;  // t_s, note, roll, pitch, magnetic, true heading, declination, sigma
   EXPECT_GT(std::stod(split(lines(less.out).back())[kHeadingSigma]),
             std::stod(split(lines(base.out).back())[kHeadingSigma]));  // the magnetometer trusted less
+  // The summary names the parameters that differ from their defaults, and only those.
+  const auto js = run_cli({"ahrs", "--input", in.path(), "--json-summary", "--param", "gyro_delay_s=0.0023", "--param",
+                           "acc_lowpass_order=1"});
+  ASSERT_EQ(js.code, 0) << js.err;
+  const auto j = nlohmann::json::parse(js.out);
+  EXPECT_EQ(j["settings"]["params"], nlohmann::json({{"gyro_delay_s", 0.0023}, {"acc_lowpass_order", 1}}));
   const std::pair<const char*, const char*> bad[] = {{"nosuch=1", "unknown AHRS parameter 'nosuch'"},
                                                      {"mag_delay_s", "NAME=VALUE"},
                                                      {"mag_delay_s=abc", "--param mag_delay_s"},
@@ -221,6 +227,7 @@ TEST(CliAhrs, RateWithoutTimeColumnAndJsonSummary) {
   EXPECT_EQ(j["rows"], d.samples.size());
   EXPECT_EQ(j["bad_rows"], 0);
   EXPECT_EQ(j["mode"], "real-time");
+  EXPECT_EQ(j["settings"]["params"], nlohmann::json::object());  // every parameter at its default
 }
 
 TEST(CliAhrs, DeclinationShiftsTrueHeadingOnly) {
