@@ -167,6 +167,7 @@ std::vector<maghead::AhrsOutput> run_backward(const Trial& t, const maghead::Ahr
   std::vector<maghead::AhrsOutput> out(n);
   maghead::AhrsSettings back = settings;
   back.params.mag_delay_s = 0.0;
+  back.params.gyro_delay_s = 0.0;  // its extrapolation would run backwards in time: as the smoother's, in gyro time
   maghead::AhrsFilter b(back);
   for (std::size_t j = 0; j < n; ++j) {
     const std::size_t i = n - 1 - j;
