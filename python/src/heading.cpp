@@ -313,10 +313,11 @@ class Streaming {
   py::dict update(const F64Array& mag, const std::optional<F64Array>& acc, std::optional<double> roll_deg,
                   std::optional<double> pitch_deg) {
     const Vec3 m = vec3_of(mag, "mag");
+    if (acc && (roll_deg || pitch_deg)) throw InputError("update: give acc or roll_deg and pitch_deg, not both");
+    const std::optional<Vec3> f = acc ? std::optional<Vec3>(vec3_of(*acc, "acc")) : std::nullopt;
     SampleResult r;
-    if (acc) {
-      if (roll_deg || pitch_deg) throw InputError("update: give acc or roll_deg and pitch_deg, not both");
-      r = pipeline_.process(m, vec3_of(*acc, "acc"));
+    if (f) {
+      r = pipeline_.process(m, *f);
     } else {
       if (!roll_deg || !pitch_deg) throw InputError("update: give acc (3,), or roll_deg and pitch_deg");
       if (!std::isfinite(*roll_deg) || !std::isfinite(*pitch_deg))
@@ -328,8 +329,8 @@ class Streaming {
     if (window_open()) {
       evidence_.add(r.roll_rad, r.field_norm, r.dip_rad);
       window_mag_.push_back(m);
-      if (acc)
-        window_acc_.push_back(vec3_of(*acc, "acc"));
+      if (f)
+        window_acc_.push_back(*f);
       else
         attitude_given_ = true;
       close_window_when_full(1);

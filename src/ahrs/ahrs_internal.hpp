@@ -50,6 +50,12 @@ inline Quat renormalized(const Quat& q) noexcept {
   return r;
 }
 
+// The attitude q turned on by the body rate w_b (rad/s) over tau (s): gyro_delay_s's extrapolation of the output,
+// real time and smoothed.
+inline Quat extrapolated(const Quat& q, const Vec3& w_b, double tau) noexcept {
+  return renormalized(q * quat_exp(w_b * tau));
+}
+
 // The active size of the error state: 9, or 6 while the d_m rows and columns of P are exactly zero (d_m closed
 // and never opened since the initialisation: AhrsState::iron_cov false). Every update then acts on the leading
 // N x N block only; the other entries of P, k, h and dx would stay zero, so the results are the same numbers.

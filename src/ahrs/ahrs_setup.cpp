@@ -334,8 +334,8 @@ AhrsOutput AhrsFilter::output() const noexcept {
   if (const double tau = settings_.params.gyro_delay_s; tau > 0.0 && state_.initialized) {
     // The attitude the latest sample gives is tau old: now's is it turned on by the last rate (the sample's rate
     // over its interval, the newest one known).
-    const Quat q = detail::renormalized(state_.q_n_b * detail::quat_exp(state_.rate_b * tau));
-    return detail::ahrs_output(q, P_tt, state_.bias_b, declination_, sample_flags_);
+    return detail::ahrs_output(detail::extrapolated(state_.q_n_b, state_.rate_b, tau), P_tt, state_.bias_b,
+                               declination_, sample_flags_);
   }
   return detail::ahrs_output(state_.q_n_b, C_n_b(), P_tt, state_.bias_b, declination_, sample_flags_);
 }

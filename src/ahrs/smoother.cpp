@@ -162,10 +162,8 @@ void smooth_ahrs(const AhrsSettings& settings, std::span<const AhrsSample> in, s
     // Bias: the reversed gyro reads -w - b_g, so the backward filter estimates -b_g.
     const Mat3 Kb = Pf_bb * (Pf_bb + Pb_bb).inverse();
     const Vec3 bs = out[i].gyro_bias_b + Kb * (-ob.gyro_bias_b - out[i].gyro_bias_b);
-    if (const double tau = settings.params.gyro_delay_s; tau > 0.0) {
-      const Vec3 w_b = settings.axes.C_b_s * in[std::min(i + 1, n - 1)].gyr_s - bs;
-      qs = detail::renormalized(qs * detail::quat_exp(w_b * tau));
-    }
+    if (const double tau = settings.params.gyro_delay_s; tau > 0.0)
+      qs = detail::extrapolated(qs, settings.axes.C_b_s * in[std::min(i + 1, n - 1)].gyr_s - bs, tau);
     out[i] = detail::ahrs_output(qs, Mat3(0.5 * (Ps + Ps.transpose())), bs, out[i].declination_rad, out[i].flags);
   }
   inflate_by_disagreement(settings.params.smooth_consistency_s, in.first(n), nis_h, nis_t, out.first(n));
